@@ -24,9 +24,24 @@ def _offscreen(size=(1920, 1200)) -> None:
     """Qt's offscreen platform on one screen large enough for the window."""
     if os.environ.get("QT_QPA_PLATFORM", "offscreen").startswith("offscreen"):
         config = Path(tempfile.gettempdir()) / "stewart-gui-screen.json"
-        config.write_text(json.dumps({"screens": [{
-            "name": "shot", "x": 0, "y": 0, "width": size[0], "height": size[1],
-            "logicalDpi": 96, "logicalBaseDpi": 96, "dpr": 1}]}))
+        config.write_text(
+            json.dumps(
+                {
+                    "screens": [
+                        {
+                            "name": "shot",
+                            "x": 0,
+                            "y": 0,
+                            "width": size[0],
+                            "height": size[1],
+                            "logicalDpi": 96,
+                            "logicalBaseDpi": 96,
+                            "dpr": 1,
+                        }
+                    ]
+                }
+            )
+        )
         os.environ["QT_QPA_PLATFORM"] = f"offscreen:configfile={config}"
 
 
@@ -83,8 +98,11 @@ def main() -> int:
         simulator.run_experiment()
         while simulator.experiment_running:
             _spin(app, 0.2)
-        for name, size in (("simulator", (720, 620)), ("hsv", (620, 560)),
-                           ("hardware", (640, 560))):
+        for name, size in (
+            ("simulator", (720, 620)),
+            ("hsv", (620, 560)),
+            ("hardware", (640, 560)),
+        ):
             dock = window.docks[f"dock_{name}"]
             dock.setFloating(True)
             dock.resize(*size)

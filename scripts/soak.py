@@ -35,7 +35,10 @@ def main(argv=None) -> int:
     import numpy as np
 
     from stewart_gui.core.experiment import (
-        ExperimentConfig, Push, build_sim_loop, controller_factory,
+        ExperimentConfig,
+        Push,
+        build_sim_loop,
+        controller_factory,
     )
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -66,8 +69,11 @@ def main(argv=None) -> int:
         cpu_ms = (time.thread_time() - c0) / n * 1e3
         medians.append(cpu_ms)
         x, y = rig.ball_mm
-        print(f"{minute + 1:>6} {rss_mb():>8.1f} {ms:>8.3f} {cpu_ms:>8.3f} {np.hypot(x, y):>8.1f}  "
-              f"{state.value}", flush=True)
+        print(
+            f"{minute + 1:>6} {rss_mb():>8.1f} {ms:>8.3f} {cpu_ms:>8.3f} {np.hypot(x, y):>8.1f}  "
+            f"{state.value}",
+            flush=True,
+        )
         if state.value == "fault":
             print(f"fault: {loop.reason}; placing the ball again")
             loop.reset()
@@ -78,9 +84,11 @@ def main(argv=None) -> int:
     k = max(1, len(medians) // 10)
     drift = float(np.median(medians[-k:])) / float(np.median(medians[:k])) - 1.0
     steady = abs(drift) <= 0.25
-    print(f"memory grew {grown:+.1f} MB ({'ok' if abs(grown) <= 10 else 'TOO MUCH'}, limit 10 MB); "
-          f"CPU time per tick {min(medians):.3f}-{max(medians):.3f} ms, first to last tenth "
-          f"{drift:+.0%} ({'steady' if steady else 'NOT steady'}, limit ±25 %)")
+    print(
+        f"memory grew {grown:+.1f} MB ({'ok' if abs(grown) <= 10 else 'TOO MUCH'}, limit 10 MB); "
+        f"CPU time per tick {min(medians):.3f}-{max(medians):.3f} ms, first to last tenth "
+        f"{drift:+.0%} ({'steady' if steady else 'NOT steady'}, limit ±25 %)"
+    )
     return 0 if abs(grown) <= 10 and steady else 1
 
 

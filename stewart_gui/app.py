@@ -47,8 +47,9 @@ def _report_errors_in(window) -> None:
 
     def hook(kind, value, tb):
         traceback.print_exception(kind, value, tb)
-        window.statusBar().showMessage(f"Internal error: {kind.__name__}: {value} "
-                                       "(details on the console)", 15000)
+        window.statusBar().showMessage(
+            f"Internal error: {kind.__name__}: {value} (details on the console)", 15000
+        )
 
     sys.excepthook = hook
 

@@ -149,8 +149,12 @@ class Settings:
             ("plate_corners_px", lambda v: v is None or _points(v, 4)),
             ("plate_size_mm", _positive),
             ("history_s", _positive),
-            ("pid_gains", lambda v: set(v) <= set(PID_KEYS) and all(
-                _number(g) and _finite(g) for g in v.values())),
+            (
+                "pid_gains",
+                lambda v: (
+                    set(v) <= set(PID_KEYS) and all(_number(g) and _finite(g) for g in v.values())
+                ),
+            ),
         ]
         problems = []
         for path, ok in checks:
@@ -229,8 +233,13 @@ def _positive(v: Any) -> bool:
 def _points(v: Any, count: int) -> bool:
     """``count`` [x, y] pairs of finite numbers (one pair: ``[x, y]`` itself)."""
     pairs = [v] if count == 1 else v
-    return (isinstance(v, list) and len(pairs) == count and all(
-        isinstance(p, (list, tuple)) and len(p) == 2 and all(map(_finite, p)) for p in pairs))
+    return (
+        isinstance(v, list)
+        and len(pairs) == count
+        and all(
+            isinstance(p, (list, tuple)) and len(p) == 2 and all(map(_finite, p)) for p in pairs
+        )
+    )
 
 
 def _same_kind(value: Any, default: Any) -> bool:

@@ -20,7 +20,13 @@ def _settings_in_tmp(tmp_path, monkeypatch):
 
 def pytest_addoption(parser):
     # Opt-in real-hardware tests (tests marked `hardware`): --serial-port=/dev/ttyACM0
-    parser.addoption("--serial-port", default=None,
-                     help="serial port of a real servo board for the `hardware` tests")
-    parser.addoption("--board-kind", default="firmware",
-                     help="kind of that board: firmware, maestro or ssc32 (default firmware)")
+    parser.addoption(
+        "--serial-port",
+        default=None,
+        help="serial port of a real servo board for the `hardware` tests",
+    )
+    parser.addoption(
+        "--board-kind",
+        default="firmware",
+        help="kind of that board: firmware, maestro or ssc32 (default firmware)",
+    )

@@ -22,18 +22,41 @@ def test_wheel_install_runs_ik_from_another_folder(tmp_path):
     bindir = env_dir / ("Scripts" if os.name == "nt" else "bin")
     py = bindir / ("python.exe" if os.name == "nt" else "python")
     build = subprocess.run(
-        [str(py), "-m", "pip", "install", "--no-deps", "--no-build-isolation", "-q", str(REPO_ROOT)],
-        capture_output=True, text=True, timeout=600, cwd=tmp_path,
+        [
+            str(py),
+            "-m",
+            "pip",
+            "install",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            str(REPO_ROOT),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
     )
     assert build.returncode == 0, build.stdout + build.stderr
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    where = subprocess.run([str(py), "-c", "import stewart_gui; print(stewart_gui.__file__)"],
-                           capture_output=True, text=True, cwd=elsewhere, env=env)
+    where = subprocess.run(
+        [str(py), "-c", "import stewart_gui; print(stewart_gui.__file__)"],
+        capture_output=True,
+        text=True,
+        cwd=elsewhere,
+        env=env,
+    )
     assert str(env_dir) in where.stdout, where.stdout + where.stderr
     exe = bindir / ("stewart-gui.exe" if os.name == "nt" else "stewart-gui")
-    result = subprocess.run([str(exe), "ik", "--roll", "3", "--json"], capture_output=True,
-                            text=True, cwd=elsewhere, env=env, timeout=120)
+    result = subprocess.run(
+        [str(exe), "ik", "--roll", "3", "--json"],
+        capture_output=True,
+        text=True,
+        cwd=elsewhere,
+        env=env,
+        timeout=120,
+    )
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["reachable"] is True

@@ -27,23 +27,37 @@ def _link_rows(quick: bool) -> list[BenchRow]:
     frame_len = len(p.encode_pulses([1500] * 6))
     target = "≥ 300 updates/s at 115200 baud, every one acknowledged"
     if shutil.which("g++") is None or shutil.which("make") is None or not _FIRMWARE.is_dir():
-        return [BenchRow("board", "firmware update via virtual board", float("nan"),
-                         target=target, extra={"skipped": "needs g++, make and firmware/"})]
+        return [
+            BenchRow(
+                "board",
+                "firmware update via virtual board",
+                float("nan"),
+                target=target,
+                extra={"skipped": "needs g++, make and firmware/"},
+            )
+        ]
     n = 600 if quick else 3000
     with tempfile.TemporaryDirectory() as tmp:
         # No sanitizers here: this measures the link, not ASan's overhead.
-        subprocess.run(["make", f"BUILD_DIR={tmp}", "SANITIZE=", f"{tmp}/virtual_board"],
-                       cwd=_FIRMWARE, check=True, capture_output=True, timeout=300)
+        subprocess.run(
+            ["make", f"BUILD_DIR={tmp}", "SANITIZE=", f"{tmp}/virtual_board"],
+            cwd=_FIRMWARE,
+            check=True,
+            capture_output=True,
+            timeout=300,
+        )
         rows = []
         for name, baud, emulate in [
-                ("firmware update via virtual board", BAUD, True),
-                ("same, pty at full speed (host ceiling)", 2_000_000, False)]:
+            ("firmware update via virtual board", BAUD, True),
+            ("same, pty at full speed (host ceiling)", 2_000_000, False),
+        ]:
             rows.append(_measure(Path(tmp), name, baud, emulate, n, frame_len, target))
     return rows
 
 
-def _measure(build: Path, name: str, baud: int, emulate: bool, n: int, frame_len: int,
-             target: str) -> BenchRow:
+def _measure(
+    build: Path, name: str, baud: int, emulate: bool, n: int, frame_len: int, target: str
+) -> BenchRow:
     from stewart_gui.core.boards import FirmwareBoard
 
     link = build / "ttyVIRTUAL"
@@ -66,16 +80,27 @@ def _measure(build: Path, name: str, baud: int, emulate: bool, n: int, frame_len
         proc.terminate()
         proc.wait(timeout=10)
     if emulate:
-        reference = {"reference_us": _wire_us(frame_len, baud), "target": target,
-                     "reference_name": f"wire time of one {frame_len}-byte frame at {baud} "
-                                       f"baud (the link's limit, {baud / 10 / frame_len:.0f}/s)"}
+        reference = {
+            "reference_us": _wire_us(frame_len, baud),
+            "target": target,
+            "reference_name": f"wire time of one {frame_len}-byte frame at {baud} "
+            f"baud (the link's limit, {baud / 10 / frame_len:.0f}/s)",
+        }
     else:
         reference = {"target": "(no UART: what the Python side can drive)"}
     return BenchRow(
-        "board", name, elapsed / n * 1e6, **reference,
-        extra={"updates_per_s": round(n / elapsed), "sent": counters.sent,
-               "acknowledged": counters.acknowledged, "all_acknowledged": all_acked,
-               "errors": counters.errors})
+        "board",
+        name,
+        elapsed / n * 1e6,
+        **reference,
+        extra={
+            "updates_per_s": round(n / elapsed),
+            "sent": counters.sent,
+            "acknowledged": counters.acknowledged,
+            "all_acknowledged": all_acked,
+            "errors": counters.errors,
+        },
+    )
 
 
 def _encode_rows(quick: bool) -> list[BenchRow]:
@@ -90,12 +115,19 @@ def _encode_rows(quick: bool) -> list[BenchRow]:
         ("encode SSC-32 group move", lambda: ssc32.encode_pulses(pulses), BAUD),
     ]:
         n_bytes = len(encode())
-        rows.append(BenchRow("board", name, median_time_us(encode, repeat=repeat, inner=inner),
-                             reference_us=_wire_us(n_bytes, baud),
-                             reference_name=f"wire time of its {n_bytes} bytes at {baud} baud",
-                             target="far below the wire time"))
-    floor = median_time_us(lambda: struct.pack("<6H", *[int(v) for v in pulses]),
-                           repeat=repeat, inner=inner)
+        rows.append(
+            BenchRow(
+                "board",
+                name,
+                median_time_us(encode, repeat=repeat, inner=inner),
+                reference_us=_wire_us(n_bytes, baud),
+                reference_name=f"wire time of its {n_bytes} bytes at {baud} baud",
+                target="far below the wire time",
+            )
+        )
+    floor = median_time_us(
+        lambda: struct.pack("<6H", *[int(v) for v in pulses]), repeat=repeat, inner=inner
+    )
     rows[0].extra["struct.pack floor (µs)"] = round(floor, 2)
     return rows
 

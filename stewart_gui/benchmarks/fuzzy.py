@@ -47,8 +47,13 @@ def _case(preset: str, quick: bool) -> list[BenchRow]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)  # skfuzzy 0.5 on numpy 2
         ref_us, ours_us, table_us = _interleaved(
-            [(reference, inner_ref), (lambda: ev.evaluate(next(cycle)), inner),
-             (lambda: table.evaluate(next(cycle)), inner)], repeat)
+            [
+                (reference, inner_ref),
+                (lambda: ev.evaluate(next(cycle)), inner),
+                (lambda: table.evaluate(next(cycle)), inner),
+            ],
+            repeat,
+        )
         # equivalence on the same kind of inputs, reported beside the speed
         check = _points(rs, 30 if quick else 300, seed=2)
         worst = 0.0
@@ -61,16 +66,27 @@ def _case(preset: str, quick: bool) -> list[BenchRow]:
                 worst = max(worst, abs(ours[o.name] - sim.output[o.name]) / span)
     name = rs.name
     return [
-        BenchRow("fuzzy", f"{name}: engine, one inference", ours_us, ref_us,
-                 "skfuzzy ControlSystemSimulation.compute()",
-                 ">= 500x faster, <= 20 us" if preset == "fuzzy-pd" else "",
-                 {"max |ours - skfuzzy| / output span": f"{worst:.2e} on {len(check)} inputs"}),
-        BenchRow("fuzzy", f"{name}: lookup table, one inference", table_us, ref_us,
-                 "skfuzzy ControlSystemSimulation.compute()",
-                 "<= 3 us" if preset == "fuzzy-pd" else "",
-                 {"table": f"{table.points_per_axis} points per axis, max error "
-                           + ", ".join(f"{k} {v:.2e} of span"
-                                       for k, v in table.max_error_fraction.items())}),
+        BenchRow(
+            "fuzzy",
+            f"{name}: engine, one inference",
+            ours_us,
+            ref_us,
+            "skfuzzy ControlSystemSimulation.compute()",
+            ">= 500x faster, <= 20 us" if preset == "fuzzy-pd" else "",
+            {"max |ours - skfuzzy| / output span": f"{worst:.2e} on {len(check)} inputs"},
+        ),
+        BenchRow(
+            "fuzzy",
+            f"{name}: lookup table, one inference",
+            table_us,
+            ref_us,
+            "skfuzzy ControlSystemSimulation.compute()",
+            "<= 3 us" if preset == "fuzzy-pd" else "",
+            {
+                "table": f"{table.points_per_axis} points per axis, max error "
+                + ", ".join(f"{k} {v:.2e} of span" for k, v in table.max_error_fraction.items())
+            },
+        ),
     ]
 
 

@@ -50,8 +50,14 @@ def _env() -> dict:
 
 def _launch_s(script: str, config: str) -> float:
     start = time.time()
-    out = subprocess.run([sys.executable, "-c", script, config], capture_output=True, text=True,
-                         env=_env(), timeout=120, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", script, config],
+        capture_output=True,
+        text=True,
+        env=_env(),
+        timeout=120,
+        check=True,
+    ).stdout
     return float(out.strip().splitlines()[-1]) - start
 
 
@@ -93,12 +99,16 @@ def _timed_callbacks(record: list):
         simulator_pane,
     )
 
-    slots = [(camera_pane.CameraPane, "_on_refresh"), (plots_pane.PlotsPane, "_on_refresh"),
-             (platform_pane.PlatformPane, "_on_refresh"),
-             (controller_pane.ControllerPane, "_on_refresh"), (hsv_pane.HsvPane, "_on_refresh"),
-             (hardware_pane.HardwarePane, "_on_refresh"),
-             (simulator_pane.SimulatorPane, "_on_refresh"),
-             (main_window.MainWindow, "_on_status_tick")]
+    slots = [
+        (camera_pane.CameraPane, "_on_refresh"),
+        (plots_pane.PlotsPane, "_on_refresh"),
+        (platform_pane.PlatformPane, "_on_refresh"),
+        (controller_pane.ControllerPane, "_on_refresh"),
+        (hsv_pane.HsvPane, "_on_refresh"),
+        (hardware_pane.HardwarePane, "_on_refresh"),
+        (simulator_pane.SimulatorPane, "_on_refresh"),
+        (main_window.MainWindow, "_on_status_tick"),
+    ]
     originals = []
     for cls, name in slots:
         original = getattr(cls, name)
@@ -127,10 +137,17 @@ def run(quick: bool) -> list[BenchRow]:
     with tempfile.TemporaryDirectory() as tmp:
         ours = [_launch_s(_LAUNCH_OURS, str(Path(tmp) / f"launch{i}")) for i in range(repeat)]
         bare = [_launch_s(_LAUNCH_BARE, tmp) for _ in range(repeat)]
-    rows.append(BenchRow("gui", "launch to main window shown", float(np.median(ours)) * 1e6,
-                         reference_us=float(np.median(bare)) * 1e6,
-                         reference_name="a bare PySide6 window, launched the same way",
-                         target="≤ 2 s", extra={"runs": repeat}))
+    rows.append(
+        BenchRow(
+            "gui",
+            "launch to main window shown",
+            float(np.median(ours)) * 1e6,
+            reference_us=float(np.median(bare)) * 1e6,
+            reference_name="a bare PySide6 window, launched the same way",
+            target="≤ 2 s",
+            extra={"runs": repeat},
+        )
+    )
 
     app = _app()
     with tempfile.TemporaryDirectory() as tmp:
@@ -181,23 +198,44 @@ def run(quick: bool) -> list[BenchRow]:
         else:
             blocks.append([a, b, b - a])
     per_frame = np.array([work for _a, _b, work in blocks]) if blocks else np.zeros(1)
-    rows.append(BenchRow(
-        "gui", "GUI thread work per refresh (p95)", float(np.percentile(per_frame, 95)) * 1e6,
-        reference_us=8000.0, reference_name="the issue's budget: 8 ms",
-        target="≤ 8 ms at p95, loop on the simulator, all panes visible",
-        extra={"median ms": round(float(np.median(per_frame)) * 1e3, 2),
-               "worst ms": round(float(per_frame.max()) * 1e3, 2),
-               "callbacks": len(calls), "refreshes": len(blocks)}))
+    rows.append(
+        BenchRow(
+            "gui",
+            "GUI thread work per refresh (p95)",
+            float(np.percentile(per_frame, 95)) * 1e6,
+            reference_us=8000.0,
+            reference_name="the issue's budget: 8 ms",
+            target="≤ 8 ms at p95, loop on the simulator, all panes visible",
+            extra={
+                "median ms": round(float(np.median(per_frame)) * 1e3, 2),
+                "worst ms": round(float(per_frame.max()) * 1e3, 2),
+                "callbacks": len(calls),
+                "refreshes": len(blocks),
+            },
+        )
+    )
     span = (draws[-1] - draws[0]) if len(draws) > 1 else 0.0
     plot_hz = (len(draws) - 1) / span if span > 0 else 0.0
-    rows.append(BenchRow("gui", "plot redraw period", 1e6 / plot_hz if plot_hz else float("inf"),
-                         reference_us=1e6 / 30, reference_name="30 Hz",
-                         target="plots at ≥ 30 Hz (ratio ≥ 1)",
-                         extra={"plots Hz": round(plot_hz, 1)}))
-    rows.append(BenchRow("gui", "loop tick period with the window open", 1e6 / gui_hz,
-                         reference_us=1e6 / headless_hz,
-                         reference_name="the same loop, headless (no window)",
-                         target="loop rate within 5% of headless (ratio ≥ 0.95)",
-                         extra={"with GUI Hz": round(gui_hz, 1),
-                                "headless Hz": round(headless_hz, 1)}))
+    rows.append(
+        BenchRow(
+            "gui",
+            "plot redraw period",
+            1e6 / plot_hz if plot_hz else float("inf"),
+            reference_us=1e6 / 30,
+            reference_name="30 Hz",
+            target="plots at ≥ 30 Hz (ratio ≥ 1)",
+            extra={"plots Hz": round(plot_hz, 1)},
+        )
+    )
+    rows.append(
+        BenchRow(
+            "gui",
+            "loop tick period with the window open",
+            1e6 / gui_hz,
+            reference_us=1e6 / headless_hz,
+            reference_name="the same loop, headless (no window)",
+            target="loop rate within 5% of headless (ratio ≥ 0.95)",
+            extra={"with GUI Hz": round(gui_hz, 1), "headless Hz": round(headless_hz, 1)},
+        )
+    )
     return rows

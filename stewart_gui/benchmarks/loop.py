@@ -59,42 +59,75 @@ def run(quick: bool) -> list[BenchRow]:
     seconds = 5.0 if quick else 30.0
     rows = []
 
-    cases = (("", {}), (", fuzzy table mode", {"table": True}),
-             (", PID (the loop and simulator alone)", {"controller": "pid"}))
+    cases = (
+        ("", {}),
+        (", fuzzy table mode", {"table": True}),
+        (", PID (the loop and simulator alone)", {"controller": "pid"}),
+    )
     loops = [_build("ideal", seconds, **options) for _, options in cases]
     results = _interleaved(loops, seconds, 5 if quick else 15)
     for (label, _), loop, (per_tick, wall, cpu) in zip(cases, loops, results):
-        rows.append(BenchRow(
-            "loop", f"sim ideal sensor, 100 Hz{label} (per tick)",
-            per_tick, reference_us=loop.config.period_s * 1e6,
-            reference_name="real time: the 10 ms control period (ratio = × real time; "
-                           "median of chunks, the cases interleaved)",
-            target="≥ 100× real time",
-            extra={"simulated_s": seconds, "wall_s": round(wall, 3),
-                   "× real time on CPU time": round(seconds / cpu, 1),
-                   "controller median ms": _median(loop, "control_ms")}))
+        rows.append(
+            BenchRow(
+                "loop",
+                f"sim ideal sensor, 100 Hz{label} (per tick)",
+                per_tick,
+                reference_us=loop.config.period_s * 1e6,
+                reference_name="real time: the 10 ms control period (ratio = × real time; "
+                "median of chunks, the cases interleaved)",
+                target="≥ 100× real time",
+                extra={
+                    "simulated_s": seconds,
+                    "wall_s": round(wall, 3),
+                    "× real time on CPU time": round(seconds / cpu, 1),
+                    "controller median ms": _median(loop, "control_ms"),
+                },
+            )
+        )
 
     loop, wall, cpu = _run("virtual", seconds)
     per_tick = wall / max(1, loop.ticks) * 1e6
     tel = loop.telemetry.latest()
-    own = tel["vision_ms"] + tel["estimate_ms"] + tel["control_ms"] + tel["kinematics_ms"] \
+    own = (
+        tel["vision_ms"]
+        + tel["estimate_ms"]
+        + tel["control_ms"]
+        + tel["kinematics_ms"]
         + tel["board_ms"]
-    rows.append(BenchRow(
-        "loop", "sim virtual camera 60 fps + vision (per frame)", per_tick,
-        reference_us=loop.config.period_s * 1e6,
-        reference_name="real time: the 16.7 ms frame period (ratio = × real time)",
-        target="≥ 10× real time",
-        extra={"simulated_s": seconds, "wall_s": round(wall, 3),
-               "× real time on CPU time": round(seconds / cpu, 1),
-               "render+physics median ms":
-                   round(float(np.median(tel["sense_ms"] - tel["vision_ms"])), 3)}))
-    rows.append(BenchRow(
-        "loop", "loop's own work per tick, vision 640x480", float(np.median(own)) * 1e3,
-        reference_us=3000.0, reference_name="the issue's budget: 3 ms",
-        target="≤ 3 ms median (ratio ≥ 1)",
-        extra={"vision median ms": round(float(np.median(tel["vision_ms"])), 3),
-               "control median ms": round(float(np.median(tel["control_ms"])), 3),
-               "kinematics median ms": round(float(np.median(tel["kinematics_ms"])), 3)}))
+    )
+    rows.append(
+        BenchRow(
+            "loop",
+            "sim virtual camera 60 fps + vision (per frame)",
+            per_tick,
+            reference_us=loop.config.period_s * 1e6,
+            reference_name="real time: the 16.7 ms frame period (ratio = × real time)",
+            target="≥ 10× real time",
+            extra={
+                "simulated_s": seconds,
+                "wall_s": round(wall, 3),
+                "× real time on CPU time": round(seconds / cpu, 1),
+                "render+physics median ms": round(
+                    float(np.median(tel["sense_ms"] - tel["vision_ms"])), 3
+                ),
+            },
+        )
+    )
+    rows.append(
+        BenchRow(
+            "loop",
+            "loop's own work per tick, vision 640x480",
+            float(np.median(own)) * 1e3,
+            reference_us=3000.0,
+            reference_name="the issue's budget: 3 ms",
+            target="≤ 3 ms median (ratio ≥ 1)",
+            extra={
+                "vision median ms": round(float(np.median(tel["vision_ms"])), 3),
+                "control median ms": round(float(np.median(tel["control_ms"])), 3),
+                "kinematics median ms": round(float(np.median(tel["kinematics_ms"])), 3),
+            },
+        )
+    )
     return rows
 
 

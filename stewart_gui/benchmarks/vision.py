@@ -42,18 +42,31 @@ def _accuracy(quick: bool) -> dict:
     for x in range(-130, 131, step):
         for y in range(-130, 131, step):
             for hard in (False, True):
-                scene = SynthScene(balls=[SynthBall(x, y)], roll_deg=6 if hard else 0,
-                                   pitch_deg=-3 if hard else 0, noise_sigma=8 if hard else 0,
-                                   light_gradient=0.25 if hard else 0)
+                scene = SynthScene(
+                    balls=[SynthBall(x, y)],
+                    roll_deg=6 if hard else 0,
+                    pitch_deg=-3 if hard else 0,
+                    noise_sigma=8 if hard else 0,
+                    light_gradient=0.25 if hard else 0,
+                )
                 frame = render(scene)
                 det = VisionPipeline(config).process(frame.image_bgr)
-                errors.append(np.inf if det.ball_mm is None else np.hypot(det.ball_mm[0] - x,
-                                                                          det.ball_mm[1] - y))
-                corner_errors.append(np.inf if det.plate_corners_px is None else
-                                     np.abs(det.plate_corners_px - frame.plate_corners_px).max())
-    return {"accuracy_frames": len(errors), "max_error_mm": round(float(max(errors)), 2),
-            "mean_error_mm": round(float(np.mean(errors)), 2),
-            "max_corner_error_px": round(float(max(corner_errors)), 2)}
+                errors.append(
+                    np.inf
+                    if det.ball_mm is None
+                    else np.hypot(det.ball_mm[0] - x, det.ball_mm[1] - y)
+                )
+                corner_errors.append(
+                    np.inf
+                    if det.plate_corners_px is None
+                    else np.abs(det.plate_corners_px - frame.plate_corners_px).max()
+                )
+    return {
+        "accuracy_frames": len(errors),
+        "max_error_mm": round(float(max(errors)), 2),
+        "mean_error_mm": round(float(np.mean(errors)), 2),
+        "max_corner_error_px": round(float(max(corner_errors)), 2),
+    }
 
 
 def _interleaved_us(funcs: dict, frames, repeat: int) -> dict[str, tuple[float, float]]:
@@ -94,10 +107,14 @@ def run(quick: bool) -> list[BenchRow]:
         tracker.process(frames[-1])  # the timed cycle then starts from a tracked ball
         stages_pipeline = VisionPipeline(VisionConfig(ball=ball))
 
-        times = _interleaved_us({"floor": floor, "cold": cold, "track": tracker.process},
-                                frames, repeat)
+        times = _interleaved_us(
+            {"floor": floor, "cold": cold, "track": tracker.process}, frames, repeat
+        )
         (floor_us, _), (cold_us, cold_mean), (track_us, track_mean) = (
-            times["floor"], times["cold"], times["track"])
+            times["floor"],
+            times["cold"],
+            times["track"],
+        )
         stages_us = median_time_us(
             lambda: stages_pipeline.process(frames[0], keep_stages=True), repeat=repeat // 10
         )
@@ -109,15 +126,29 @@ def run(quick: bool) -> list[BenchRow]:
     return [
         BenchRow("vision", "floor (bare OpenCV, whole frame)", floor_us, target="about 1.5 ms"),
         BenchRow(
-            "vision", "cold frame (full search, plate + ball)", cold_us, floor_us, ref,
+            "vision",
+            "cold frame (full search, plate + ball)",
+            cold_us,
+            floor_us,
+            ref,
             target="within 2.5x of the floor (ratio >= 0.4)",
             extra={"mean_us": round(cold_mean, 1), **_accuracy(quick)},
         ),
         BenchRow(
-            "vision", "tracking frame (window, plate every 5)", track_us, floor_us, ref,
+            "vision",
+            "tracking frame (window, plate every 5)",
+            track_us,
+            floor_us,
+            ref,
             target="no slower than the floor (ratio >= 1)",
             extra={"mean_us": round(track_mean, 1), "frames_tracked": f"{tracked:.0%}"},
         ),
-        BenchRow("vision", "frame with stage images (GUI)", stages_us, floor_us, ref,
-                 target="(display only)"),
+        BenchRow(
+            "vision",
+            "frame with stage images (GUI)",
+            stages_us,
+            floor_us,
+            ref,
+            target="(display only)",
+        ),
     ]

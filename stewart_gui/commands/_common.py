@@ -9,14 +9,17 @@ from typing import Any
 
 
 def add_geometry_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--geometry", metavar="FILE",
-                        help="platform geometry TOML (default: the shipped one)")
+    parser.add_argument(
+        "--geometry", metavar="FILE", help="platform geometry TOML (default: the shipped one)"
+    )
 
 
 def load_geometry(args: argparse.Namespace):
     from stewart_gui.core.geometry import PlatformGeometry
 
-    return PlatformGeometry.from_toml(args.geometry) if args.geometry else PlatformGeometry.default()
+    return (
+        PlatformGeometry.from_toml(args.geometry) if args.geometry else PlatformGeometry.default()
+    )
 
 
 def parse_numbers(text: str, count: int, what: str) -> list[float]:

@@ -13,42 +13,97 @@ PAPER_CONTROLLERS = ("fuzzy1", "fuzzy2", "fuzzy3", "fuzzy-pd", "pid")
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
-        "experiment", help="run a controller on the simulator from the corners (or --paper)")
-    p.add_argument("--controller", default="fuzzy-pd", metavar="NAME_OR_FILE",
-                   help="preset name, rule-set JSON, .fis file or 'pid' (default: fuzzy-pd)")
-    p.add_argument("--paper", action="store_true",
-                   help="Fuzzy 1, 2, 3, Fuzzy PD and PID from all four corners, beside the paper")
-    p.add_argument("--start", default="corners", metavar="corners|X,Y",
-                   help="the four corners (default) or one point in mm")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="seconds of simulated time per run (default 30; 60 with --paper)")
+        "experiment", help="run a controller on the simulator from the corners (or --paper)"
+    )
+    p.add_argument(
+        "--controller",
+        default="fuzzy-pd",
+        metavar="NAME_OR_FILE",
+        help="preset name, rule-set JSON, .fis file or 'pid' (default: fuzzy-pd)",
+    )
+    p.add_argument(
+        "--paper",
+        action="store_true",
+        help="Fuzzy 1, 2, 3, Fuzzy PD and PID from all four corners, beside the paper",
+    )
+    p.add_argument(
+        "--start",
+        default="corners",
+        metavar="corners|X,Y",
+        help="the four corners (default) or one point in mm",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="seconds of simulated time per run (default 30; 60 with --paper)",
+    )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--camera", choices=("ideal", "virtual"), default="virtual",
-                   help="virtual camera + real vision (default) or the true position")
+    p.add_argument(
+        "--camera",
+        choices=("ideal", "virtual"),
+        default="virtual",
+        help="virtual camera + real vision (default) or the true position",
+    )
     p.add_argument("--fps", type=float, default=60.0, help="virtual camera frame rate (default 60)")
-    p.add_argument("--latency", type=int, default=1, metavar="FRAMES",
-                   help="camera latency in frames (default 1)")
-    p.add_argument("--servo-speed", type=float, default=0.17, metavar="S_PER_60DEG",
-                   help="servo speed rating (default 0.17 s/60°)")
-    p.add_argument("--estimator", default="lowpass", choices=("raw", "lowpass", "kalman"),
-                   help="position/velocity estimator (default lowpass; raw is the paper's)")
+    p.add_argument(
+        "--latency",
+        type=int,
+        default=1,
+        metavar="FRAMES",
+        help="camera latency in frames (default 1)",
+    )
+    p.add_argument(
+        "--servo-speed",
+        type=float,
+        default=0.17,
+        metavar="S_PER_60DEG",
+        help="servo speed rating (default 0.17 s/60°)",
+    )
+    p.add_argument(
+        "--estimator",
+        default="lowpass",
+        choices=("raw", "lowpass", "kalman"),
+        help="position/velocity estimator (default lowpass; raw is the paper's)",
+    )
     p.add_argument("--band", type=float, default=10.0, metavar="MM", help="settling band")
-    p.add_argument("--push", metavar="T,DVX,DVY",
-                   help="at T s add (DVX, DVY) mm/s to the ball's velocity")
-    p.add_argument("--trajectory", choices=("circle", "eight", "square"),
-                   help="track this path instead of holding the centre: a circle of radius "
-                   "--size, a figure eight or a square reaching --size mm either side")
-    p.add_argument("--size", type=float, default=80.0, metavar="MM",
-                   help="how far the trajectory reaches from the centre (default 80 mm)")
-    p.add_argument("--period", type=float, default=8.0, metavar="S",
-                   help="seconds once round the trajectory (default 8)")
-    p.add_argument("--circle", metavar="R,PERIOD",
-                   help="short for --trajectory circle --size R --period PERIOD")
+    p.add_argument(
+        "--push", metavar="T,DVX,DVY", help="at T s add (DVX, DVY) mm/s to the ball's velocity"
+    )
+    p.add_argument(
+        "--trajectory",
+        choices=("circle", "eight", "square"),
+        help="track this path instead of holding the centre: a circle of radius "
+        "--size, a figure eight or a square reaching --size mm either side",
+    )
+    p.add_argument(
+        "--size",
+        type=float,
+        default=80.0,
+        metavar="MM",
+        help="how far the trajectory reaches from the centre (default 80 mm)",
+    )
+    p.add_argument(
+        "--period",
+        type=float,
+        default=8.0,
+        metavar="S",
+        help="seconds once round the trajectory (default 8)",
+    )
+    p.add_argument(
+        "--circle",
+        metavar="R,PERIOD",
+        help="short for --trajectory circle --size R --period PERIOD",
+    )
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--csv", metavar="OUT", help="write the traces (one row per tick) here")
     p.add_argument("--plot", metavar="PNG", help="save trajectory and error plots here")
-    p.add_argument("--video", metavar="AVI_OR_MP4",
-                   help="save the first run's camera frames (virtual camera) as a video")
+    p.add_argument(
+        "--video",
+        metavar="AVI_OR_MP4",
+        help="save the first run's camera frames (virtual camera) as a video",
+    )
     p.set_defaults(func=run)
 
 
@@ -59,14 +114,26 @@ def run(args: argparse.Namespace) -> int:
     from stewart_gui.core.loop import Recorder
 
     duration = args.duration if args.duration is not None else (60.0 if args.paper else 30.0)
-    config = ex.ExperimentConfig(duration_s=duration, seed=args.seed, camera=args.camera,
-                                 band_mm=args.band, estimator=args.estimator, fps=args.fps,
-                                 latency_frames=args.latency,
-                                 servo_speed_s_per_60deg=args.servo_speed)
-    starts = (ex.corner_starts() if args.start == "corners"
-              else [ex.check_start(parse_numbers(args.start, 2, "--start"), config)])
-    push = (ex.check_push(ex.Push(*parse_numbers(args.push, 3, "--push")), config)
-            if args.push else None)
+    config = ex.ExperimentConfig(
+        duration_s=duration,
+        seed=args.seed,
+        camera=args.camera,
+        band_mm=args.band,
+        estimator=args.estimator,
+        fps=args.fps,
+        latency_frames=args.latency,
+        servo_speed_s_per_60deg=args.servo_speed,
+    )
+    starts = (
+        ex.corner_starts()
+        if args.start == "corners"
+        else [ex.check_start(parse_numbers(args.start, 2, "--start"), config)]
+    )
+    push = (
+        ex.check_push(ex.Push(*parse_numbers(args.push, 3, "--push")), config)
+        if args.push
+        else None
+    )
     trajectory = _trajectory(args, config)
     if trajectory is not None and args.start == "corners":
         starts = [trajectory.position(0.0)]
@@ -82,11 +149,20 @@ def run(args: argparse.Namespace) -> int:
     bar = tqdm(jobs, desc="runs", unit="run", disable=args.json or len(jobs) < 2, file=sys.stderr)
     for i, (name, start) in enumerate(bar):
         bar.set_postfix_str(f"{name} from {start[0]:.0f},{start[1]:.0f}")
-        recorder = (Recorder(None, video_path=args.video, fps=config.fps)
-                    if args.video and i == 0 else None)
+        recorder = (
+            Recorder(None, video_path=args.video, fps=config.fps) if args.video and i == 0 else None
+        )
         try:
-            results[name].append(ex.run_experiment(factories[name], start, config, push=push,
-                                                   trajectory=trajectory, recorder=recorder))
+            results[name].append(
+                ex.run_experiment(
+                    factories[name],
+                    start,
+                    config,
+                    push=push,
+                    trajectory=trajectory,
+                    recorder=recorder,
+                )
+            )
         finally:
             if recorder is not None:
                 recorder.close()
@@ -101,9 +177,17 @@ def run(args: argparse.Namespace) -> int:
             ex.save_plots(runs, path, title=f"{name}, {args.camera} camera, seed {args.seed}")
 
     if args.json:
-        out = {"config": vars(config), "controllers": {
-            name: {"summary": ex.summarise(runs), "runs": [r.to_dict() for r in runs],
-                   "paper": ex.PAPER_RESULTS.get(name)} for name, runs in results.items()}}
+        out = {
+            "config": vars(config),
+            "controllers": {
+                name: {
+                    "summary": ex.summarise(runs),
+                    "runs": [r.to_dict() for r in runs],
+                    "paper": ex.PAPER_RESULTS.get(name),
+                }
+                for name, runs in results.items()
+            },
+        }
         from stewart_gui.commands._common import print_json
 
         print_json(out)
@@ -162,11 +246,15 @@ def _fmt(v, unit="", none="never") -> str:
 
 
 def _print_table(results, config, ex, *, tracking: bool) -> None:
-    print(f"{config.camera} camera, {config.fps:g} fps, {config.latency_frames} frame latency, "
-          f"servos {config.servo_speed_s_per_60deg:g} s/60°, {config.duration_s:g} s per run, "
-          f"seed {config.seed}, band {config.band_mm:g} mm")
-    print(f"{'controller':<12} {'start':>12} {'settled':>9} {'band pk':>9} {'band rms':>9} "
-          f"{'overshoot':>9} {'to centre':>9} {'track rms':>9}  outcome")
+    print(
+        f"{config.camera} camera, {config.fps:g} fps, {config.latency_frames} frame latency, "
+        f"servos {config.servo_speed_s_per_60deg:g} s/60°, {config.duration_s:g} s per run, "
+        f"seed {config.seed}, band {config.band_mm:g} mm"
+    )
+    print(
+        f"{'controller':<12} {'start':>12} {'settled':>9} {'band pk':>9} {'band rms':>9} "
+        f"{'overshoot':>9} {'to centre':>9} {'track rms':>9}  outcome"
+    )
     for name, runs in results.items():
         for r in runs:
             m = r.metrics
@@ -178,14 +266,18 @@ def _print_table(results, config, ex, *, tracking: bool) -> None:
                 overshoot = f"{m.overshoot_pct:.0f}%"
                 to_centre = _fmt(m.time_to_centre_s, " s")
                 outcome = "ball lost" if m.ball_lost else ("settled" if m.settled else r.reason)
-            print(f"{name:<12} {r.start_mm[0]:>5.0f},{r.start_mm[1]:>5.0f} "
-                  f"{settled:>9} {m.band_peak_mm:>7.1f}mm {m.band_rms_mm:>7.1f}mm "
-                  f"{overshoot:>9} {to_centre:>9} {_fmt(m.tracking_rms_mm, 'mm', '-'):>9}  "
-                  f"{outcome}")
+            print(
+                f"{name:<12} {r.start_mm[0]:>5.0f},{r.start_mm[1]:>5.0f} "
+                f"{settled:>9} {m.band_peak_mm:>7.1f}mm {m.band_rms_mm:>7.1f}mm "
+                f"{overshoot:>9} {to_centre:>9} {_fmt(m.tracking_rms_mm, 'mm', '-'):>9}  "
+                f"{outcome}"
+            )
         if not tracking and (len(results) > 1 or len(runs) > 1):  # the paper's is centring
             s = ex.summarise(runs)
-            print(f"{'':<12} {'summary':>12} {s['settled']}/{s['runs']} settled, worst band "
-                  f"{s['band_peak_mm_max']:.1f} mm; paper: {ex.PAPER_RESULTS.get(name, '-')}")
+            print(
+                f"{'':<12} {'summary':>12} {s['settled']}/{s['runs']} settled, worst band "
+                f"{s['band_peak_mm_max']:.1f} mm; paper: {ex.PAPER_RESULTS.get(name, '-')}"
+            )
 
 
 def _write_csv(path: Path, results) -> None:
@@ -193,13 +285,30 @@ def _write_csv(path: Path, results) -> None:
 
     with path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
-        w.writerow(["controller", "start_x_mm", "start_y_mm", "t_s", "x_mm", "y_mm",
-                    "setpoint_x_mm", "setpoint_y_mm"])
+        w.writerow(
+            [
+                "controller",
+                "start_x_mm",
+                "start_y_mm",
+                "t_s",
+                "x_mm",
+                "y_mm",
+                "setpoint_x_mm",
+                "setpoint_y_mm",
+            ]
+        )
         for name, runs in results.items():
             for r in runs:
                 tr = r.trace
                 for i in range(len(tr["t_s"])):
-                    w.writerow([name, r.start_mm[0], r.start_mm[1],
-                                *(f"{tr[k][i]:.6g}" for k in ("t_s", "x_mm", "y_mm",
-                                                               "setpoint_x_mm",
-                                                               "setpoint_y_mm"))])
+                    w.writerow(
+                        [
+                            name,
+                            r.start_mm[0],
+                            r.start_mm[1],
+                            *(
+                                f"{tr[k][i]:.6g}"
+                                for k in ("t_s", "x_mm", "y_mm", "setpoint_x_mm", "setpoint_y_mm")
+                            ),
+                        ]
+                    )

@@ -7,11 +7,15 @@ import argparse
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
-        "fuzzy", help="check, evaluate or convert a fuzzy rule set (preset, .json or .fis)")
+        "fuzzy", help="check, evaluate or convert a fuzzy rule set (preset, .json or .fis)"
+    )
     actions = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
     check = actions.add_parser("check", help="validate a rule set (coverage gaps included)")
-    check.add_argument("source", help="a shipped preset's name (fuzzy1, fuzzy2, fuzzy3, fuzzy-pd, "
-                       "or any other file stem in resources/presets) or a .json or .fis file")
+    check.add_argument(
+        "source",
+        help="a shipped preset's name (fuzzy1, fuzzy2, fuzzy3, fuzzy-pd, "
+        "or any other file stem in resources/presets) or a .json or .fis file",
+    )
     check.set_defaults(func=_check)
     ev = actions.add_parser("eval", help="evaluate a rule set at one point")
     ev.add_argument("source")
@@ -28,8 +32,10 @@ def _check(args: argparse.Namespace) -> int:
 
     rs = load_ruleset(args.source)
     issues = rs.validate()
-    print(f"{rs.name}: {len(rs.inputs)} inputs, {len(rs.outputs)} outputs, "
-          f"{len(rs.rules)} rules, semantics {rs.settings.semantics}")
+    print(
+        f"{rs.name}: {len(rs.inputs)} inputs, {len(rs.outputs)} outputs, "
+        f"{len(rs.rules)} rules, semantics {rs.settings.semantics}"
+    )
     for issue in issues:
         print(f"  {issue}")
     if not issues:

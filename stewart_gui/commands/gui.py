@@ -16,8 +16,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         import PySide6  # noqa: F401  (a missing Qt binding is explained; other errors are not)
     except ImportError:
-        print("stewart-gui: PySide6 is missing; install it (pip install PySide6-Essentials) "
-              "to use the desktop application.", file=sys.stderr)
+        print(
+            "stewart-gui: PySide6 is missing; install it (pip install PySide6-Essentials) "
+            "to use the desktop application.",
+            file=sys.stderr,
+        )
         return 1
     from stewart_gui.app import run_app
 

@@ -7,8 +7,9 @@ import argparse
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
-        "ports", help="list serial ports, marking likely boards (Arduino, CH340, FTDI, CP210x, "
-                      "Pololu)")
+        "ports",
+        help="list serial ports, marking likely boards (Arduino, CH340, FTDI, CP210x, Pololu)",
+    )
     parser.add_argument("--likely", action="store_true", help="only ports that look like boards")
     parser.add_argument("--json", action="store_true", help="machine-readable output")
     parser.set_defaults(func=run)
@@ -25,12 +26,17 @@ def run(args: argparse.Namespace) -> int:
         print_json([{**asdict(p), "usb_id": p.usb_id} for p in found])
         return 0
     if not found:
-        print("no serial ports found" + (" that look like boards" if args.likely else "")
-              + " (plug the board in, then run this again)")
+        print(
+            "no serial ports found"
+            + (" that look like boards" if args.likely else "")
+            + " (plug the board in, then run this again)"
+        )
         return 0
     rows = [("PORT", "USB ID", "LOOKS LIKE", "--board", "DESCRIPTION")]
-    rows += [(p.device, p.usb_id or "-", p.likely or "-", p.suggested_kind or "-",
-              p.description or "-") for p in found]
+    rows += [
+        (p.device, p.usb_id or "-", p.likely or "-", p.suggested_kind or "-", p.description or "-")
+        for p in found
+    ]
     widths = [max(len(r[i]) for r in rows) for i in range(4)]
     for r in rows:
         print("  ".join(c.ljust(w) for c, w in zip(r, widths)) + "  " + r[4])

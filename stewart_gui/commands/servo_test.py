@@ -24,28 +24,44 @@ class _HelpFormatter(argparse.HelpFormatter):
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
-        "servo-test", help="sweep each servo gently within its calibrated limits (asks first)",
-        formatter_class=_HelpFormatter)
-    parser.add_argument("--board", required=True, metavar="KIND",
-                        help="board kind (listed by --help)")
-    parser.add_argument("--port", required=True, help="serial port or pyserial URL "
-                        "(see `stewart-gui ports`)")
+        "servo-test",
+        help="sweep each servo gently within its calibrated limits (asks first)",
+        formatter_class=_HelpFormatter,
+    )
+    parser.add_argument(
+        "--board", required=True, metavar="KIND", help="board kind (listed by --help)"
+    )
+    parser.add_argument(
+        "--port", required=True, help="serial port or pyserial URL (see `stewart-gui ports`)"
+    )
     parser.add_argument("--baud", type=int, help="default: the board's usual rate")
     add_geometry_option(parser)  # its [calibration] table holds the pulse limits
-    parser.add_argument("--servo", type=int, action="append", metavar="N",
-                        help="only this servo (0..5; repeatable; default all)")
-    parser.add_argument("--fraction", type=float, default=0.5,
-                        help="how far toward each limit to go, 0..1 (default 0.5)")
-    parser.add_argument("--period-s", type=float, default=3.0,
-                        help="duration of one servo's sweep (default 3 s)")
-    parser.add_argument("--rate-hz", type=float, default=50.0,
-                        help="pulse updates per second (default 50)")
+    parser.add_argument(
+        "--servo",
+        type=int,
+        action="append",
+        metavar="N",
+        help="only this servo (0..5; repeatable; default all)",
+    )
+    parser.add_argument(
+        "--fraction",
+        type=float,
+        default=0.5,
+        help="how far toward each limit to go, 0..1 (default 0.5)",
+    )
+    parser.add_argument(
+        "--period-s", type=float, default=3.0, help="duration of one servo's sweep (default 3 s)"
+    )
+    parser.add_argument(
+        "--rate-hz", type=float, default=50.0, help="pulse updates per second (default 50)"
+    )
     parser.add_argument("--yes", action="store_true", help="do not ask for confirmation")
     parser.set_defaults(func=run)
 
 
-def sweep_pulses(neutral_us: float, min_us: float, max_us: float, fraction: float,
-                 phase: float) -> float:
+def sweep_pulses(
+    neutral_us: float, min_us: float, max_us: float, fraction: float, phase: float
+) -> float:
     """Pulse at ``phase`` (0..1) of a sweep neutral -> up -> neutral -> down -> neutral.
 
     A raised cosine in each half, so the servo starts and stops without a jolt.
@@ -71,19 +87,24 @@ def run(args: argparse.Namespace) -> int:
     if args.period_s <= 0 or args.rate_hz <= 0:
         raise CommandError("--period-s and --rate-hz must be positive")
     limits = PulseLimits.from_calibration(
-        ServoCalibrationSet.from_dict(load_geometry(args).calibration))
+        ServoCalibrationSet.from_dict(load_geometry(args).calibration)
+    )
     try:
         board = open_board(args.board, args.port, args.baud, limits=limits)
     except ValueError as exc:
         raise CommandError(str(exc)) from None
 
-    print(f"servo-test: {args.board} board on {args.port}; servos {servos}, one at a time, "
-          f"{args.fraction:.0%} of the way to each limit, {args.period_s:g} s each:")
+    print(
+        f"servo-test: {args.board} board on {args.port}; servos {servos}, one at a time, "
+        f"{args.fraction:.0%} of the way to each limit, {args.period_s:g} s each:"
+    )
     for s in servos:
         lo, mid, hi = limits.min_us[s], limits.neutral_us[s], limits.max_us[s]
-        print(f"  servo {s}: {sweep_pulses(mid, lo, hi, args.fraction, 0.75):.0f} .. "
-              f"{sweep_pulses(mid, lo, hi, args.fraction, 0.25):.0f} µs "
-              f"(limits {lo:.0f}..{hi:.0f}, neutral {mid:.0f})")
+        print(
+            f"  servo {s}: {sweep_pulses(mid, lo, hi, args.fraction, 0.75):.0f} .. "
+            f"{sweep_pulses(mid, lo, hi, args.fraction, 0.25):.0f} µs "
+            f"(limits {lo:.0f}..{hi:.0f}, neutral {mid:.0f})"
+        )
     print("Servos on their own supply, horns clear of the platform's linkages?")
     if not args.yes:
         try:
@@ -102,8 +123,13 @@ def run(args: argparse.Namespace) -> int:
             print(f"  servo {s} ...", end="", flush=True)
             for k in range(steps + 1):
                 pulses = list(limits.neutral_us)
-                pulses[s] = sweep_pulses(limits.neutral_us[s], limits.min_us[s],
-                                         limits.max_us[s], args.fraction, k / steps)
+                pulses[s] = sweep_pulses(
+                    limits.neutral_us[s],
+                    limits.min_us[s],
+                    limits.max_us[s],
+                    args.fraction,
+                    k / steps,
+                )
                 board.write_pulses(pulses)
                 time.sleep(1.0 / args.rate_hz)
             print(" done")
@@ -122,8 +148,7 @@ def run(args: argparse.Namespace) -> int:
         return 130
     board.close()
     c = status.counters
-    print(f"sent {c.sent}, acknowledged {c.acknowledged}, errors {c.errors}, "
-          f"clamped {c.clamped}")
+    print(f"sent {c.sent}, acknowledged {c.acknowledged}, errors {c.errors}, clamped {c.clamped}")
     if status.board:
         print("board: " + ", ".join(f"{k}={v}" for k, v in status.board.items()))
     return 0

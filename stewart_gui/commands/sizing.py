@@ -11,15 +11,29 @@ from stewart_gui.commands._common import add_geometry_option, load_geometry, pri
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("sizing", help="worst-case servo torque for a payload")
     parser.add_argument("--payload-kg", type=float, required=True, help="payload mass, kg")
-    parser.add_argument("--com", default="0,0,0", metavar="X,Y,Z",
-                        help="payload centre of mass in the platform frame, mm (default 0,0,0)")
-    parser.add_argument("--plate-mm", type=float, default=None,
-                        help="treat the payload as a square plate of this side (adds its inertia)")
+    parser.add_argument(
+        "--com",
+        default="0,0,0",
+        metavar="X,Y,Z",
+        help="payload centre of mass in the platform frame, mm (default 0,0,0)",
+    )
+    parser.add_argument(
+        "--plate-mm",
+        type=float,
+        default=None,
+        help="treat the payload as a square plate of this side (adds its inertia)",
+    )
     parser.add_argument("--horn-kg", type=float, default=0.006, help="mass of one horn (kg)")
     parser.add_argument("--rod-kg", type=float, default=0.012, help="mass of one rod (kg)")
-    parser.add_argument("--accel-deg-s2", type=float, default=1000.0,
-                        help="angular acceleration of the plate to allow for (deg/s², default 1000)")
-    parser.add_argument("--servo", default="MG996R", help="servo to compare against (default MG996R)")
+    parser.add_argument(
+        "--accel-deg-s2",
+        type=float,
+        default=1000.0,
+        help="angular acceleration of the plate to allow for (deg/s², default 1000)",
+    )
+    parser.add_argument(
+        "--servo", default="MG996R", help="servo to compare against (default MG996R)"
+    )
     parser.add_argument("--list-servos", action="store_true", help="list the known servos and exit")
     add_geometry_option(parser)
     parser.add_argument("--json", action="store_true", help="machine-readable output")
@@ -32,14 +46,18 @@ def run(args: argparse.Namespace) -> int:
     specs = load_servo_specs()
     if args.list_servos:
         for spec in specs.values():
-            print(f"{spec.name:<10} {spec.torque_kgcm:5.1f} kg·cm ({spec.torque_nm:.3f} N·m) at "
-                  f"{spec.voltage_v:g} V, {spec.speed_s_per_60deg:g} s/60°  [{spec.source}]")
+            print(
+                f"{spec.name:<10} {spec.torque_kgcm:5.1f} kg·cm ({spec.torque_nm:.3f} N·m) at "
+                f"{spec.voltage_v:g} V, {spec.speed_s_per_60deg:g} s/60°  [{spec.source}]"
+            )
         return 0
     if not args.payload_kg > 0:
         raise CommandError(f"--payload-kg must be positive, got {args.payload_kg}")
     servo = specs.get(args.servo.lower())
     if servo is None:
-        raise CommandError(f"unknown servo {args.servo!r}; known: {', '.join(s.name for s in specs.values())}")
+        raise CommandError(
+            f"unknown servo {args.servo!r}; known: {', '.join(s.name for s in specs.values())}"
+        )
     try:
         com = tuple(float(v) for v in args.com.split(","))
         assert len(com) == 3
@@ -50,19 +68,32 @@ def run(args: argparse.Namespace) -> int:
         payload = Payload(args.payload_kg, com, plate.inertia_kgm2)
     else:
         payload = Payload(args.payload_kg, com)
-    report = size_servos(load_geometry(args), payload, LinkMasses(args.horn_kg, args.rod_kg),
-                         angular_accel_deg_s2=args.accel_deg_s2, servo=servo)
+    report = size_servos(
+        load_geometry(args),
+        payload,
+        LinkMasses(args.horn_kg, args.rod_kg),
+        angular_accel_deg_s2=args.accel_deg_s2,
+        servo=servo,
+    )
     if args.json:
         print_json(report.to_dict())
         return 0
-    print(f"payload {args.payload_kg:g} kg at {com} mm; {report.poses_checked} poses over the tilt "
-          f"workspace; accelerating at {args.accel_deg_s2:g} deg/s²")
+    print(
+        f"payload {args.payload_kg:g} kg at {com} mm; {report.poses_checked} poses over the tilt "
+        f"workspace; accelerating at {args.accel_deg_s2:g} deg/s²"
+    )
     print(f"{'servo':>5} {'hold N·m':>9} {'+accel N·m':>11}   worst pose (roll, pitch)")
     for i in range(6):
         pose = report.dynamic_pose[i]
-        print(f"{i:>5} {report.static_nm[i]:>9.3f} {report.dynamic_nm[i]:>11.3f}   "
-              f"({pose.roll:+.1f}, {pose.pitch:+.1f})")
-    verdict = "comfortable" if report.margin >= 2 else ("tight" if report.margin >= 1 else "TOO WEAK")
-    print(f"{servo.name}: rated {servo.torque_nm:.3f} N·m ({servo.torque_kgcm:g} kg·cm at "
-          f"{servo.voltage_v:g} V): margin {report.margin:.1f}x, {verdict}")
+        print(
+            f"{i:>5} {report.static_nm[i]:>9.3f} {report.dynamic_nm[i]:>11.3f}   "
+            f"({pose.roll:+.1f}, {pose.pitch:+.1f})"
+        )
+    verdict = (
+        "comfortable" if report.margin >= 2 else ("tight" if report.margin >= 1 else "TOO WEAK")
+    )
+    print(
+        f"{servo.name}: rated {servo.torque_nm:.3f} N·m ({servo.torque_kgcm:g} kg·cm at "
+        f"{servo.voltage_v:g} V): margin {report.margin:.1f}x, {verdict}"
+    )
     return 0

@@ -17,25 +17,53 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "ball position in pixels and in plate millimetres (+x right, +y up, origin at the plate "
         "centre), or none, and the plate's corners.",
     )
-    parser.add_argument("source", metavar="VIDEO_OR_FOLDER", help="a video file or a folder of "
-                        "images (a camera index or URL also works)")
-    parser.add_argument("--click", metavar="X,Y", action="append", default=[],
-                        help="learn the ball's colour from this pixel of the first frame "
-                        "(repeat to add more samples)")
-    parser.add_argument("--hsv", metavar="h1,s1,v1,h2,s2,v2",
-                        help="the ball's HSV range (OpenCV: hue 0-179; h1 > h2 wraps through "
-                        "red; 0 and 179 ignore hue for a white ball)")
-    parser.add_argument("--plate-size", metavar="WxH", default="300x300",
-                        help="the plate's size in mm (default 300x300; a round plate: DxD)")
+    parser.add_argument(
+        "source",
+        metavar="VIDEO_OR_FOLDER",
+        help="a video file or a folder of images (a camera index or URL also works)",
+    )
+    parser.add_argument(
+        "--click",
+        metavar="X,Y",
+        action="append",
+        default=[],
+        help="learn the ball's colour from this pixel of the first frame "
+        "(repeat to add more samples)",
+    )
+    parser.add_argument(
+        "--hsv",
+        metavar="h1,s1,v1,h2,s2,v2",
+        help="the ball's HSV range (OpenCV: hue 0-179; h1 > h2 wraps through "
+        "red; 0 and 179 ignore hue for a white ball)",
+    )
+    parser.add_argument(
+        "--plate-size",
+        metavar="WxH",
+        default="300x300",
+        help="the plate's size in mm (default 300x300; a round plate: DxD)",
+    )
     parser.add_argument("--round", action="store_true", help="the plate is round")
-    parser.add_argument("--plate-corners", metavar="x1,y1,...,x4,y4",
-                        help="a fixed plate outline in pixels instead of detecting it")
-    parser.add_argument("--ball-diameter", metavar="MM", type=float, default=40.0,
-                        help="the ball's diameter in mm (default 40)")
-    parser.add_argument("--focal-px", metavar="F", type=float,
-                        help="the camera's focal length in pixels, to correct the ball's parallax")
-    parser.add_argument("--fps", type=float, default=30.0,
-                        help="frame rate of an image folder (default 30)")
+    parser.add_argument(
+        "--plate-corners",
+        metavar="x1,y1,...,x4,y4",
+        help="a fixed plate outline in pixels instead of detecting it",
+    )
+    parser.add_argument(
+        "--ball-diameter",
+        metavar="MM",
+        type=float,
+        default=40.0,
+        help="the ball's diameter in mm (default 40)",
+    )
+    parser.add_argument(
+        "--focal-px",
+        metavar="F",
+        type=float,
+        help="the camera's focal length in pixels, to correct the ball's parallax",
+    )
+    parser.add_argument(
+        "--fps", type=float, default=30.0, help="frame rate of an image folder (default 30)"
+    )
     parser.add_argument("--csv", metavar="OUT", help="also write one CSV row per frame to OUT")
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
     parser.set_defaults(func=run)
@@ -55,8 +83,15 @@ def _plate_size(text: str) -> tuple[float, float]:
 
 
 CSV_COLUMNS = [
-    "index", "timestamp_s", "status", "ball_x_px", "ball_y_px", "ball_x_mm", "ball_y_mm",
-    "ball_radius_px", "confidence",
+    "index",
+    "timestamp_s",
+    "status",
+    "ball_x_px",
+    "ball_y_px",
+    "ball_x_mm",
+    "ball_y_mm",
+    "ball_radius_px",
+    "confidence",
     *(f"corner{i}_{axis}_px" for i in range(4) for axis in "xy"),
 ]
 
@@ -70,8 +105,16 @@ def _csv_row(rec: dict) -> list:
     ball_mm = rec["ball_mm"] or ["", ""]
     corners = rec["plate_corners_px"] or [["", ""]] * 4
     radius = "" if rec["ball_radius_px"] is None else rec["ball_radius_px"]
-    return [rec["index"], rec["timestamp_s"], rec["status"], *ball_px, *ball_mm, radius,
-            rec["confidence"], *(v for c in corners for v in c)]
+    return [
+        rec["index"],
+        rec["timestamp_s"],
+        rec["status"],
+        *ball_px,
+        *ball_mm,
+        radius,
+        rec["confidence"],
+        *(v for c in corners for v in c),
+    ]
 
 
 def _text_line(rec: dict) -> str:
@@ -80,8 +123,9 @@ def _text_line(rec: dict) -> str:
         line += f"ball none ({rec['status']})"
     else:
         (u, v), (x, y) = rec["ball_px"], rec["ball_mm"]
-        line += (f"ball px ({u:7.2f}, {v:7.2f})  mm ({x:+7.2f}, {y:+7.2f})  "
-                 f"conf {rec['confidence']:.2f}")
+        line += (
+            f"ball px ({u:7.2f}, {v:7.2f})  mm ({x:+7.2f}, {y:+7.2f})  conf {rec['confidence']:.2f}"
+        )
     if rec["plate_corners_px"] is not None:
         line += "  plate " + " ".join(f"({x:.1f},{y:.1f})" for x, y in rec["plate_corners_px"])
     return line
@@ -125,9 +169,13 @@ def run(args: argparse.Namespace) -> int:
             six = ",".join(str(v) for v in ball.six())
             print(f"ball colour learned: --hsv {six}", file=sys.stderr)
         config = VisionConfig(
-            ball=ball or HsvRange(), ball_diameter_mm=args.ball_diameter, plate_width_mm=width,
-            plate_height_mm=height, plate_shape="round" if args.round else "rectangle",
-            plate_corners_px=corners, camera_focal_px=args.focal_px,
+            ball=ball or HsvRange(),
+            ball_diameter_mm=args.ball_diameter,
+            plate_width_mm=width,
+            plate_height_mm=height,
+            plate_shape="round" if args.round else "rectangle",
+            plate_corners_px=corners,
+            camera_focal_px=args.focal_px,
         )
         pipeline = VisionPipeline(config)
         if args.csv:
@@ -150,8 +198,11 @@ def run(args: argparse.Namespace) -> int:
         if out_csv:
             out_csv.close()
     if args.json:
-        json.dump({"source": str(args.source), "config": config.to_dict(), "frames": records},
-                  sys.stdout, indent=1)
+        json.dump(
+            {"source": str(args.source), "config": config.to_dict(), "frames": records},
+            sys.stdout,
+            indent=1,
+        )
         print()
     return 0
 

@@ -15,8 +15,12 @@ from stewart_gui.commands._common import (
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("workspace", help="largest reachable roll and pitch")
     parser.add_argument("--z", type=float, default=0.0, help="height above home, mm (default 0)")
-    parser.add_argument("--directions", type=int, default=12,
-                        help="also list the limit in this many tilt directions (default 12)")
+    parser.add_argument(
+        "--directions",
+        type=int,
+        default=12,
+        help="also list the limit in this many tilt directions (default 12)",
+    )
     add_geometry_option(parser)
     parser.add_argument("--json", action="store_true", help="machine-readable output")
     parser.set_defaults(func=run)
@@ -35,15 +39,25 @@ def run(args: argparse.Namespace) -> int:
     geometry = load_geometry(args)
     if not inverse_kinematics(geometry, Pose(z=args.z)).reachable:
         # Every tilt limit would read 0: say why instead.
-        raise CommandError(f"nothing is reachable at z = {args.z:g} mm: even the level plate is "
-                           f"out of reach ({geometry.name})")
+        raise CommandError(
+            f"nothing is reachable at z = {args.z:g} mm: even the level plate is "
+            f"out of reach ({geometry.name})"
+        )
     limits = tilt_limits(geometry, args.z)
     directions = np.linspace(0.0, 360.0, args.directions, endpoint=False)
     by_direction = np.atleast_1d(max_tilt_deg(geometry, directions, args.z))
     if args.json:
-        print_json({"z": args.z, "roll_deg": limits.roll_deg, "pitch_deg": limits.pitch_deg,
-                    "by_direction": [{"direction_deg": float(d), "max_tilt_deg": float(t)}
-                                     for d, t in zip(directions, by_direction)]})
+        print_json(
+            {
+                "z": args.z,
+                "roll_deg": limits.roll_deg,
+                "pitch_deg": limits.pitch_deg,
+                "by_direction": [
+                    {"direction_deg": float(d), "max_tilt_deg": float(t)}
+                    for d, t in zip(directions, by_direction)
+                ],
+            }
+        )
         return 0
     print(f"{geometry.name}, z = {args.z:g} mm (home height {geometry.home_height:.2f} mm)")
     print(f"max roll  ±{limits.roll_deg:.2f} deg (pitch 0)")

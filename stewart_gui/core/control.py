@@ -64,8 +64,9 @@ class Controller(Protocol):
 
     output_limit_deg: float
 
-    def update(self, state: BallState, setpoint_mm: tuple[float, float],
-               dt_s: float) -> TiltCommand: ...
+    def update(
+        self, state: BallState, setpoint_mm: tuple[float, float], dt_s: float
+    ) -> TiltCommand: ...
 
     def reset(self) -> None: ...
 
@@ -160,7 +161,7 @@ class _KalmanAxis:
     """Constant-velocity Kalman filter on one axis (white-acceleration process noise)."""
 
     def __init__(self, accel_std: float, meas_std: float) -> None:
-        self.q, self.r = accel_std ** 2, meas_std ** 2
+        self.q, self.r = accel_std**2, meas_std**2
         self.p_mm: float | None = None
         self.v = 0.0
         self.P = [[0.0, 0.0], [0.0, 0.0]]
@@ -177,15 +178,19 @@ class _KalmanAxis:
             p00 = P[0][0] + dt * (P[1][0] + P[0][1]) + dt * dt * P[1][1]
             p01, p10, p11 = P[0][1] + dt * P[1][1], P[1][0] + dt * P[1][1], P[1][1]
             q = self.q
-            P = [[p00 + q * dt ** 4 / 4, p01 + q * dt ** 3 / 2],
-                 [p10 + q * dt ** 3 / 2, p11 + q * dt * dt]]
+            P = [
+                [p00 + q * dt**4 / 4, p01 + q * dt**3 / 2],
+                [p10 + q * dt**3 / 2, p11 + q * dt * dt],
+            ]
         s = P[0][0] + self.r
         k0, k1 = P[0][0] / s, P[1][0] / s
         innovation = z - self.p_mm
         self.p_mm += k0 * innovation
         self.v += k1 * innovation
-        self.P = [[(1 - k0) * P[0][0], (1 - k0) * P[0][1]],
-                  [P[1][0] - k1 * P[0][0], P[1][1] - k1 * P[0][1]]]
+        self.P = [
+            [(1 - k0) * P[0][0], (1 - k0) * P[0][1]],
+            [P[1][0] - k1 * P[0][0], P[1][1] - k1 * P[0][1]],
+        ]
         return self.p_mm, self.v
 
 
@@ -206,8 +211,11 @@ class KalmanEstimator(_TwoAxis):
         return _KalmanAxis(self.accel_std, self.meas_std)
 
 
-ESTIMATORS = {"raw": RawDifferenceEstimator, "lowpass": LowPassDerivativeEstimator,
-              "kalman": KalmanEstimator}
+ESTIMATORS = {
+    "raw": RawDifferenceEstimator,
+    "lowpass": LowPassDerivativeEstimator,
+    "kalman": KalmanEstimator,
+}
 DEFAULT_ESTIMATOR = "kalman"  # the smoothest speed on noisy vision (see the tests)
 
 
@@ -243,16 +251,20 @@ def default_binding(ruleset: RuleSet) -> Binding:
     """
     ins, outs = [v.name for v in ruleset.inputs], [v.name for v in ruleset.outputs]
     if len(outs) == 1 and len(ins) in (1, 2):
-        signals = ["error", "rate"][:len(ins)]
+        signals = ["error", "rate"][: len(ins)]
         return Binding("per-axis", {n: InputBinding(s) for n, s in zip(ins, signals)})
     if len(outs) == 2 and len(ins) == 2:
         roll = next((n for n in outs if "roll" in n.lower()), outs[0])
         pitch = next(n for n in outs if n != roll)
-        return Binding("two-axis", {ins[0]: InputBinding("error", "x"),
-                                    ins[1]: InputBinding("error", "y")},
-                       {roll: "roll", pitch: "pitch"})
-    raise ValueError(f"cannot tell how {ruleset.name!r} ({len(ins)} inputs, {len(outs)} "
-                     "outputs) connects to the ball; give the rule set a 'binding'")
+        return Binding(
+            "two-axis",
+            {ins[0]: InputBinding("error", "x"), ins[1]: InputBinding("error", "y")},
+            {roll: "roll", pitch: "pitch"},
+        )
+    raise ValueError(
+        f"cannot tell how {ruleset.name!r} ({len(ins)} inputs, {len(outs)} "
+        "outputs) connects to the ball; give the rule set a 'binding'"
+    )
 
 
 class FuzzyController:
@@ -266,8 +278,9 @@ class FuzzyController:
     controller and swap it in.
     """
 
-    def __init__(self, ruleset: RuleSet, *, table: bool = False,
-                 output_limit_deg: float = math.inf) -> None:
+    def __init__(
+        self, ruleset: RuleSet, *, table: bool = False, output_limit_deg: float = math.inf
+    ) -> None:
         ruleset = ruleset.copy()
         self.ruleset = ruleset
         self.binding = ruleset.binding or default_binding(ruleset)
@@ -280,9 +293,10 @@ class FuzzyController:
         self.output_limit_deg = output_limit_deg
         self.name = ruleset.name
         # The binding as plain tuples for update(): (input name, signal, gain, axis).
-        self._inputs = [(n, ib.signal, ib.gain, ib.axis or "x")
-                        for n, ib in ((v.name, self.binding.inputs[v.name])
-                                      for v in ruleset.inputs)]
+        self._inputs = [
+            (n, ib.signal, ib.gain, ib.axis or "x")
+            for n, ib in ((v.name, self.binding.inputs[v.name]) for v in ruleset.inputs)
+        ]
         self._per_axis = self.binding.mode == "per-axis"
         self.reset()
 
@@ -303,13 +317,15 @@ class FuzzyController:
     def _values(self, axes: str, pos: float, rate: float, target: float) -> list[float]:
         """The rule set's inputs for one axis (``axes``: its name, or "xy" for a two-axis
         rule set, whose inputs then name their own axes); kept in ``last_inputs``."""
-        values = [_signal_value(signal, gain, pos, rate, target)
-                  for _, signal, gain, _ in self._inputs]
+        values = [
+            _signal_value(signal, gain, pos, rate, target) for _, signal, gain, _ in self._inputs
+        ]
         self.last_inputs[axes] = {n: v for (n, _, _, _), v in zip(self._inputs, values)}
         return values
 
-    def update(self, state: BallState, setpoint_mm: tuple[float, float],
-               dt_s: float) -> TiltCommand:
+    def update(
+        self, state: BallState, setpoint_mm: tuple[float, float], dt_s: float
+    ) -> TiltCommand:
         self.defaulted = False
         if self._per_axis:
             u_x = self._run(self._values("x", state.x_mm, state.vx_mm_s, setpoint_mm[0]))[0]
@@ -317,13 +333,17 @@ class FuzzyController:
             return _tilt(u_x, u_y, self.output_limit_deg)
         x = (state.x_mm, state.vx_mm_s, setpoint_mm[0])
         y = (state.y_mm, state.vy_mm_s, setpoint_mm[1])
-        values = [_signal_value(signal, gain, *(x if axis == "x" else y))
-                  for _, signal, gain, axis in self._inputs]  # each input names its axis
+        values = [
+            _signal_value(signal, gain, *(x if axis == "x" else y))
+            for _, signal, gain, axis in self._inputs
+        ]  # each input names its axis
         self.last_inputs["xy"] = {n: v for (n, _, _, _), v in zip(self._inputs, values)}
         out = self._run(values)
-        cmd = {self.binding.outputs[name]: value
-               for name, value in zip(self.evaluator.output_names, out)
-               if name in self.binding.outputs}
+        cmd = {
+            self.binding.outputs[name]: value
+            for name, value in zip(self.evaluator.output_names, out)
+            if name in self.binding.outputs
+        }
         limit = self.output_limit_deg
         return TiltCommand(_clamp(cmd["roll"], limit), _clamp(cmd["pitch"], limit))
 
@@ -344,8 +364,15 @@ class PIDController:
     rolling solid ball, a = 5/7 g sin(tilt)) are a starting point to tune.
     """
 
-    def __init__(self, kp: float = 0.033, ki: float = 0.005, kd: float = 0.023, *,
-                 derivative_cutoff_hz: float = 8.0, output_limit_deg: float = 6.0) -> None:
+    def __init__(
+        self,
+        kp: float = 0.033,
+        ki: float = 0.005,
+        kd: float = 0.023,
+        *,
+        derivative_cutoff_hz: float = 8.0,
+        output_limit_deg: float = 6.0,
+    ) -> None:
         self.kp, self.ki, self.kd = kp, ki, kd
         self.tau_s = 1.0 / (2.0 * math.pi * derivative_cutoff_hz)
         self.output_limit_deg = output_limit_deg
@@ -369,8 +396,9 @@ class PIDController:
             u = self.kp * error + self.ki * a.integral + self.kd * rate
         return u
 
-    def update(self, state: BallState, setpoint_mm: tuple[float, float],
-               dt_s: float) -> TiltCommand:
+    def update(
+        self, state: BallState, setpoint_mm: tuple[float, float], dt_s: float
+    ) -> TiltCommand:
         u_x = self._axis(self._axes["x"], state.x_mm, setpoint_mm[0], dt_s)
         u_y = self._axis(self._axes["y"], state.y_mm, setpoint_mm[1], dt_s)
         return _tilt(u_x, u_y, self.output_limit_deg)
@@ -385,8 +413,10 @@ def make_controller(name_or_path: str | Path, **options) -> Controller:
         return PIDController(**options)
     suffix = Path(text).suffix.lower()
     if text not in preset_names() and suffix not in (".json", ".fis"):
-        raise ValueError(f"unknown controller {text!r}: use 'pid', a preset "
-                         f"({', '.join(preset_names())}), a rule-set .json or a .fis file")
+        raise ValueError(
+            f"unknown controller {text!r}: use 'pid', a preset "
+            f"({', '.join(preset_names())}), a rule-set .json or a .fis file"
+        )
     return FuzzyController(load_ruleset(text), **options)
 
 
@@ -419,8 +449,10 @@ class Circle:
 
     def position(self, t_s: float) -> tuple[float, float]:
         a = 2.0 * math.pi * t_s / self.period_s
-        return (self.center_mm[0] + self.radius_mm * math.cos(a),
-                self.center_mm[1] + self.radius_mm * math.sin(a))
+        return (
+            self.center_mm[0] + self.radius_mm * math.cos(a),
+            self.center_mm[1] + self.radius_mm * math.sin(a),
+        )
 
 
 @dataclass(frozen=True)
@@ -434,8 +466,10 @@ class FigureEight:
 
     def position(self, t_s: float) -> tuple[float, float]:
         a = 2.0 * math.pi * t_s / self.period_s
-        return (self.center_mm[0] + self.width_mm / 2.0 * math.sin(a),
-                self.center_mm[1] + self.height_mm / 2.0 * math.sin(2.0 * a))
+        return (
+            self.center_mm[0] + self.width_mm / 2.0 * math.sin(a),
+            self.center_mm[1] + self.height_mm / 2.0 * math.sin(2.0 * a),
+        )
 
 
 @dataclass(frozen=True)

@@ -53,9 +53,19 @@ class RunMetrics:
         return d
 
 
-def compute_metrics(t_s, x_mm, y_mm, setpoint_x_mm, setpoint_y_mm, *, band_mm: float = 10.0,
-                    dwell_s: float = 1.0, tracking: bool = False, skip_s: float = 2.0,
-                    ball_lost_at_s: float | None = None) -> RunMetrics:
+def compute_metrics(
+    t_s,
+    x_mm,
+    y_mm,
+    setpoint_x_mm,
+    setpoint_y_mm,
+    *,
+    band_mm: float = 10.0,
+    dwell_s: float = 1.0,
+    tracking: bool = False,
+    skip_s: float = 2.0,
+    ball_lost_at_s: float | None = None,
+) -> RunMetrics:
     """Metrics of one run from its trace.
 
     Parameters
@@ -118,8 +128,9 @@ def compute_metrics(t_s, x_mm, y_mm, setpoint_x_mm, setpoint_y_mm, *, band_mm: f
         sel = dist[t - t0 >= skip_s]
         if sel.size:
             tracking_rms = float(math.sqrt(np.mean(sel * sel)))
-    return RunMetrics(band_mm, settling, band_peak, band_rms, overshoot, to_centre,
-                      tracking_rms, ball_lost_at_s)
+    return RunMetrics(
+        band_mm, settling, band_peak, band_rms, overshoot, to_centre, tracking_rms, ball_lost_at_s
+    )
 
 
 # -- scripted runs --------------------------------------------------------------------------------
@@ -164,15 +175,22 @@ class ExperimentConfig:
         if self.camera not in ("ideal", "virtual"):
             raise ValueError(f"camera must be 'ideal' or 'virtual', not {self.camera!r}")
         # Refused here, before the simulator divides by them or counts frames with them.
-        for what, value in (("duration", self.duration_s), ("fps", self.fps),
-                            ("servo speed", self.servo_speed_s_per_60deg),
-                            ("settling band", self.band_mm),
-                            ("control period", self.control_period_s)):
+        for what, value in (
+            ("duration", self.duration_s),
+            ("fps", self.fps),
+            ("servo speed", self.servo_speed_s_per_60deg),
+            ("settling band", self.band_mm),
+            ("control period", self.control_period_s),
+        ):
             _require_positive(value, what)
-        if (isinstance(self.latency_frames, bool) or not isinstance(self.latency_frames, Integral)
-                or self.latency_frames < 0):
-            raise ValueError(f"latency must be a whole number of frames >= 0, "
-                             f"not {self.latency_frames!r}")
+        if (
+            isinstance(self.latency_frames, bool)
+            or not isinstance(self.latency_frames, Integral)
+            or self.latency_frames < 0
+        ):
+            raise ValueError(
+                f"latency must be a whole number of frames >= 0, not {self.latency_frames!r}"
+            )
         if not (math.isfinite(self.noise_sigma) and self.noise_sigma >= 0):
             raise ValueError(f"camera noise must be >= 0, not {self.noise_sigma}")
 
@@ -187,8 +205,9 @@ def check_push(push: Push, config: ExperimentConfig) -> Push:
     if not all(math.isfinite(v) for v in (push.t_s, push.dvx_mm_s, push.dvy_mm_s)):
         raise ValueError(f"the push must be finite numbers, not {push}")
     if not 0.0 <= push.t_s < config.duration_s:
-        raise ValueError(f"the push at {push.t_s:g} s must come during the run "
-                         f"(0 to {config.duration_s:g} s)")
+        raise ValueError(
+            f"the push at {push.t_s:g} s must come during the run (0 to {config.duration_s:g} s)"
+        )
     return push
 
 
@@ -209,8 +228,10 @@ def check_start(start_mm, config: ExperimentConfig | None = None) -> tuple[float
         raise ValueError(f"start must be finite, not ({x}, {y})")
     limit = start_limit_mm(config)
     if max(abs(x), abs(y)) > limit:
-        raise ValueError(f"start ({x:g}, {y:g}) mm is off the plate: the ball's centre must be "
-                         f"within ±{limit:g} mm of the centre in x and y")
+        raise ValueError(
+            f"start ({x:g}, {y:g}) mm is off the plate: the ball's centre must be "
+            f"within ±{limit:g} mm of the centre in x and y"
+        )
     return x, y
 
 
@@ -227,8 +248,12 @@ class RunResult:
     recorder_error: str = ""
 
     def to_dict(self) -> dict:
-        return {"start_mm": list(self.start_mm), "state": self.state, "reason": self.reason,
-                **self.metrics.to_dict()}
+        return {
+            "start_mm": list(self.start_mm),
+            "state": self.state,
+            "reason": self.reason,
+            **self.metrics.to_dict(),
+        }
 
 
 def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, clock=None):
@@ -247,11 +272,14 @@ def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, cloc
     from stewart_gui.core.sim.servos import ServoSpec
 
     ball = ball_spec(config.ball)
-    sim = SimConfig(plant=PlantConfig(ball=ball, rim=config.rim),
-                    servo=ServoSpec(speed_s_per_60deg=config.servo_speed_s_per_60deg),
-                    camera=CameraConfig(fps=config.fps, latency_frames=config.latency_frames,
-                                        noise_sigma=config.noise_sigma),
-                    seed=config.seed)
+    sim = SimConfig(
+        plant=PlantConfig(ball=ball, rim=config.rim),
+        servo=ServoSpec(speed_s_per_60deg=config.servo_speed_s_per_60deg),
+        camera=CameraConfig(
+            fps=config.fps, latency_frames=config.latency_frames, noise_sigma=config.noise_sigma
+        ),
+        seed=config.seed,
+    )
     clock = clock or SimClock()
     rig = SimRig(sim, clock=clock)
     rig.connect()
@@ -262,10 +290,16 @@ def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, cloc
     else:
         sensor = IdealSensor(rig)
         period = config.control_period_s
-    loop = ControlLoop(sensor=sensor, board=rig, controller=controller,
-                       estimator=estimator or _estimator(config.estimator),
-                       geometry=rig.geometry, calibration=rig.calibration, clock=clock,
-                       config=LoopConfig(period_s=period, telemetry_s=config.duration_s + 1.0))
+    loop = ControlLoop(
+        sensor=sensor,
+        board=rig,
+        controller=controller,
+        estimator=estimator or _estimator(config.estimator),
+        geometry=rig.geometry,
+        calibration=rig.calibration,
+        clock=clock,
+        config=LoopConfig(period_s=period, telemetry_s=config.duration_s + 1.0),
+    )
     return loop, rig
 
 
@@ -274,12 +308,15 @@ def _pipeline_for(rig):
     a frame of the virtual camera, the plate's size and the camera's focal length given."""
     from stewart_gui.core.vision import VisionConfig, VisionPipeline, hsv_range_from_click
 
-    return VisionPipeline(VisionConfig(
-        ball=hsv_range_from_click(*calibration_click(rig)),
-        ball_diameter_mm=2 * rig.plant.config.ball.radius_mm,
-        plate_width_mm=rig.plant.config.plate_size_mm,
-        plate_height_mm=rig.plant.config.plate_size_mm,
-        camera_focal_px=rig.camera.focal_px))
+    return VisionPipeline(
+        VisionConfig(
+            ball=hsv_range_from_click(*calibration_click(rig)),
+            ball_diameter_mm=2 * rig.plant.config.ball.radius_mm,
+            plate_width_mm=rig.plant.config.plate_size_mm,
+            plate_height_mm=rig.plant.config.plate_size_mm,
+            camera_focal_px=rig.camera.focal_px,
+        )
+    )
 
 
 def calibration_click(rig) -> tuple[np.ndarray, int, int]:
@@ -301,8 +338,12 @@ def _estimator(name: str):
 TRAJECTORY_KINDS = ("circle", "eight", "square")
 
 
-def trajectory(kind: str = "circle", size_mm: float = 80.0, period_s: float = 8.0,
-               config: ExperimentConfig | None = None):
+def trajectory(
+    kind: str = "circle",
+    size_mm: float = 80.0,
+    period_s: float = 8.0,
+    config: ExperimentConfig | None = None,
+):
     """A set point to track, once round per ``period_s``, reaching ``size_mm`` from the centre
     along x: a circle of that radius, a figure eight twice that wide and as high, or a square of
     side twice that (control.Circle, FigureEight, Square). ValueError if it leaves the plate."""
@@ -314,13 +355,15 @@ def trajectory(kind: str = "circle", size_mm: float = 80.0, period_s: float = 8.
     _require_positive(period_s, "trajectory period")
     limit = start_limit_mm(config)
     if size_mm > limit:
-        raise ValueError(f"the {kind} of size {size_mm:g} mm leaves the plate "
-                         f"(at most {limit:g} mm)")
+        raise ValueError(
+            f"the {kind} of size {size_mm:g} mm leaves the plate (at most {limit:g} mm)"
+        )
     if kind == "circle":
         return make_trajectory("circle", radius_mm=size_mm, period_s=period_s)
     if kind == "eight":
-        return make_trajectory("figure8", width_mm=2 * size_mm, height_mm=size_mm,
-                               period_s=period_s)
+        return make_trajectory(
+            "figure8", width_mm=2 * size_mm, height_mm=size_mm, period_s=period_s
+        )
     return make_trajectory("square", side_mm=2 * size_mm, period_s=period_s)
 
 
@@ -338,9 +381,16 @@ def controller_factory(spec: str):
     return lambda: make_controller(spec)
 
 
-def run_experiment(make_controller, start_mm, config: ExperimentConfig | None = None, *,
-                   push: Push | None = None, trajectory=None, estimator=None,
-                   recorder=None) -> RunResult:
+def run_experiment(
+    make_controller,
+    start_mm,
+    config: ExperimentConfig | None = None,
+    *,
+    push: Push | None = None,
+    trajectory=None,
+    estimator=None,
+    recorder=None,
+) -> RunResult:
     """Place the ball at ``start_mm``, run the controller for ``config.duration_s``, measure.
 
     Parameters
@@ -393,12 +443,17 @@ def run_experiment(make_controller, start_mm, config: ExperimentConfig | None = 
     if count < 2:
         metrics = RunMetrics(config.band_mm, None, math.inf, math.inf, 0.0, None, None, lost_at)
     else:
-        metrics = compute_metrics(trace["t_s"], trace["x_mm"], trace["y_mm"],
-                                  trace["setpoint_x_mm"], trace["setpoint_y_mm"],
-                                  band_mm=config.band_mm, tracking=trajectory is not None,
-                                  ball_lost_at_s=lost_at)
-    return RunResult(tuple(start_mm), state.value, loop.reason, trace, metrics,
-                     loop.recorder_error)
+        metrics = compute_metrics(
+            trace["t_s"],
+            trace["x_mm"],
+            trace["y_mm"],
+            trace["setpoint_x_mm"],
+            trace["setpoint_y_mm"],
+            band_mm=config.band_mm,
+            tracking=trajectory is not None,
+            ball_lost_at_s=lost_at,
+        )
+    return RunResult(tuple(start_mm), state.value, loop.reason, trace, metrics, loop.recorder_error)
 
 
 # -- the paper's table --------------------------------------------------------------------------
@@ -441,13 +496,20 @@ def save_plots(runs: list[RunResult], path, title: str = "") -> None:
         label = f"from ({r.start_mm[0]:.0f}, {r.start_mm[1]:.0f})"
         ax_xy.plot(tr["x_mm"], tr["y_mm"], lw=0.8, label=label)
         err = np.hypot(tr["x_mm"] - tr["setpoint_x_mm"], tr["y_mm"] - tr["setpoint_y_mm"])
-        ax_e.plot(tr["t_s"] - tr["t_s"][0] if len(tr["t_s"]) else tr["t_s"], err, lw=0.8,
-                  label=label)
+        ax_e.plot(
+            tr["t_s"] - tr["t_s"][0] if len(tr["t_s"]) else tr["t_s"], err, lw=0.8, label=label
+        )
     if runs:
         band = runs[0].metrics.band_mm
         ax_e.axhline(band, color="k", ls="--", lw=0.7, label=f"{band:g} mm band")
-    ax_xy.set(xlim=(-150, 150), ylim=(-150, 150), aspect="equal", xlabel="x (mm)",
-              ylabel="y (mm)", title="ball on the plate")
+    ax_xy.set(
+        xlim=(-150, 150),
+        ylim=(-150, 150),
+        aspect="equal",
+        xlabel="x (mm)",
+        ylabel="y (mm)",
+        title="ball on the plate",
+    )
     ax_e.set(xlabel="time (s)", ylabel="distance from set point (mm)", title="error")
     ax_e.legend(fontsize=7)
     fig.suptitle(title)
@@ -479,8 +541,12 @@ def base_tuning(ruleset: dict) -> np.ndarray:
 
 
 def _warp(params: list, half_range: float, gamma: float) -> list:
-    return [math.copysign(half_range * min(1.0, abs(p) / half_range) ** gamma, p)
-            if abs(p) <= half_range else p for p in params]
+    return [
+        math.copysign(half_range * min(1.0, abs(p) / half_range) ** gamma, p)
+        if abs(p) <= half_range
+        else p
+        for p in params
+    ]
 
 
 def apply_tuning(ruleset: dict, params, *, name: str | None = None) -> dict:
@@ -533,8 +599,12 @@ class TuneTargets:
     max_tilt_deg: float = 8.0  # keep the tilt gentle: the paper's ±5-6°, a little more
 
 
-def tuning_cost(runs: list[RunResult], targets: TuneTargets, duration_s: float,
-                tracking: RunResult | None = None) -> float:
+def tuning_cost(
+    runs: list[RunResult],
+    targets: TuneTargets,
+    duration_s: float,
+    tracking: RunResult | None = None,
+) -> float:
     """Lower is better: settling time, plus penalties past each target, plus a lost ball."""
     cost = 0.0
     for r in runs:
@@ -550,8 +620,16 @@ def tuning_cost(runs: list[RunResult], targets: TuneTargets, duration_s: float,
     return cost / max(1, len(runs))
 
 
-def tune(ruleset: dict, config: ExperimentConfig, *, x0=None, maxiter: int = 60,
-         targets: TuneTargets | None = None, track: bool = True, progress=None):
+def tune(
+    ruleset: dict,
+    config: ExperimentConfig,
+    *,
+    x0=None,
+    maxiter: int = 60,
+    targets: TuneTargets | None = None,
+    track: bool = True,
+    progress=None,
+):
     """Nelder–Mead over :data:`TUNE_PARAMS` (in log space), each evaluation a set of seeded runs
     from the four corners (and a circle to track). Returns ``(best_params, best_cost, history)``.
     """
@@ -575,17 +653,29 @@ def tune(ruleset: dict, config: ExperimentConfig, *, x0=None, maxiter: int = 60,
         tr = None
         if track:
             path = circle()
-            tr = run_experiment(factory, path.position(0.0), ExperimentConfig(
-                **{**vars(cfg), "duration_s": 2 * path.period_s}), trajectory=path)
+            tr = run_experiment(
+                factory,
+                path.position(0.0),
+                ExperimentConfig(**{**vars(cfg), "duration_s": 2 * path.period_s}),
+                trajectory=path,
+            )
         c = tuning_cost(runs, targets, cfg.duration_s, tr)
         history.append((params.tolist(), c))
         if progress is not None:
             progress(len(history), params, c)
         return c
 
-    res = minimize(cost, np.log(x0), method="Nelder-Mead",
-                   options={"maxfev": maxiter, "xatol": 1e-3, "fatol": 1e-3,
-                            "initial_simplex": _simplex(np.log(x0))})
+    res = minimize(
+        cost,
+        np.log(x0),
+        method="Nelder-Mead",
+        options={
+            "maxfev": maxiter,
+            "xatol": 1e-3,
+            "fatol": 1e-3,
+            "initial_simplex": _simplex(np.log(x0)),
+        },
+    )
     return np.exp(res.x), float(res.fun), history
 
 

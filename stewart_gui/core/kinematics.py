@@ -236,8 +236,9 @@ class TiltLimits:
     z: float = 0.0
 
 
-def _reachable_tilt(geometry: PlatformGeometry, roll_deg: np.ndarray, pitch_deg: np.ndarray,
-                    z: float) -> np.ndarray:
+def _reachable_tilt(
+    geometry: PlatformGeometry, roll_deg: np.ndarray, pitch_deg: np.ndarray, z: float
+) -> np.ndarray:
     poses = np.zeros((len(roll_deg), 6))
     poses[:, 2] = z
     poses[:, 3] = roll_deg
@@ -245,8 +246,14 @@ def _reachable_tilt(geometry: PlatformGeometry, roll_deg: np.ndarray, pitch_deg:
     return reachable_many(geometry, inverse_kinematics_many(geometry, poses))
 
 
-def max_tilt_deg(geometry: PlatformGeometry, direction_deg: float | np.ndarray, z: float = 0.0,
-                 *, limit_deg: float = 45.0, tol_deg: float = 1e-4) -> np.ndarray | float:
+def max_tilt_deg(
+    geometry: PlatformGeometry,
+    direction_deg: float | np.ndarray,
+    z: float = 0.0,
+    *,
+    limit_deg: float = 45.0,
+    tol_deg: float = 1e-4,
+) -> np.ndarray | float:
     """Largest tilt t with (roll, pitch) = t·(cos d, sin d) reachable from level, per direction d.
 
     Scans outward from level and bisects the first boundary, so a reachable island beyond an
@@ -290,8 +297,14 @@ class TiltWorkspace:
     inward between two tabulated directions, so the result is always reachable.
     """
 
-    def __init__(self, geometry: PlatformGeometry, z: float = 0.0, *, n_directions: int = 72,
-                 margin_deg: float = 0.05) -> None:
+    def __init__(
+        self,
+        geometry: PlatformGeometry,
+        z: float = 0.0,
+        *,
+        n_directions: int = 72,
+        margin_deg: float = 0.05,
+    ) -> None:
         self.geometry = geometry
         self.z = z
         self.directions_deg = np.linspace(0.0, 360.0, n_directions, endpoint=False)
@@ -337,5 +350,6 @@ class TiltWorkspace:
         return roll_deg * lo, pitch_deg * lo, True
 
     def _reachable(self, roll_deg: float, pitch_deg: float) -> bool:
-        return bool(_reachable_tilt(self.geometry, np.array([roll_deg]), np.array([pitch_deg]),
-                                    self.z)[0])
+        return bool(
+            _reachable_tilt(self.geometry, np.array([roll_deg]), np.array([pitch_deg]), self.z)[0]
+        )

@@ -103,9 +103,18 @@ class PoseSolver:
         h = geometry.home_height
         b, p = geometry.base_joints, geometry.platform_joints
         # Per leg: rod end p_i (platform frame), shaft b_i less the home height, horn direction.
-        self._legs = [(float(p[i, 0]), float(p[i, 1]), float(b[i, 0]), float(b[i, 1]),
-                       float(b[i, 2]) - h, math.cos(beta[i]), math.sin(beta[i]))
-                      for i in range(len(beta))]
+        self._legs = [
+            (
+                float(p[i, 0]),
+                float(p[i, 1]),
+                float(b[i, 0]),
+                float(b[i, 1]),
+                float(b[i, 2]) - h,
+                math.cos(beta[i]),
+                math.sin(beta[i]),
+            )
+            for i in range(len(beta))
+        ]
         self._two_a = 2.0 * geometry.horn_length
         self._k = geometry.rod_length**2 - geometry.horn_length**2
         self._rot = np.empty((3, 3))
@@ -124,23 +133,28 @@ class PoseSolver:
         r, p, y = math.radians(roll_deg), math.radians(pitch_deg), math.radians(yaw_deg)
         cr, sr, cp, sp = math.cos(r), math.sin(r), math.cos(p), math.sin(p)
         cy, sy = math.cos(y), math.sin(y)
-        return ((cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
-                (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
-                (-sp, cp * sr, cp * cr))
+        return (
+            (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+            (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+            (-sp, cp * sr, cp * cr),
+        )
 
-    def angles_deg(self, roll_deg: float, pitch_deg: float, yaw_deg: float = 0.0,
-                   offset_mm=None) -> np.ndarray:
+    def angles_deg(
+        self, roll_deg: float, pitch_deg: float, yaw_deg: float = 0.0, offset_mm=None
+    ) -> np.ndarray:
         """Six servo angles (degrees; NaN for a leg that cannot reach); a new array."""
         return np.array(self.angles_list(roll_deg, pitch_deg, yaw_deg, offset_mm))
 
-    def angles_list(self, roll_deg: float, pitch_deg: float, yaw_deg: float = 0.0,
-                    offset_mm=None) -> list[float]:
+    def angles_list(
+        self, roll_deg: float, pitch_deg: float, yaw_deg: float = 0.0, offset_mm=None
+    ) -> list[float]:
         """:meth:`angles_deg` as a list of floats (for the loop's tick).
 
         Plain floats per leg: for six legs that is faster than numpy's per-call overhead.
         """
         (r00, r01, _), (r10, r11, _), (r20, r21, _) = self._rotation_rows(
-            roll_deg, pitch_deg, yaw_deg)
+            roll_deg, pitch_deg, yaw_deg
+        )
         ox, oy, oz = (0.0, 0.0, 0.0) if offset_mm is None else (float(v) for v in offset_mm)
         two_a, k = self._two_a, self._k
         out = []
@@ -152,8 +166,11 @@ class PoseSolver:
             big_m = two_a * lz
             big_n = two_a * (cb * lx + sb * ly)
             ratio = big_l / math.hypot(big_m, big_n)
-            out.append(math.degrees(math.asin(ratio) - math.atan2(big_n, big_m))
-                       if -1.0 <= ratio <= 1.0 else math.nan)
+            out.append(
+                math.degrees(math.asin(ratio) - math.atan2(big_n, big_m))
+                if -1.0 <= ratio <= 1.0
+                else math.nan
+            )
         return out
 
     def reachable(self, angles_deg) -> bool:
@@ -218,11 +235,31 @@ class IdealSensor:
 # -- telemetry ----------------------------------------------------------------------------------
 
 TELEMETRY_FIELDS: tuple[str, ...] = (
-    "t_s", "dt_s", "ball_seen", "x_mm", "y_mm", "vx_mm_s", "vy_mm_s", "setpoint_x_mm",
-    "setpoint_y_mm", "error_x_mm", "error_y_mm", "roll_cmd_deg", "pitch_cmd_deg", "roll_deg",
-    "pitch_deg", "clamped",
-    *(f"servo{i}_deg" for i in range(6)), *(f"pulse{i}_us" for i in range(6)),
-    "sense_ms", "vision_ms", "estimate_ms", "control_ms", "kinematics_ms", "board_ms", "work_ms",
+    "t_s",
+    "dt_s",
+    "ball_seen",
+    "x_mm",
+    "y_mm",
+    "vx_mm_s",
+    "vy_mm_s",
+    "setpoint_x_mm",
+    "setpoint_y_mm",
+    "error_x_mm",
+    "error_y_mm",
+    "roll_cmd_deg",
+    "pitch_cmd_deg",
+    "roll_deg",
+    "pitch_deg",
+    "clamped",
+    *(f"servo{i}_deg" for i in range(6)),
+    *(f"pulse{i}_us" for i in range(6)),
+    "sense_ms",
+    "vision_ms",
+    "estimate_ms",
+    "control_ms",
+    "kinematics_ms",
+    "board_ms",
+    "work_ms",
 )
 _F = {name: i for i, name in enumerate(TELEMETRY_FIELDS)}
 _SERVOS, _PULSES, _TIMINGS = _F["servo0_deg"], _F["pulse0_us"], _F["sense_ms"]
@@ -270,7 +307,7 @@ class Telemetry:
             rows = np.concatenate([self._data[k:], self._data[:k]])
         if seconds is not None and len(rows):
             t = rows[:, 0]
-            rows = rows[np.searchsorted(t, t[-1] - seconds, side="left"):]
+            rows = rows[np.searchsorted(t, t[-1] - seconds, side="left") :]
         return rows
 
     def latest(self, seconds: float | None = None) -> dict[str, np.ndarray]:
@@ -299,8 +336,14 @@ class Recorder:
         Frames go here (``.avi`` MJPG or ``.mp4`` mp4v), at ``fps``.
     """
 
-    def __init__(self, csv_path, *, video_path=None, fps: float = 60.0,
-                 fields: tuple[str, ...] = TELEMETRY_FIELDS) -> None:
+    def __init__(
+        self,
+        csv_path,
+        *,
+        video_path=None,
+        fps: float = 60.0,
+        fields: tuple[str, ...] = TELEMETRY_FIELDS,
+    ) -> None:
         self.csv_path = Path(csv_path) if csv_path is not None else None
         self._file = None
         self._csv = None
@@ -328,8 +371,9 @@ class Recorder:
         import cv2
 
         code = "mp4v" if self.video_path.suffix.lower() == ".mp4" else "MJPG"
-        writer = cv2.VideoWriter(str(self.video_path), cv2.VideoWriter_fourcc(*code), self._fps,
-                                 (shape[1], shape[0]))
+        writer = cv2.VideoWriter(
+            str(self.video_path), cv2.VideoWriter_fourcc(*code), self._fps, (shape[1], shape[0])
+        )
         if not writer.isOpened():
             raise OSError(f"cannot write video {self.video_path} ({code})")
         return writer
@@ -399,11 +443,19 @@ class ControlLoop:
     tick_done = Signal(int)
     fault_raised = Signal(str)
 
-    def __init__(self, *, sensor: Sensor, board, controller, estimator,
-                 geometry: PlatformGeometry | None = None,
-                 calibration: ServoCalibrationSet | None = None, clock=None,
-                 config: LoopConfig | None = None,
-                 setpoint: tuple[float, float] | Callable = (0.0, 0.0)) -> None:
+    def __init__(
+        self,
+        *,
+        sensor: Sensor,
+        board,
+        controller,
+        estimator,
+        geometry: PlatformGeometry | None = None,
+        calibration: ServoCalibrationSet | None = None,
+        clock=None,
+        config: LoopConfig | None = None,
+        setpoint: tuple[float, float] | Callable = (0.0, 0.0),
+    ) -> None:
         self.config = config or LoopConfig()
         self.geometry = geometry or PlatformGeometry.default()
         self.calibration = calibration or ServoCalibrationSet.for_geometry(self.geometry)
@@ -586,8 +638,9 @@ class ControlLoop:
             if self.config.relative_rate and self._last_sp is not None and dt > 0:
                 vsx, vsy = (sx - self._last_sp[0]) / dt, (sy - self._last_sp[1]) / dt
                 if vsx or vsy:
-                    seen = dataclasses.replace(state, vx_mm_s=state.vx_mm_s - vsx,
-                                               vy_mm_s=state.vy_mm_s - vsy)
+                    seen = dataclasses.replace(
+                        state, vx_mm_s=state.vx_mm_s - vsx, vy_mm_s=state.vy_mm_s - vsy
+                    )
             self._last_sp = (sx, sy)
             cmd = self.controller.update(seen, (sx, sy), dt)
         except Exception as exc:
@@ -601,8 +654,7 @@ class ControlLoop:
             roll, pitch, clamped = 0.9 * roll, 0.9 * pitch, True
             angles = solver.angles_list(roll, pitch)
         # servo by servo in plain floats: for six values, cheaper than the vectorised set
-        pulses = np.array([s.angle_to_pulse(a)[0]
-                           for s, a in zip(self.calibration.servos, angles)])
+        pulses = np.array([s.angle_to_pulse(a)[0] for s, a in zip(self.calibration.servos, angles)])
         t4 = perf()
         try:
             self.board.write_pulses(pulses)
@@ -611,13 +663,36 @@ class ControlLoop:
             return
         t5 = perf()
         # One slice assignment per block, in TELEMETRY_FIELDS order (checked at import).
-        row[:_SERVOS] = (m.t_s, dt, 1.0, state.x_mm, state.y_mm, state.vx_mm_s, state.vy_mm_s,
-                         sx, sy, sx - x, sy - y, cmd.roll_deg, cmd.pitch_deg, roll, pitch, clamped)
+        row[:_SERVOS] = (
+            m.t_s,
+            dt,
+            1.0,
+            state.x_mm,
+            state.y_mm,
+            state.vx_mm_s,
+            state.vy_mm_s,
+            sx,
+            sy,
+            sx - x,
+            sy - y,
+            cmd.roll_deg,
+            cmd.pitch_deg,
+            roll,
+            pitch,
+            clamped,
+        )
         row[_SERVOS:_PULSES] = angles
         row[_PULSES:_TIMINGS] = pulses
         vision = m.detection.timings_ms.get("total", 0.0) if m.detection else 0.0
-        row[_TIMINGS:] = ((t1 - t0) * 1e3, vision, (t2 - t1) * 1e3, (t3 - t2) * 1e3,
-                          (t4 - t3) * 1e3, (t5 - t4) * 1e3, (t5 - t0) * 1e3)
+        row[_TIMINGS:] = (
+            (t1 - t0) * 1e3,
+            vision,
+            (t2 - t1) * 1e3,
+            (t3 - t2) * 1e3,
+            (t4 - t3) * 1e3,
+            (t5 - t4) * 1e3,
+            (t5 - t0) * 1e3,
+        )
         self.telemetry.append(row)
         if self.recorder is not None:
             frame = m.frame.image_bgr if m.frame is not None else None

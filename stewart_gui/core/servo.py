@@ -77,9 +77,11 @@ class ServoCalibrationSet:
     """Calibrations of the six servos, vectorised for the control loop."""
 
     def __init__(self, servos: list[ServoCalibration] | None = None) -> None:
-        servos = list(servos) if servos is not None else [
-            ServoCalibration(direction=1 if i % 2 == 0 else -1) for i in range(N_LEGS)
-        ]
+        servos = (
+            list(servos)
+            if servos is not None
+            else [ServoCalibration(direction=1 if i % 2 == 0 else -1) for i in range(N_LEGS)]
+        )
         if len(servos) != N_LEGS:
             raise CalibrationError(f"need {N_LEGS} servo calibrations, got {len(servos)}")
         self.servos = servos
@@ -106,8 +108,10 @@ class ServoCalibrationSet:
         """
         angles = np.asarray(angles_deg, dtype=float)
         finite = np.isfinite(angles)
-        raw = self._neutral_us + self._direction * (np.where(finite, angles, 0.0)
-                                                    + self._trim_deg) * self._us_per_deg
+        raw = (
+            self._neutral_us
+            + self._direction * (np.where(finite, angles, 0.0) + self._trim_deg) * self._us_per_deg
+        )
         raw = np.where(finite, raw, self._neutral_us)
         pulses = np.clip(raw, self._min_us, self._max_us)
         return PulseCommand(pulses, (pulses != raw) | ~finite)
@@ -133,8 +137,11 @@ class ServoCalibrationSet:
             for name in _FIELDS:
                 values = data.get(name)
                 if values is None:
-                    value = getattr(defaults, name) if name != "direction" else (
-                        1 if i % 2 == 0 else -1)
+                    value = (
+                        getattr(defaults, name)
+                        if name != "direction"
+                        else (1 if i % 2 == 0 else -1)
+                    )
                 else:
                     if not isinstance(values, list) or len(values) != N_LEGS:
                         raise CalibrationError(
@@ -158,5 +165,6 @@ class ServoCalibrationSet:
     @classmethod
     def from_toml(cls, path: str | Path) -> ServoCalibrationSet:
         """Read the ``[calibration]`` table of a geometry (or calibration-only) TOML file."""
-        return parse_toml_file(path, lambda data: cls.from_dict(data.get("calibration", {})),
-                               CalibrationError)
+        return parse_toml_file(
+            path, lambda data: cls.from_dict(data.get("calibration", {})), CalibrationError
+        )

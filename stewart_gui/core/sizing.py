@@ -50,8 +50,11 @@ class Payload:
         side, t = side_mm / 1000.0, thickness_mm / 1000.0
         ixx = mass_kg * (side**2 + t**2) / 12.0
         izz = mass_kg * (2 * side**2) / 12.0
-        return cls(mass_kg, (0.0, 0.0, thickness_mm / 2),
-                   ((ixx, 0.0, 0.0), (0.0, ixx, 0.0), (0.0, 0.0, izz)))
+        return cls(
+            mass_kg,
+            (0.0, 0.0, thickness_mm / 2),
+            ((ixx, 0.0, 0.0), (0.0, ixx, 0.0), (0.0, 0.0, izz)),
+        )
 
 
 @dataclass(frozen=True)
@@ -62,8 +65,9 @@ class LinkMasses:
     rod_kg: float = 0.012
 
 
-def _weight_gradient(geometry: PlatformGeometry, pose: Pose, payload: Payload,
-                     links: LinkMasses) -> np.ndarray:
+def _weight_gradient(
+    geometry: PlatformGeometry, pose: Pose, payload: Payload, links: LinkMasses
+) -> np.ndarray:
     """∇U over the pose (J per mm of x, y, z and J per degree of roll, pitch, yaw)."""
     drot = _rotation_derivatives(np.radians([pose.roll, pose.pitch, pose.yaw]))
     com = np.asarray(payload.com_mm, dtype=float)
@@ -72,8 +76,9 @@ def _weight_gradient(geometry: PlatformGeometry, pose: Pose, payload: Payload,
     for k in range(3):
         dz_com = drot[k][2] @ com  # mm per radian
         dz_joints = geometry.platform_joints @ drot[k][2]
-        grad[3 + k] = G_M_S2 * (payload.mass_kg * dz_com
-                                + links.rod_kg / 2 * dz_joints.sum()) / 1000.0 * DEG
+        grad[3 + k] = (
+            G_M_S2 * (payload.mass_kg * dz_com + links.rod_kg / 2 * dz_joints.sum()) / 1000.0 * DEG
+        )
     return grad
 
 
@@ -136,8 +141,9 @@ def servo_torques_nm(
     a_m = geometry.horn_length / 1000.0
     tip_mass = links.horn_kg / 2 + links.rod_kg / 2  # horn as a bar: weight acts at a/2
     tau = tau + G_M_S2 * a_m * np.cos(alpha) * tip_mass
-    pose_acc = np.concatenate([np.asarray(linear_accel_mm_s2, float),
-                               np.asarray(angular_accel_deg_s2, float)])
+    pose_acc = np.concatenate(
+        [np.asarray(linear_accel_mm_s2, float), np.asarray(angular_accel_deg_s2, float)]
+    )
     alpha_acc = jac_rad @ pose_acc  # rad/s² (velocity-squared terms neglected)
     horn_inertia = (links.horn_kg / 3 + links.rod_kg / 2) * a_m**2
     return tau + horn_inertia * alpha_acc
@@ -168,9 +174,12 @@ def load_servo_specs() -> dict[str, ServoSpec]:
     specs = {}
     for row in data.get("servo", []):
         spec = ServoSpec(
-            name=row["name"], torque_kgcm=float(row["torque_kgcm"]),
-            voltage_v=float(row["voltage_v"]), speed_s_per_60deg=float(row["speed_s_per_60deg"]),
-            maker=row.get("maker", ""), source=row.get("source", ""),
+            name=row["name"],
+            torque_kgcm=float(row["torque_kgcm"]),
+            voltage_v=float(row["voltage_v"]),
+            speed_s_per_60deg=float(row["speed_s_per_60deg"]),
+            maker=row.get("maker", ""),
+            source=row.get("source", ""),
         )
         specs[spec.name.lower()] = spec
     return specs
@@ -213,9 +222,13 @@ class SizingReport:
                 for i in range(N_LEGS)
             ],
             "worst_nm": self.worst_nm,
-            "rated": None if self.servo is None else {
-                "name": self.servo.name, "torque_nm": self.servo.torque_nm,
-                "torque_kgcm": self.servo.torque_kgcm, "voltage_v": self.servo.voltage_v,
+            "rated": None
+            if self.servo is None
+            else {
+                "name": self.servo.name,
+                "torque_nm": self.servo.torque_nm,
+                "torque_kgcm": self.servo.torque_kgcm,
+                "voltage_v": self.servo.voltage_v,
                 "source": self.servo.source,
             },
             "margin": self.margin,
@@ -257,18 +270,22 @@ def size_servos(
     dynamic = np.zeros(N_LEGS)
     static_pose = [poses[0]] * N_LEGS
     dynamic_pose = [poses[0]] * N_LEGS
-    accels = [(angular_accel_deg_s2 * sr, angular_accel_deg_s2 * sp, 0.0)
-              for sr, sp in ((1, 0), (-1, 0), (0, 1), (0, -1))]
+    accels = [
+        (angular_accel_deg_s2 * sr, angular_accel_deg_s2 * sp, 0.0)
+        for sr, sp in ((1, 0), (-1, 0), (0, 1), (0, -1))
+    ]
     for pose in poses:
         hold = np.abs(servo_torques_nm(geometry, pose, payload, links))
         better = hold > static
         static = np.where(better, hold, static)
         static_pose = [pose if b else old for b, old in zip(better, static_pose)]
         for acc in accels:
-            need = np.abs(servo_torques_nm(geometry, pose, payload, links,
-                                           angular_accel_deg_s2=acc))
+            need = np.abs(
+                servo_torques_nm(geometry, pose, payload, links, angular_accel_deg_s2=acc)
+            )
             better = need > dynamic
             dynamic = np.where(better, need, dynamic)
             dynamic_pose = [pose if b else old for b, old in zip(better, dynamic_pose)]
-    return SizingReport(static, dynamic, static_pose, dynamic_pose, len(poses),
-                        angular_accel_deg_s2, servo)
+    return SizingReport(
+        static, dynamic, static_pose, dynamic_pose, len(poses), angular_accel_deg_s2, servo
+    )

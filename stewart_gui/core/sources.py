@@ -110,8 +110,14 @@ def enumerate_cameras(max_index: int = 8) -> list[CameraInfo]:
             try:
                 ok, image = cap.read() if cap.isOpened() else (False, None)
                 if ok and image is not None:
-                    found.append(CameraInfo(index, image.shape[1], image.shape[0],
-                                            float(cap.get(cv2.CAP_PROP_FPS) or 0.0)))
+                    found.append(
+                        CameraInfo(
+                            index,
+                            image.shape[1],
+                            image.shape[0],
+                            float(cap.get(cv2.CAP_PROP_FPS) or 0.0),
+                        )
+                    )
             finally:
                 cap.release()
     return found
@@ -125,8 +131,13 @@ class LatestFrameReader:
     ``stall_timeout_s``). The thread owns the capture and releases it when it ends.
     """
 
-    def __init__(self, capture: cv2.VideoCapture, name: str, stall_timeout_s: float = 2.0,
-                 max_failures: int = 5):
+    def __init__(
+        self,
+        capture: cv2.VideoCapture,
+        name: str,
+        stall_timeout_s: float = 2.0,
+        max_failures: int = 5,
+    ):
         self._capture = capture
         self._name = name
         self.stall_timeout_s = stall_timeout_s
@@ -192,9 +203,17 @@ class CameraSource:
     after :meth:`open`.
     """
 
-    def __init__(self, device: int | str = 0, *, width_px: int = 640, height_px: int = 480,
-                 fps: float = 30.0, backend: int | None = None, stall_timeout_s: float = 2.0,
-                 open_timeout_s: float = 5.0):
+    def __init__(
+        self,
+        device: int | str = 0,
+        *,
+        width_px: int = 640,
+        height_px: int = 480,
+        fps: float = 30.0,
+        backend: int | None = None,
+        stall_timeout_s: float = 2.0,
+        open_timeout_s: float = 5.0,
+    ):
         self.device = device
         self.width_px, self.height_px, self.fps = width_px, height_px, fps
         self.backend = backend
@@ -216,8 +235,9 @@ class CameraSource:
             cap = cv2.VideoCapture(self.device, backend)
         if not cap.isOpened():
             cap.release()
-            raise SourceError(f"cannot open {self.name} (not connected, or in use by another "
-                              "program?)")
+            raise SourceError(
+                f"cannot open {self.name} (not connected, or in use by another program?)"
+            )
         cap.set(cv2.CAP_PROP_FRAME_WIDTH, self.width_px)
         cap.set(cv2.CAP_PROP_FRAME_HEIGHT, self.height_px)
         cap.set(cv2.CAP_PROP_FPS, self.fps)
@@ -383,8 +403,9 @@ def _natural_key(path: Path):
 class ImageFolderSource(_RecordedSource):
     """The images of a folder in natural name order (frame2 before frame10), at ``fps``."""
 
-    def __init__(self, path: str | Path, *, fps: float = 30.0, loop: bool = False,
-                 realtime: bool = False):
+    def __init__(
+        self, path: str | Path, *, fps: float = 30.0, loop: bool = False, realtime: bool = False
+    ):
         super().__init__(loop=loop, realtime=realtime)
         if fps <= 0:
             raise ValueError(f"fps must be positive, got {fps}")

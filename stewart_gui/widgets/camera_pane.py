@@ -19,8 +19,15 @@ from PySide6.QtWidgets import (
 from stewart_gui.widgets.camera_view import CameraView
 from stewart_gui.widgets.style import on_screen
 
-STAGE_LABELS = {"raw": "Raw", "blurred": "Blurred", "hsv": "HSV", "mask": "Colour mask",
-                "roi": "Mask on plate (ROI)", "gray": "Grayscale", "contours": "Contours"}
+STAGE_LABELS = {
+    "raw": "Raw",
+    "blurred": "Blurred",
+    "hsv": "HSV",
+    "mask": "Colour mask",
+    "roi": "Mask on plate (ROI)",
+    "gray": "Grayscale",
+    "contours": "Contours",
+}
 REFRESH_MS = 33
 
 
@@ -56,8 +63,11 @@ class CameraPane(QWidget):
         layout.addLayout(bar)
         self.view = CameraView(self)
         layout.addWidget(self.view, 1)
-        self.hint = QLabel("Click the ball to learn its colour (shift-click adds to it); "
-                           "right-click to put the set point there.", self)
+        self.hint = QLabel(
+            "Click the ball to learn its colour (shift-click adds to it); "
+            "right-click to put the set point there.",
+            self,
+        )
         self.hint.setObjectName("label_camera_hint")
         self.hint.setStyleSheet("color: #666;")
         self.hint.setWordWrap(True)
@@ -98,13 +108,19 @@ class CameraPane(QWidget):
         sp = self.session.settings.setpoint_mm
         self.view.set_setpoint_px(det.mm_to_px(sp[0], sp[1]))
         if det.ball_mm is not None:
-            text = (f"ball {det.ball_mm[0]:+6.1f}, {det.ball_mm[1]:+6.1f} mm   "
-                    f"confidence {det.confidence:.2f}")
+            text = (
+                f"ball {det.ball_mm[0]:+6.1f}, {det.ball_mm[1]:+6.1f} mm   "
+                f"confidence {det.confidence:.2f}"
+            )
         else:
             text = det.status
-        self.view.set_detection(ball_px=det.ball_px, ball_radius_px=det.ball_radius_px,
-                                corners_px=det.plate_corners_px, centre_px=det.plate_center_px,
-                                text=text)
+        self.view.set_detection(
+            ball_px=det.ball_px,
+            ball_radius_px=det.ball_radius_px,
+            corners_px=det.plate_corners_px,
+            centre_px=det.plate_center_px,
+            text=text,
+        )
         return True
 
     def _on_refresh(self) -> None:
@@ -120,8 +136,9 @@ class CameraPane(QWidget):
     def _on_outline_toggled(self, on: bool) -> None:
         if on:
             self.view.begin_outline_edit()
-            self.hint.setText("Drag the four corners onto the plate's corners; click the button "
-                              "again when done.")
+            self.hint.setText(
+                "Drag the four corners onto the plate's corners; click the button again when done."
+            )
         else:
             corners = self.view.outline_corners()
             self.view.end_outline_edit()

@@ -48,21 +48,31 @@ class CameraView(pg.GraphicsLayoutWidget):
         self._image_shape: tuple[int, int] | None = None
 
         self.plate_item = pg.PlotCurveItem(pen=pg.mkPen(PLATE, width=2))
-        self.corner_item = pg.ScatterPlotItem(size=9, pen=pg.mkPen(PLATE, width=2),
-                                              brush=pg.mkBrush(None), symbol="s")
+        self.corner_item = pg.ScatterPlotItem(
+            size=9, pen=pg.mkPen(PLATE, width=2), brush=pg.mkBrush(None), symbol="s"
+        )
         self.centre_item = pg.ScatterPlotItem(size=14, pen=pg.mkPen(PLATE, width=2), symbol="+")
         self.trail_item = pg.PlotCurveItem(pen=pg.mkPen(TRAIL + (150,), width=1.5))
         self.ball_item = pg.PlotCurveItem(pen=pg.mkPen(BALL, width=2))
-        self.centroid_item = pg.ScatterPlotItem(size=10, pen=pg.mkPen(BALL, width=2),
-                                                symbol="x")
+        self.centroid_item = pg.ScatterPlotItem(size=10, pen=pg.mkPen(BALL, width=2), symbol="x")
         self.error_item = pg.PlotCurveItem(pen=pg.mkPen(ERROR, width=2, style=Qt.PenStyle.DashLine))
-        self.setpoint_item = pg.ScatterPlotItem(size=18, pen=pg.mkPen(SETPOINT, width=2),
-                                                brush=pg.mkBrush(None), symbol="o")
-        for item in (self.plate_item, self.corner_item, self.centre_item, self.trail_item,
-                     self.ball_item, self.centroid_item, self.error_item, self.setpoint_item):
+        self.setpoint_item = pg.ScatterPlotItem(
+            size=18, pen=pg.mkPen(SETPOINT, width=2), brush=pg.mkBrush(None), symbol="o"
+        )
+        for item in (
+            self.plate_item,
+            self.corner_item,
+            self.centre_item,
+            self.trail_item,
+            self.ball_item,
+            self.centroid_item,
+            self.error_item,
+            self.setpoint_item,
+        ):
             self.view.addItem(item)
-        self.label_item = pg.TextItem(color=(230, 230, 230), anchor=(0, 0),
-                                      fill=pg.mkBrush(0, 0, 0, 140))
+        self.label_item = pg.TextItem(
+            color=(230, 230, 230), anchor=(0, 0), fill=pg.mkBrush(0, 0, 0, 140)
+        )
         self.view.addItem(self.label_item)
         self._outline_roi: pg.PolyLineROI | None = None
         self._trail: deque[tuple[float, float]] = deque(maxlen=self.TRAIL_LENGTH)
@@ -97,8 +107,9 @@ class CameraView(pg.GraphicsLayoutWidget):
             self._image_shape = shape
             self.view.setRange(xRange=(0, shape[1]), yRange=(0, shape[0]), padding=0.01)
 
-    def set_detection(self, *, ball_px=None, ball_radius_px=None, corners_px=None,
-                      centre_px=None, text: str = "") -> None:
+    def set_detection(
+        self, *, ball_px=None, ball_radius_px=None, corners_px=None, centre_px=None, text: str = ""
+    ) -> None:
         """Update the overlays from one detection (None hides that overlay)."""
         self.ball_px = None if ball_px is None else (float(ball_px[0]), float(ball_px[1]))
         if self.ball_px is not None:
@@ -156,11 +167,16 @@ class CameraView(pg.GraphicsLayoutWidget):
         corners = self.corners_px
         if corners is None or len(corners) != 4:
             h, w = self._image_shape or (480, 640)
-            corners = np.array([[w * .2, h * .2], [w * .8, h * .2], [w * .8, h * .8],
-                                [w * .2, h * .8]])
-        self._outline_roi = pg.PolyLineROI([list(map(float, p)) for p in corners], closed=True,
-                                           pen=pg.mkPen(SETPOINT, width=2), movable=False,
-                                           removable=False)
+            corners = np.array(
+                [[w * 0.2, h * 0.2], [w * 0.8, h * 0.2], [w * 0.8, h * 0.8], [w * 0.2, h * 0.8]]
+            )
+        self._outline_roi = pg.PolyLineROI(
+            [list(map(float, p)) for p in corners],
+            closed=True,
+            pen=pg.mkPen(SETPOINT, width=2),
+            movable=False,
+            removable=False,
+        )
         # Four corners, no more: a click on an edge must not add a fifth vertex.
         for segment in self._outline_roi.segments:
             segment.setAcceptedMouseButtons(Qt.MouseButton.NoButton)
@@ -177,8 +193,10 @@ class CameraView(pg.GraphicsLayoutWidget):
         if self._outline_roi is None:
             return None
         roi = self._outline_roi
-        return [[float(p.x()), float(p.y())] for p in
-                (roi.mapToParent(h.pos()) for h in roi.getHandles())]
+        return [
+            [float(p.x()), float(p.y())]
+            for p in (roi.mapToParent(h.pos()) for h in roi.getHandles())
+        ]
 
     def _on_outline_changed(self) -> None:
         corners = self.outline_corners()

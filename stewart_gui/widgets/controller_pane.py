@@ -27,8 +27,13 @@ from PySide6.QtWidgets import (
 
 from stewart_gui.widgets.style import on_screen
 
-PRESET_LABELS = {"fuzzy1": "Fuzzy 1", "fuzzy2": "Fuzzy 2", "fuzzy3": "Fuzzy 3",
-                 "fuzzy-pd": "Fuzzy PD", "tuned-pd": "Tuned PD"}
+PRESET_LABELS = {
+    "fuzzy1": "Fuzzy 1",
+    "fuzzy2": "Fuzzy 2",
+    "fuzzy3": "Fuzzy 3",
+    "fuzzy-pd": "Fuzzy PD",
+    "tuned-pd": "Tuned PD",
+}
 
 
 class _Switch(QUndoCommand):
@@ -70,10 +75,11 @@ class ControllerPane(QWidget):
         self.combo.setMinimumWidth(140)
         self.combo.activated.connect(self._on_controller_chosen)
         row.addWidget(self.combo)
-        for text, name, slot in (("Open…", "button_controller_open", self._on_open_clicked),
-                                 ("Save as…", "button_controller_save", self._on_save_clicked),
-                                 ("Export .fis…", "button_controller_export",
-                                  self._on_export_clicked)):
+        for text, name, slot in (
+            ("Open…", "button_controller_open", self._on_open_clicked),
+            ("Save as…", "button_controller_save", self._on_save_clicked),
+            ("Export .fis…", "button_controller_export", self._on_export_clicked),
+        ):
             button = QPushButton(text, self)
             button.setObjectName(name)
             button.clicked.connect(slot)
@@ -85,8 +91,11 @@ class ControllerPane(QWidget):
 
         self.stack = QStackedWidget(self)
         rs = session.ruleset
-        self.editor = FuzzyEditor(self.stack, ruleset=rs if rs is not None else
-                                  _preset("fuzzy-pd"), on_change=session.apply_ruleset)
+        self.editor = FuzzyEditor(
+            self.stack,
+            ruleset=rs if rs is not None else _preset("fuzzy-pd"),
+            on_change=session.apply_ruleset,
+        )
         self.stack.addWidget(self.editor)
         self._keep_history = False  # True while a switch that is itself undoable is made
         self.pid_note = self._pid_page()
@@ -106,12 +115,15 @@ class ControllerPane(QWidget):
 
         page = QWidget(self.stack)
         form = QFormLayout(page)
-        form.addRow(QLabel("PID on the position error, per axis (the baseline the paper's "
-                           "fuzzy controllers are compared with)."))
+        form.addRow(
+            QLabel(
+                "PID on the position error, per axis (the baseline the paper's "
+                "fuzzy controllers are compared with)."
+            )
+        )
         defaults = PIDController()
         self.pid_spins: dict[str, QDoubleSpinBox] = {}
-        for key, label in (("kp", "kp (°/mm)"), ("ki", "ki (°/(mm·s))"),
-                           ("kd", "kd (°/(mm/s))")):
+        for key, label in (("kp", "kp (°/mm)"), ("ki", "ki (°/(mm·s))"), ("kd", "kd (°/(mm/s))")):
             spin = QDoubleSpinBox(page)
             spin.setObjectName(f"spin_pid_{key}")
             spin.setDecimals(4)
@@ -187,16 +199,18 @@ class ControllerPane(QWidget):
         self._sync()
 
     def _on_open_clicked(self) -> None:
-        path, _ = QFileDialog.getOpenFileName(self, "Open controller", "",
-                                              "Rule sets (*.json *.fis);;All files (*)")
+        path, _ = QFileDialog.getOpenFileName(
+            self, "Open controller", "", "Rule sets (*.json *.fis);;All files (*)"
+        )
         if path:
             self.choose(path)
 
     def _on_save_clicked(self) -> None:
         if self.session.ruleset is None:
             return
-        path, _ = QFileDialog.getSaveFileName(self, "Save rule set", "controller.json",
-                                              "Rule sets (*.json)")
+        path, _ = QFileDialog.getSaveFileName(
+            self, "Save rule set", "controller.json", "Rule sets (*.json)"
+        )
         if path:
             self.save(Path(path))
 
@@ -210,8 +224,9 @@ class ControllerPane(QWidget):
         return True
 
     def _on_export_clicked(self) -> None:
-        path, _ = QFileDialog.getSaveFileName(self, "Export MATLAB .fis", "controller.fis",
-                                              "FIS (*.fis)")
+        path, _ = QFileDialog.getSaveFileName(
+            self, "Export MATLAB .fis", "controller.fis", "FIS (*.fis)"
+        )
         if path:
             self.export_fis(Path(path))
 

@@ -84,8 +84,11 @@ class VariableEditor(QGroupBox):
 
         self.shape_combo.addItems(list(SHAPES))
         buttons = []
-        for text, slot in (("Add", self._on_add_clicked), ("Remove", self._on_remove_clicked),
-                           ("Rename", self._on_rename_clicked)):
+        for text, slot in (
+            ("Add", self._on_add_clicked),
+            ("Remove", self._on_remove_clicked),
+            ("Rename", self._on_rename_clicked),
+        ):
             b = QPushButton(text, self)
             b.setObjectName(f"button_{text.lower()}_term_{name}")
             b.clicked.connect(slot)
@@ -139,20 +142,28 @@ class VariableEditor(QGroupBox):
     def _sync_shape(self) -> None:
         name = self.term_combo.currentText()
         if name:
-            self.shape_combo.setCurrentText(self.editor.ruleset.variable(self.name).term(name).shape)
+            self.shape_combo.setCurrentText(
+                self.editor.ruleset.variable(self.name).term(name).shape
+            )
 
     def _on_term_selected(self, term: str) -> None:
         self.term_combo.setCurrentText(term)
         self._sync_shape()
 
     def _on_vertex_moved(self, term: str, index: int, x: float) -> None:
-        if not self.editor.edit(f"move {self.name}.{term}", "move_vertex", self.name, term,
-                                index, x):
+        if not self.editor.edit(
+            f"move {self.name}.{term}", "move_vertex", self.name, term, index, x
+        ):
             self.plot.redraw()
 
     def _on_range_edited(self) -> None:
-        self.editor.edit(f"range of {self.name}", "set_range", self.name, self.lo_spin.value(),
-                         self.hi_spin.value())
+        self.editor.edit(
+            f"range of {self.name}",
+            "set_range",
+            self.name,
+            self.lo_spin.value(),
+            self.hi_spin.value(),
+        )
 
     def _on_shape_chosen(self) -> None:
         term = self.term_combo.currentText()
@@ -163,8 +174,9 @@ class VariableEditor(QGroupBox):
         if variable.term(term).shape == shape:
             return
         params = default_params(shape, *_term_span(variable, term))
-        self.editor.edit(f"shape of {self.name}.{term}", "set_params", self.name, term, params,
-                         shape)
+        self.editor.edit(
+            f"shape of {self.name}.{term}", "set_params", self.name, term, params, shape
+        )
 
     def _on_add_clicked(self) -> None:
         name, ok = QInputDialog.getText(self, "Add term", f"New term of {self.name}:")
@@ -191,8 +203,9 @@ class VariableEditor(QGroupBox):
             return
         new, ok = QInputDialog.getText(self, "Rename term", f"New name for {term}:", text=term)
         if ok and new.strip() and new.strip() != term:
-            self.editor.edit(f"rename {self.name}.{term}", "rename_term", self.name, term,
-                             new.strip())
+            self.editor.edit(
+                f"rename {self.name}.{term}", "rename_term", self.name, term, new.strip()
+            )
 
 
 def _term_span(variable, term: str) -> tuple[float, float]:
@@ -253,7 +266,8 @@ class RuleGrid(QTableWidget):
                 combo.setCurrentText(term or NO_TERM)
                 _colour_cell(combo, out.term_names(), term)
                 combo.activated.connect(
-                    lambda _i, ta=ta, tb=tb, cb=combo: self.set_cell(ta, tb, cb.currentText()))
+                    lambda _i, ta=ta, tb=tb, cb=combo: self.set_cell(ta, tb, cb.currentText())
+                )
                 self.setCellWidget(r, c, combo)
 
     def find(self, ta: str, tb: str) -> tuple[int | None, str | None]:
@@ -262,8 +276,11 @@ class RuleGrid(QTableWidget):
         a, b = rs.inputs[0].name, rs.inputs[1].name
         for i, rule in enumerate(rs.rules):
             pairs = {(cl.variable, cl.term) for cl in rule.antecedents if not cl.negated}
-            if (len(rule.antecedents) == 2 and rule.connective == "and"
-                    and pairs == {(a, ta), (b, tb)}):
+            if (
+                len(rule.antecedents) == 2
+                and rule.connective == "and"
+                and pairs == {(a, ta), (b, tb)}
+            ):
                 for cons in rule.consequents:
                     if cons.variable == self.output:
                         return i, cons.term
@@ -289,8 +306,12 @@ class RuleGrid(QTableWidget):
             cons.append(Consequent(self.output, term))
         if not cons:
             return self.editor.edit(label, "remove_rule", index)
-        rule = Rule([Clause(c.variable, c.term, c.negated) for c in old.antecedents], cons,
-                    old.connective, old.weight)
+        rule = Rule(
+            [Clause(c.variable, c.term, c.negated) for c in old.antecedents],
+            cons,
+            old.connective,
+            old.weight,
+        )
         return self.editor.edit(label, "replace_rule", index, rule)
 
 
@@ -335,8 +356,9 @@ class RuleList(QTableWidget):
             self.setCellWidget(i, 1, spin)
             self.setItem(i, 2, QTableWidgetItem(""))
 
-    def show_firing(self, strengths: np.ndarray | None,
-                    activations: np.ndarray | None = None) -> None:
+    def show_firing(
+        self, strengths: np.ndarray | None, activations: np.ndarray | None = None
+    ) -> None:
         """Each rule's firing strength (and, for a weighted rule, strength × weight)."""
         for i in range(self.rowCount()):
             item = self.item(i, 2)
@@ -349,8 +371,9 @@ class RuleList(QTableWidget):
             f = float(strengths[i])
             a = f if activations is None else float(activations[i])
             item.setText(f"{f:.2f}" if abs(a - f) < 1e-12 else f"{f:.2f} → {a:.2f}")
-            item.setBackground(QBrush(QColor(46, 157, 87, int(30 + 200 * f)) if f > 0
-                                      else QColor(0, 0, 0, 0)))
+            item.setBackground(
+                QBrush(QColor(46, 157, 87, int(30 + 200 * f)) if f > 0 else QColor(0, 0, 0, 0))
+            )
 
     def _on_weight_edited(self, index: int, weight: float) -> None:
         from stewart_gui.core.fuzzy.model import Rule
@@ -425,13 +448,20 @@ class RuleComposer(QWidget):
         """Add the rule the combos describe (refused, with the reason, if it is incomplete)."""
         from stewart_gui.core.fuzzy import Clause, Consequent, Rule
 
-        clauses = [Clause(name, combo.currentText(), neg.isChecked())
-                   for name, (combo, neg) in self.inputs.items() if combo.currentText() != self.ANY]
-        cons = [Consequent(name, combo.currentText()) for name, combo in self.outputs.items()
-                if combo.currentText() != NO_TERM]
+        clauses = [
+            Clause(name, combo.currentText(), neg.isChecked())
+            for name, (combo, neg) in self.inputs.items()
+            if combo.currentText() != self.ANY
+        ]
+        cons = [
+            Consequent(name, combo.currentText())
+            for name, combo in self.outputs.items()
+            if combo.currentText() != NO_TERM
+        ]
         if not clauses or not cons:
-            self.editor.show_message("A rule needs at least one input term and one output term",
-                                     error=True)
+            self.editor.show_message(
+                "A rule needs at least one input term and one output term", error=True
+            )
             return False
         rule = Rule(clauses, cons, self.connective.currentText(), float(self.weight.value()))
         return self.editor.edit("add rule", "add_rule", rule)
@@ -459,19 +489,26 @@ class SurfaceView(pg.GraphicsLayoutWidget):
         self.gaps = pg.ImageItem(axisOrder="row-major")
         self.gaps.setZValue(5)
         self.plot.addItem(self.gaps)
-        self.bar = pg.ColorBarItem(colorMap=pg.colormap.get("CET-D1"), interactive=False,
-                                   width=14)
+        self.bar = pg.ColorBarItem(colorMap=pg.colormap.get("CET-D1"), interactive=False, width=14)
         self.bar.setImageItem(self.image, insert_in=self.plot)
-        self.marker = pg.ScatterPlotItem(size=14, symbol="o", pen=pg.mkPen("k", width=2),
-                                         brush=pg.mkBrush(255, 255, 255, 200))
+        self.marker = pg.ScatterPlotItem(
+            size=14, symbol="o", pen=pg.mkPen("k", width=2), brush=pg.mkBrush(255, 255, 255, 200)
+        )
         self.marker.setZValue(10)
         self.plot.addItem(self.marker)
         self.values: np.ndarray | None = None
         self.axes: tuple[np.ndarray, np.ndarray] | None = None
         self.scene().sigMouseClicked.connect(self._on_clicked)
 
-    def set_surface(self, x: np.ndarray, y: np.ndarray, z: np.ndarray, gap_mask: np.ndarray,
-                    labels: tuple[str, str, str], z_range: tuple[float, float]) -> None:
+    def set_surface(
+        self,
+        x: np.ndarray,
+        y: np.ndarray,
+        z: np.ndarray,
+        gap_mask: np.ndarray,
+        labels: tuple[str, str, str],
+        z_range: tuple[float, float],
+    ) -> None:
         """``z[j, i]`` is the output at (x[i], y[j]); ``gap_mask`` is True where no rule fires."""
         self.values, self.axes = z, (x, y)
         dx, dy = x[1] - x[0], y[1] - y[0]
@@ -514,9 +551,9 @@ class FuzzyEditor(QWidget):
         Called with the new RuleSet after every accepted edit, undo and redo.
     """
 
-
-    def __init__(self, parent: QWidget | None = None, *, ruleset,
-                 on_change: Callable | None = None) -> None:
+    def __init__(
+        self, parent: QWidget | None = None, *, ruleset, on_change: Callable | None = None
+    ) -> None:
         super().__init__(parent)
         self.setObjectName("fuzzy_editor")
         self.ruleset = ruleset
@@ -667,8 +704,9 @@ class FuzzyEditor(QWidget):
             self.grid_output.clear()
             self.grid_output.addItems([v.name for v in self.ruleset.outputs])
             self.grid.output = self.ruleset.outputs[0].name if self.ruleset.outputs else ""
-            self.operating_point = {v.name: (v.range[0] + v.range[1]) / 2
-                                    for v in self.ruleset.inputs}
+            self.operating_point = {
+                v.name: (v.range[0] + v.range[1]) / 2 for v in self.ruleset.inputs
+            }
         self._refresh_all()
         if notify:
             self._notify()
@@ -694,8 +732,9 @@ class FuzzyEditor(QWidget):
         if two:
             self.grid.refresh()
         self.rule_list.refresh()
-        if list(self.composer.inputs) != [v.name for v in rs.inputs] or \
-                list(self.composer.outputs) != [v.name for v in rs.outputs]:
+        if list(self.composer.inputs) != [v.name for v in rs.inputs] or list(
+            self.composer.outputs
+        ) != [v.name for v in rs.outputs]:
             self.composer.refresh()
         self.engine = compile_ruleset(rs)
         self._surface_dirty = True
@@ -725,8 +764,9 @@ class FuzzyEditor(QWidget):
         gx, gy = np.meshgrid(x, y)
         values = {a.name: gx.ravel(), b.name: gy.ravel()}
         for other in rs.inputs[2:]:
-            values[other.name] = np.full(gx.size, self.operating_point.get(
-                other.name, sum(other.range) / 2))
+            values[other.name] = np.full(
+                gx.size, self.operating_point.get(other.name, sum(other.range) / 2)
+            )
         z = np.asarray(self.engine.evaluate_many(values)[out.name]).reshape(gx.shape)
         if len(rs.inputs) == 2:
             # Same grid as ours, indexed [x, y]: transpose to our [y, x] image rows.
@@ -736,8 +776,11 @@ class FuzzyEditor(QWidget):
             gaps = np.zeros(gx.shape, bool)
         self.surface.set_surface(x, y, z, gaps, (a.name, b.name, out.name), tuple(out.range))
         found = rs.coverage_gaps()
-        self.gap_label.setText("Coverage: every input combination fires a rule." if not found
-                               else "Coverage gaps: " + "; ".join(g.describe() for g in found[:3]))
+        self.gap_label.setText(
+            "Coverage: every input combination fires a rule."
+            if not found
+            else "Coverage gaps: " + "; ".join(g.describe() for g in found[:3])
+        )
 
     def set_operating_point(self, values: dict[str, float]) -> None:
         """Show the controller at these inputs: live marks, rule firing, output sets."""
@@ -757,8 +800,9 @@ class FuzzyEditor(QWidget):
             plot = ed.plot
             plot.set_live_value(self.outputs.get(v.name))
             default = " (no rule fires: default)" if v.name in result.defaulted else ""
-            ed.value_label.setText(f"<b>output {self.outputs.get(v.name, 0):+.2f} {v.unit}</b>"
-                                   + default)
+            ed.value_label.setText(
+                f"<b>output {self.outputs.get(v.name, 0):+.2f} {v.unit}</b>" + default
+            )
             x, mu = result.aggregated.get(v.name, (None, None))
             plot.set_aggregate(x, mu)
         if on_screen(self.rule_list):  # 25 table cells: only when someone can see them
@@ -768,8 +812,9 @@ class FuzzyEditor(QWidget):
 
     def _on_surface_clicked(self, x: float, y: float) -> None:
         rs = self.ruleset
-        self.set_operating_point({**self.operating_point, rs.inputs[0].name: x,
-                                  rs.inputs[1].name: y})
+        self.set_operating_point(
+            {**self.operating_point, rs.inputs[0].name: x, rs.inputs[1].name: y}
+        )
 
     def _on_grid_output_chosen(self) -> None:
         self.grid.output = self.grid_output.currentText()

@@ -33,8 +33,12 @@ from stewart_gui.widgets.main_window import BOARDS, SOURCES
 from stewart_gui.widgets.style import on_screen
 
 BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 250000, 500000, 1000000)
-_CAL_COLUMNS = [("trim_deg", "Trim °", -20.0, 20.0, 1), ("direction", "Dir", -1, 1, 0),
-                ("min_us", "Min µs", 400.0, 2600.0, 0), ("max_us", "Max µs", 400.0, 2600.0, 0)]
+_CAL_COLUMNS = [
+    ("trim_deg", "Trim °", -20.0, 20.0, 1),
+    ("direction", "Dir", -1, 1, 0),
+    ("min_us", "Min µs", 400.0, 2600.0, 0),
+    ("max_us", "Max µs", 400.0, 2600.0, 0),
+]
 
 
 class HardwarePane(QWidget):
@@ -157,8 +161,9 @@ class HardwarePane(QWidget):
                 spin.setObjectName(f"cal_{field}_{row}")
                 self.cal_table.setCellWidget(row, col, spin)
                 self.cal_spins[(row, field)] = spin
-        self.cal_table.setFixedHeight(6 * 24 + self.cal_table.horizontalHeader().sizeHint().height()
-                                      + 4)
+        self.cal_table.setFixedHeight(
+            6 * 24 + self.cal_table.horizontalHeader().sizeHint().height() + 4
+        )
         cal.addWidget(self.cal_table)
         jog = QHBoxLayout()
         jog.addWidget(QLabel("Move servo"))
@@ -200,8 +205,7 @@ class HardwarePane(QWidget):
             combo.setCurrentIndex(max(0, combo.findData(self.session.device_kind(what))))
             combo.setToolTip(self.session.fallbacks.get(what, ""))
         if self.session.fallbacks:
-            self.message.setText("Simulator in use: " + "; ".join(
-                self.session.fallbacks.values()))
+            self.message.setText("Simulator in use: " + "; ".join(self.session.fallbacks.values()))
         self.camera_index.setValue(s.source.camera_index)
         self.video_path.setText(s.source.video_path)
         if self.port_combo.findText(s.board.port) < 0 and s.board.port:
@@ -237,11 +241,15 @@ class HardwarePane(QWidget):
         for p in ports:
             self.port_combo.addItem(p.device)
             label = f"{p.device} — {p.likely or p.description}"
-            self.port_combo.setItemData(self.port_combo.count() - 1, label,
-                                        Qt.ItemDataRole.ToolTipRole)
+            self.port_combo.setItemData(
+                self.port_combo.count() - 1, label, Qt.ItemDataRole.ToolTipRole
+            )
         self.port_combo.setCurrentText(current)
-        self.link_label.setText(f"{len(ports)} serial port(s) found" if ports else
-                                "No serial ports found (a pyserial URL such as loop:// works too)")
+        self.link_label.setText(
+            f"{len(ports)} serial port(s) found"
+            if ports
+            else "No serial ports found (a pyserial URL such as loop:// works too)"
+        )
         return ports
 
     # ------------------------------------------------------------------ slots
@@ -284,19 +292,24 @@ class HardwarePane(QWidget):
         if "error" in result:
             self.cameras_label.setText(f"Cameras could not be listed: {result['error']}")
             return
-        self.cameras_label.setText(", ".join(f"#{c.index} {c.width_px}×{c.height_px}"
-                                             for c in result["found"]) or "No camera answered")
+        self.cameras_label.setText(
+            ", ".join(f"#{c.index} {c.width_px}×{c.height_px}" for c in result["found"])
+            or "No camera answered"
+        )
 
     def _on_browse(self) -> None:
-        path, _ = QFileDialog.getOpenFileName(self, "Video file", "",
-                                              "Videos (*.mp4 *.avi *.mov *.mkv);;All files (*)")
+        path, _ = QFileDialog.getOpenFileName(
+            self, "Video file", "", "Videos (*.mp4 *.avi *.mov *.mkv);;All files (*)"
+        )
         if path:
             self.video_path.setText(path)
 
     def _on_open_source(self) -> None:
-        self.session.configure_source(self.source_kind.currentData(),
-                                      camera_index=self.camera_index.value(),
-                                      video_path=self.video_path.text().strip())
+        self.session.configure_source(
+            self.source_kind.currentData(),
+            camera_index=self.camera_index.value(),
+            video_path=self.video_path.text().strip(),
+        )
 
     def _on_connect(self) -> None:
         kind = self.board_kind.currentData()

@@ -55,15 +55,19 @@ class HsvPane(QWidget):
         self.hue_strip.setContentsMargins(LABEL_MARGIN_PX, 0, LABEL_MARGIN_PX, 0)
         form.addRow("", self.hue_strip)
         self.sliders: dict[str, QLabeledRangeSlider] = {}
-        for key, label, top in (("h", "Hue", HUE_MAX), ("s", "Saturation", 255),
-                                ("v", "Value", 255)):
+        for key, label, top in (
+            ("h", "Hue", HUE_MAX),
+            ("s", "Saturation", 255),
+            ("v", "Value", 255),
+        ):
             slider = QLabeledRangeSlider(Qt.Orientation.Horizontal, self)
             slider.setObjectName(f"slider_{key}")
             slider.setRange(0, top)
             slider.setEdgeLabelMode(slider.EdgeLabelMode.NoLabel)  # so the hue strip lines up
             m = slider.layout().contentsMargins()
-            slider.layout().setContentsMargins(LABEL_MARGIN_PX, m.top(), LABEL_MARGIN_PX,
-                                               m.bottom())
+            slider.layout().setContentsMargins(
+                LABEL_MARGIN_PX, m.top(), LABEL_MARGIN_PX, m.bottom()
+            )
             slider.valueChanged.connect(self._on_slider_moved)
             self.sliders[key] = slider
             form.addRow(label, slider)
@@ -77,8 +81,10 @@ class HsvPane(QWidget):
         self.swatch = QLabel(self)
         self.swatch.setObjectName("label_swatch")
         self.swatch.setFixedSize(48, 48)
-        self.swatch.setToolTip("The colour sampled by the last click on the ball (before the "
-                               "first click: the middle of the accepted range)")
+        self.swatch.setToolTip(
+            "The colour sampled by the last click on the ball (before the "
+            "first click: the middle of the accepted range)"
+        )
         row.addWidget(self.swatch)
         self.summary = QLabel(self)
         self.summary.setObjectName("label_hsv_summary")
@@ -124,8 +130,11 @@ class HsvPane(QWidget):
     # ---------------------------------------------------------------- display
     def _show_range(self, r) -> None:
         lo_h, hi_h = sorted((r.h_min, r.h_max))
-        for key, values in (("h", (lo_h, hi_h)), ("s", (r.s_min, r.s_max)),
-                            ("v", (r.v_min, r.v_max))):
+        for key, values in (
+            ("h", (lo_h, hi_h)),
+            ("s", (r.s_min, r.s_max)),
+            ("v", (r.v_min, r.v_max)),
+        ):
             slider = self.sliders[key]
             slider.blockSignals(True)
             slider.setValue(values)
@@ -159,8 +168,10 @@ class HsvPane(QWidget):
             h = (r.h_min + ((r.h_max - r.h_min) % (HUE_MAX + 1)) / 2) % (HUE_MAX + 1)
             hsv = np.array([[[h, (r.s_min + r.s_max) / 2, (r.v_min + r.v_max) / 2]]], np.uint8)
             rgb = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)[0, 0]
-        self.swatch.setStyleSheet(f"background: rgb({rgb[0]},{rgb[1]},{rgb[2]}); "
-                                  "border: 1px solid #444; border-radius: 4px;")
+        self.swatch.setStyleSheet(
+            f"background: rgb({rgb[0]},{rgb[1]},{rgb[2]}); "
+            "border: 1px solid #444; border-radius: 4px;"
+        )
 
     def _on_refresh(self) -> None:
         if not on_screen(self):
@@ -172,8 +183,7 @@ class HsvPane(QWidget):
             return
         self._masked_frame = frame
         # A preview: half size is plenty and four times cheaper.
-        self.update_mask(cv2.resize(frame, None, fx=0.5, fy=0.5,
-                                    interpolation=cv2.INTER_AREA))
+        self.update_mask(cv2.resize(frame, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA))
 
     def update_mask(self, frame_bgr: np.ndarray) -> np.ndarray:
         """Show which pixels of ``frame_bgr`` the range accepts (returns the mask), blurred as
@@ -181,8 +191,11 @@ class HsvPane(QWidget):
         mask = self.session.pipeline.colour_mask(frame_bgr, self.session.hsv_range)
         preview = (frame_bgr[..., ::-1] * 0.25).astype(np.uint8)
         preview[mask > 0] = frame_bgr[..., ::-1][mask > 0]
-        pix = _pixmap(preview).scaled(self.mask_view.size(), Qt.AspectRatioMode.KeepAspectRatio,
-                                      Qt.TransformationMode.SmoothTransformation)
+        pix = _pixmap(preview).scaled(
+            self.mask_view.size(),
+            Qt.AspectRatioMode.KeepAspectRatio,
+            Qt.TransformationMode.SmoothTransformation,
+        )
         self.mask_view.setPixmap(pix)
         return mask
 
@@ -191,8 +204,9 @@ class HsvPane(QWidget):
         """The range the sliders show."""
         from stewart_gui.core.vision import HsvRange
 
-        (h1, h2), (s1, s2), (v1, v2) = (tuple(int(v) for v in self.sliders[k].value())
-                                        for k in "hsv")
+        (h1, h2), (s1, s2), (v1, v2) = (
+            tuple(int(v) for v in self.sliders[k].value()) for k in "hsv"
+        )
         if self.wrap_box.isChecked():
             h1, h2 = h2, h1
         return HsvRange(h1, s1, v1, h2, s2, v2)
@@ -236,8 +250,9 @@ class HsvPane(QWidget):
             self.load_profile(name)
 
     def _on_save_clicked(self) -> None:
-        name, ok = QInputDialog.getText(self, "Save colour profile",
-                                        "Name (ball colour, lighting):")
+        name, ok = QInputDialog.getText(
+            self, "Save colour profile", "Name (ball colour, lighting):"
+        )
         if ok and name.strip():
             self.save_profile(name.strip())
 

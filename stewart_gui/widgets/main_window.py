@@ -48,8 +48,12 @@ MESSAGES_KEPT = 50
 LAZY_PANES = ("dock_hsv", "dock_hardware", "dock_simulator")
 
 SOURCES = [("sim", "Simulator camera"), ("camera", "Camera"), ("video", "Video file")]
-BOARDS = [("sim", "Simulator"), ("firmware", "Our firmware"), ("maestro", "Pololu Maestro"),
-          ("ssc32", "Lynxmotion SSC-32")]
+BOARDS = [
+    ("sim", "Simulator"),
+    ("firmware", "Our firmware"),
+    ("maestro", "Pololu Maestro"),
+    ("ssc32", "Lynxmotion SSC-32"),
+]
 
 
 class MainWindow(QMainWindow):
@@ -64,8 +68,13 @@ class MainWindow(QMainWindow):
         :func:`stewart_gui.widgets.panes.default_factories`.
     """
 
-    def __init__(self, parent: QWidget | None = None, *, session: Session,
-                 pane_factories: dict[str, Callable] | None = None) -> None:
+    def __init__(
+        self,
+        parent: QWidget | None = None,
+        *,
+        session: Session,
+        pane_factories: dict[str, Callable] | None = None,
+    ) -> None:
         super().__init__(parent)
         self.setObjectName("main_window")
         self.setWindowTitle("Stewart GUI")
@@ -102,14 +111,16 @@ class MainWindow(QMainWindow):
         bar.setToolButtonStyle(Qt.ToolButtonStyle.ToolButtonTextBesideIcon)
         self.addToolBar(Qt.ToolBarArea.TopToolBarArea, bar)
         style = self.style()
-        self.action_start = QAction(style.standardIcon(style.StandardPixmap.SP_MediaPlay),
-                                    "Start", self)
+        self.action_start = QAction(
+            style.standardIcon(style.StandardPixmap.SP_MediaPlay), "Start", self
+        )
         self.action_start.setObjectName("action_start")
         self.action_start.setShortcut(QKeySequence("F5"))
         self.action_start.setToolTip("Start the control loop (F5)")
         self.action_start.triggered.connect(self.session.start)
-        self.action_stop = QAction(style.standardIcon(style.StandardPixmap.SP_MediaStop),
-                                   "Stop", self)
+        self.action_stop = QAction(
+            style.standardIcon(style.StandardPixmap.SP_MediaStop), "Stop", self
+        )
         self.action_stop.setObjectName("action_stop")
         self.action_stop.setShortcut(QKeySequence("Shift+F5"))
         self.action_stop.setToolTip("Stop the loop and hold the platform (Shift+F5)")
@@ -189,9 +200,11 @@ class MainWindow(QMainWindow):
         for name, title, area in PANES:
             dock = QDockWidget(title, self)
             dock.setObjectName(name)
-            dock.setFeatures(QDockWidget.DockWidgetFeature.DockWidgetMovable
-                             | QDockWidget.DockWidgetFeature.DockWidgetFloatable
-                             | QDockWidget.DockWidgetFeature.DockWidgetClosable)
+            dock.setFeatures(
+                QDockWidget.DockWidgetFeature.DockWidgetMovable
+                | QDockWidget.DockWidgetFeature.DockWidgetFloatable
+                | QDockWidget.DockWidgetFeature.DockWidgetClosable
+            )
             # In a scroll area, so a tall pane never forces the window taller than the screen.
             scroll = QScrollArea(dock)
             scroll.setObjectName(f"scroll_{name}")
@@ -202,8 +215,7 @@ class MainWindow(QMainWindow):
             self.addDockWidget(area, dock)
             if name in LAZY_PANES:
                 # Behind a tab at first: built when first shown (or asked for), not at launch.
-                dock.visibilityChanged.connect(
-                    lambda shown, n=name: self._on_dock_shown(n, shown))
+                dock.visibilityChanged.connect(lambda shown, n=name: self._on_dock_shown(n, shown))
             else:
                 self.panes.build(name)
         # Two columns: what the camera sees above the platform's panes; the controller above
@@ -217,12 +229,15 @@ class MainWindow(QMainWindow):
         self.tabifyDockWidget(d["dock_hardware"], d["dock_simulator"])
         d["dock_camera"].raise_()
         d["dock_platform"].raise_()
-        self.resizeDocks([d["dock_camera"], d["dock_controller"]], [620, 880],
-                         Qt.Orientation.Horizontal)
-        self.resizeDocks([d["dock_camera"], d["dock_platform"]], [500, 400],
-                         Qt.Orientation.Vertical)
-        self.resizeDocks([d["dock_controller"], d["dock_plots"]], [520, 380],
-                         Qt.Orientation.Vertical)
+        self.resizeDocks(
+            [d["dock_camera"], d["dock_controller"]], [620, 880], Qt.Orientation.Horizontal
+        )
+        self.resizeDocks(
+            [d["dock_camera"], d["dock_platform"]], [500, 400], Qt.Orientation.Vertical
+        )
+        self.resizeDocks(
+            [d["dock_controller"], d["dock_plots"]], [520, 380], Qt.Orientation.Vertical
+        )
 
     def _on_dock_shown(self, name: str, shown: bool) -> None:
         if shown:
@@ -284,8 +299,11 @@ class MainWindow(QMainWindow):
     def save_all(self) -> None:
         """Write the settings and the window layout (both atomically)."""
         self.session.save()
-        settings_io.save_layout(self.session.config_dir, bytes(self.saveGeometry().data()),
-                                bytes(self.saveState().data()))
+        settings_io.save_layout(
+            self.session.config_dir,
+            bytes(self.saveGeometry().data()),
+            bytes(self.saveState().data()),
+        )
         self.statusBar().showMessage(f"Settings saved to {self.session.config_dir}", 4000)
 
     def _on_reset_layout(self) -> None:
@@ -316,7 +334,8 @@ class MainWindow(QMainWindow):
         self.state_label.setToolTip(reason)
         self.state_label.setStyleSheet(
             f"QLabel {{ background: {colour}; color: white; font-weight: bold; "
-            f"border-radius: 4px; padding: 3px 10px; }}")
+            f"border-radius: 4px; padding: 3px 10px; }}"
+        )
         self.reason_label.setText(f"  {reason}" if state in ("FAULT", "E-STOP") else "")
         self.reason_label.setStyleSheet(f"color: {colour}; font-weight: bold;")
         running = state == "RUNNING"

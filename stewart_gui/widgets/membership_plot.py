@@ -56,8 +56,9 @@ class MembershipPlot(pg.PlotWidget):
         self.live_line.setZValue(20)
         self.addItem(self.live_line)
         self.live_line.hide()
-        self.aggregate = pg.PlotCurveItem(pen=pg.mkPen((40, 40, 40), width=1),
-                                          brush=pg.mkBrush(60, 60, 60, 70), fillLevel=0)
+        self.aggregate = pg.PlotCurveItem(
+            pen=pg.mkPen((40, 40, 40), width=1), brush=pg.mkBrush(60, 60, 60, 70), fillLevel=0
+        )
         self.aggregate.setZValue(5)
         self.addItem(self.aggregate)
 
@@ -89,16 +90,24 @@ class MembershipPlot(pg.PlotWidget):
             self.addItem(label)
             self._labels.append(label)
             for index in SHAPES[term.shape].position_params:
-                handle = pg.TargetItem(pos=(0, 0), size=11, symbol="s", movable=True,
-                                       pen=pg.mkPen(colour, width=2),
-                                       brush=pg.mkBrush(255, 255, 255))
+                handle = pg.TargetItem(
+                    pos=(0, 0),
+                    size=11,
+                    symbol="s",
+                    movable=True,
+                    pen=pg.mkPen(colour, width=2),
+                    brush=pg.mkBrush(255, 255, 255),
+                )
                 handle.setZValue(30)
-                handle.setToolTip(f"{term.name}: drag to move parameter "
-                                  f"{SHAPES[term.shape].param_names[index]}")
+                handle.setToolTip(
+                    f"{term.name}: drag to move parameter {SHAPES[term.shape].param_names[index]}"
+                )
                 handle.sigPositionChanged.connect(
-                    lambda h, name=term.name, k=index: self._on_handle_dragged(name, k, h))
+                    lambda h, name=term.name, k=index: self._on_handle_dragged(name, k, h)
+                )
                 handle.sigPositionChangeFinished.connect(
-                    lambda h, name=term.name, k=index: self._on_handle_released(name, k, h))
+                    lambda h, name=term.name, k=index: self._on_handle_released(name, k, h)
+                )
                 self.addItem(handle)
                 self.handles[(term.name, index)] = handle
             self._draw_term(term.name, list(term.params))
@@ -174,4 +183,3 @@ class MembershipPlot(pg.PlotWidget):
         if self._variable is not None:
             for name in self.curves:
                 self._draw_term(name, list(self._variable.term(name).params))
-

@@ -34,8 +34,12 @@ _DIMENSIONS = [
     ("horn_length", "Horn length", 2.0, 300.0),
     ("rod_length", "Rod length", 5.0, 1000.0),
 ]
-_POSE_SLIDERS = [("roll", "Roll °", 15), ("pitch", "Pitch °", 15), ("yaw", "Yaw °", 20),
-                 ("z", "Heave mm", 30)]
+_POSE_SLIDERS = [
+    ("roll", "Roll °", 15),
+    ("pitch", "Pitch °", 15),
+    ("yaw", "Yaw °", 20),
+    ("z", "Heave mm", 30),
+]
 
 
 class PlatformPane(QWidget):
@@ -181,8 +185,9 @@ class PlatformPane(QWidget):
         return True
 
     def _on_save_clicked(self) -> None:
-        path, _ = QFileDialog.getSaveFileName(self, "Save geometry", "geometry.toml",
-                                              "TOML (*.toml)")
+        path, _ = QFileDialog.getSaveFileName(
+            self, "Save geometry", "geometry.toml", "TOML (*.toml)"
+        )
         if path:
             try:
                 Path(path).write_text(self.session.geometry.to_toml(), encoding="utf-8")

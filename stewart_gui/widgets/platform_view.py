@@ -68,8 +68,10 @@ class PlatformView(QWidget):
             for colour in SERVO_COLOURS:
                 horns.append(pg.PlotCurveItem(pen=pg.mkPen(colour, width=4)))
                 plot.addItem(horns[-1])
-            rods = (pg.PlotCurveItem(pen=_ROD_PEN, connect="pairs"),
-                    pg.PlotCurveItem(pen=_BAD_PEN, connect="pairs"))
+            rods = (
+                pg.PlotCurveItem(pen=_ROD_PEN, connect="pairs"),
+                pg.PlotCurveItem(pen=_BAD_PEN, connect="pairs"),
+            )
             for item in rods:
                 plot.addItem(item)
             joints = pg.ScatterPlotItem(size=6, brush=pg.mkBrush(230, 230, 230), pen=None)
@@ -132,9 +134,12 @@ class PlatformView(QWidget):
                 points = np.vstack([base, plate])
                 joints.setData(points[:, a], points[:, b])
         p = self._pose
-        text = (f"roll {p.roll:+.1f}°  pitch {p.pitch:+.1f}°  yaw {p.yaw:+.1f}°  "
-                f"z {p.z:+.1f} mm   servos " + " ".join(
-                    f"{round(a):+d}" for a in np.nan_to_num(result.servo_angles_deg)) + "°")
+        text = (
+            f"roll {p.roll:+.1f}°  pitch {p.pitch:+.1f}°  yaw {p.yaw:+.1f}°  "
+            f"z {p.z:+.1f} mm   servos "
+            + " ".join(f"{round(a):+d}" for a in np.nan_to_num(result.servo_angles_deg))
+            + "°"
+        )
         if bad:
             reasons = "; ".join(f"leg {f.leg + 1}: {f.reason}" for f in result.failures)
             text = f"<span style='color:#e53935'>unreachable — {reasons}</span><br>{text}"

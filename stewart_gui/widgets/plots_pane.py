@@ -34,8 +34,9 @@ ACTUAL_SAMPLES = 8192
 def _pen(colour, width=1.5, dash=False):
     from PySide6.QtCore import Qt
 
-    return pg.mkPen(colour, width=width, style=Qt.PenStyle.DashLine if dash else
-                    Qt.PenStyle.SolidLine)
+    return pg.mkPen(
+        colour, width=width, style=Qt.PenStyle.DashLine if dash else Qt.PenStyle.SolidLine
+    )
 
 
 class PlotsPane(QWidget):
@@ -62,8 +63,10 @@ class PlotsPane(QWidget):
         self.history_spin.setValue(session.settings.history_s)
         self.history_spin.valueChanged.connect(self._on_history_changed)
         bar.addWidget(self.history_spin)
-        for text, name, slot in (("Export CSV…", "button_export_csv", self._on_csv_clicked),
-                                 ("Export PNG…", "button_export_png", self._on_png_clicked)):
+        for text, name, slot in (
+            ("Export CSV…", "button_export_csv", self._on_csv_clicked),
+            ("Export PNG…", "button_export_png", self._on_png_clicked),
+        ):
             button = QPushButton(text, self)
             button.setObjectName(name)
             button.clicked.connect(slot)
@@ -81,25 +84,50 @@ class PlotsPane(QWidget):
         self.plots: dict[str, pg.PlotItem] = {}
         self.curves: dict[str, pg.PlotDataItem] = {}
         specs = [
-            ("error", "error mm", [("error_x_mm", "x", AXIS_X, False),
-                                     ("error_y_mm", "y", AXIS_Y, False),
-                                     ("distance_mm", "distance", (60, 60, 60), False)]),
-            ("rate", "mm/s", [("vx_mm_s", "vx", AXIS_X, False),
-                                         ("vy_mm_s", "vy", AXIS_Y, False)]),
-            ("tilt", "tilt °", [("roll_deg", "roll cmd", AXIS_Y, False),
-                                  ("pitch_deg", "pitch cmd", AXIS_X, False),
-                                  ("roll_actual_deg", "roll actual", AXIS_Y, True),
-                                  ("pitch_actual_deg", "pitch actual", AXIS_X, True)]),
-            ("servos", "servo °", [(f"servo{i}_deg", f"s{i + 1}", SERVO_COLOURS[i], False)
-                                      for i in range(6)]),
-            ("timing", "ms", [("work_ms", "work", (90, 90, 90), False),
-                                     ("vision_ms", "vision", (0, 150, 200), False)]),
+            (
+                "error",
+                "error mm",
+                [
+                    ("error_x_mm", "x", AXIS_X, False),
+                    ("error_y_mm", "y", AXIS_Y, False),
+                    ("distance_mm", "distance", (60, 60, 60), False),
+                ],
+            ),
+            ("rate", "mm/s", [("vx_mm_s", "vx", AXIS_X, False), ("vy_mm_s", "vy", AXIS_Y, False)]),
+            (
+                "tilt",
+                "tilt °",
+                [
+                    ("roll_deg", "roll cmd", AXIS_Y, False),
+                    ("pitch_deg", "pitch cmd", AXIS_X, False),
+                    ("roll_actual_deg", "roll actual", AXIS_Y, True),
+                    ("pitch_actual_deg", "pitch actual", AXIS_X, True),
+                ],
+            ),
+            (
+                "servos",
+                "servo °",
+                [(f"servo{i}_deg", f"s{i + 1}", SERVO_COLOURS[i], False) for i in range(6)],
+            ),
+            (
+                "timing",
+                "ms",
+                [
+                    ("work_ms", "work", (90, 90, 90), False),
+                    ("vision_ms", "vision", (0, 150, 200), False),
+                ],
+            ),
         ]
         half = session.settings.plate_size_mm / 2
         # Fixed vertical ranges (zoom and the "A" button still work): no autorange pass over
         # every series on every refresh.
-        y_ranges = {"error": (-half, half), "rate": (-600, 600), "tilt": (-8, 8),
-                    "servos": (-60, 60), "timing": (0, 40)}
+        y_ranges = {
+            "error": (-half, half),
+            "rate": (-600, 600),
+            "tilt": (-8, 8),
+            "servos": (-60, 60),
+            "timing": (0, 40),
+        }
         first = None
         for row, (name, label, curves) in enumerate(specs):
             plot = self.canvas.addPlot(row=row, col=0)
@@ -107,8 +135,14 @@ class PlotsPane(QWidget):
             plot.enableAutoRange(y=False)
             plot.setLabel("left", label)
             plot.showGrid(x=True, y=True, alpha=0.2)
-            plot.addLegend(offset=(2, 1), horSpacing=4, verSpacing=-8, colCount=len(curves),
-                           labelTextSize="7pt", brush=pg.mkBrush(255, 255, 255, 200))
+            plot.addLegend(
+                offset=(2, 1),
+                horSpacing=4,
+                verSpacing=-8,
+                colCount=len(curves),
+                labelTextSize="7pt",
+                brush=pg.mkBrush(255, 255, 255, 200),
+            )
             if first is None:
                 first = plot
             else:
@@ -116,8 +150,9 @@ class PlotsPane(QWidget):
             if row < len(specs) - 1:
                 plot.getAxis("bottom").setStyle(showValues=False)
             for field, legend, colour, dash in curves:
-                curve = pg.PlotCurveItem(pen=_pen(colour, dash=dash), name=legend,
-                                         skipFiniteCheck=True)
+                curve = pg.PlotCurveItem(
+                    pen=_pen(colour, dash=dash), name=legend, skipFiniteCheck=True
+                )
                 plot.addItem(curve)
                 self.curves[field] = curve
             self.plots[name] = plot
@@ -130,14 +165,19 @@ class PlotsPane(QWidget):
         traj.setLabel("bottom", "x (mm)")
         traj.setLabel("left", "y (mm)")
         traj.setTitle("Ball on the plate")
-        traj.plot([-half, half, half, -half, -half], [-half, -half, half, half, -half],
-                  pen=_pen((120, 120, 120), 2))
+        traj.plot(
+            [-half, half, half, -half, -half],
+            [-half, -half, half, half, -half],
+            pen=_pen((120, 120, 120), 2),
+        )
         traj.setRange(xRange=(-half, half), yRange=(-half, half), padding=0.05)
         self.path_curve = traj.plot(pen=_pen(TRAIL, 1.5))
-        self.ball_marker = traj.plot(pen=None, symbol="o", symbolSize=12,
-                                     symbolBrush=(255, 140, 0), symbolPen="k")
-        self.setpoint_marker = traj.plot(pen=None, symbol="+", symbolSize=18,
-                                         symbolPen=_pen(SETPOINT, 3))
+        self.ball_marker = traj.plot(
+            pen=None, symbol="o", symbolSize=12, symbolBrush=(255, 140, 0), symbolPen="k"
+        )
+        self.setpoint_marker = traj.plot(
+            pen=None, symbol="+", symbolSize=18, symbolPen=_pen(SETPOINT, 3)
+        )
         self.setpoint_path = traj.plot(pen=_pen((40, 160, 40), 1, dash=True))
         self.plots["trajectory"] = traj
         self.canvas.ci.layout.setColumnStretchFactor(0, 3)
@@ -180,7 +220,7 @@ class PlotsPane(QWidget):
                 y = tel[field][pick]
             curve.setData(rel, y)
         self._sample_actual(now)
-        a = self._actual[:self._actual_n]
+        a = self._actual[: self._actual_n]
         keep = a[:, 0] >= now - self.history_spin.value()
         a = a[keep]
         self.curves["roll_actual_deg"].setData(a[:, 0] - now, a[:, 1])
@@ -198,7 +238,7 @@ class PlotsPane(QWidget):
         if pose is None:
             return
         if self._actual_n == ACTUAL_SAMPLES:  # full: drop the older half
-            self._actual[:ACTUAL_SAMPLES // 2] = self._actual[ACTUAL_SAMPLES // 2:]
+            self._actual[: ACTUAL_SAMPLES // 2] = self._actual[ACTUAL_SAMPLES // 2 :]
             self._actual_n = ACTUAL_SAMPLES // 2
         self._actual[self._actual_n] = (t_s, pose.roll, pose.pitch)
         self._actual_n += 1
@@ -233,8 +273,7 @@ class PlotsPane(QWidget):
         return len(rows)
 
     def _on_png_clicked(self) -> None:
-        path, _ = QFileDialog.getSaveFileName(self, "Export plots as PNG", "run.png",
-                                              "PNG (*.png)")
+        path, _ = QFileDialog.getSaveFileName(self, "Export plots as PNG", "run.png", "PNG (*.png)")
         if path:
             self.export_png(Path(path))
 

@@ -42,8 +42,9 @@ class Session(QObject):
     ball_placed = Signal()  # the simulated ball was put somewhere by hand
     _loop_state = Signal(str, str)  # emitted on the loop's thread, delivered on the GUI's
 
-    def __init__(self, parent: QObject | None = None, *, settings: Settings,
-                 config_dir: Path) -> None:
+    def __init__(
+        self, parent: QObject | None = None, *, settings: Settings, config_dir: Path
+    ) -> None:
         super().__init__(parent)
         self.setObjectName("session")
         self.settings = settings
@@ -80,10 +81,12 @@ class Session(QObject):
 
                 try:
                     self._geometry = PlatformGeometry.from_dict(
-                        tomllib.loads(self.settings.geometry_toml))
+                        tomllib.loads(self.settings.geometry_toml)
+                    )
                 except (ValueError, tomllib.TOMLDecodeError) as exc:
-                    self.message_posted.emit(f"Saved geometry not used ({exc}); "
-                                             "using the default", 10000)
+                    self.message_posted.emit(
+                        f"Saved geometry not used ({exc}); using the default", 10000
+                    )
         return self._geometry
 
     def set_geometry(self, geometry) -> None:
@@ -102,8 +105,9 @@ class Session(QObject):
             try:
                 self._ruleset = load_ruleset(name, self.settings.ruleset_json)
             except (OSError, ValueError) as exc:
-                self.message_posted.emit(f"Controller {name!r} not loaded ({exc}); "
-                                         "using Fuzzy PD", 10000)
+                self.message_posted.emit(
+                    f"Controller {name!r} not loaded ({exc}); using Fuzzy PD", 10000
+                )
                 self.settings.controller, self.settings.ruleset_json = "fuzzy-pd", ""
                 self._ruleset = load_ruleset("fuzzy-pd", "")
         return self._ruleset
@@ -160,10 +164,17 @@ class Session(QObject):
         extra = {}
         if self.rig is not None and self.source is self.rig:
             # The simulator knows its camera and ball: the pipeline corrects the parallax.
-            extra = {"camera_focal_px": self.rig.camera.focal_px,
-                     "ball_diameter_mm": 2 * self.rig.plant.config.ball.radius_mm}
-        return VisionConfig(ball=ball, plate_width_mm=s.plate_size_mm,
-                            plate_height_mm=s.plate_size_mm, plate_corners_px=corners, **extra)
+            extra = {
+                "camera_focal_px": self.rig.camera.focal_px,
+                "ball_diameter_mm": 2 * self.rig.plant.config.ball.radius_mm,
+            }
+        return VisionConfig(
+            ball=ball,
+            plate_width_mm=s.plate_size_mm,
+            plate_height_mm=s.plate_size_mm,
+            plate_corners_px=corners,
+            **extra,
+        )
 
     @property
     def hsv_range(self):
@@ -185,26 +196,32 @@ class Session(QObject):
             self.message_posted.emit("No frame yet to learn the colour from", 4000)
             return False
         try:
-            learned = hsv_range_from_click(self.last_frame, x_px, y_px,
-                                           self.hsv_range if additive else None)
+            learned = hsv_range_from_click(
+                self.last_frame, x_px, y_px, self.hsv_range if additive else None
+            )
         except ValueError as exc:
             self.message_posted.emit(f"Colour not learned: {exc}", 6000)
             return False
         x, y = int(round(x_px)), int(round(y_px))
-        patch = self.last_frame[max(0, y - 2):y + 3, max(0, x - 2):x + 3].reshape(-1, 3)
+        patch = self.last_frame[max(0, y - 2) : y + 3, max(0, x - 2) : x + 3].reshape(-1, 3)
         self.sampled_bgr = tuple(int(c) for c in np.median(patch, axis=0))
         self.set_hsv_range(learned)
         h1, s1, v1, h2, s2, v2 = learned.six()
-        self.message_posted.emit(f"Ball colour {'widened' if additive else 'learned'}: "
-                                 f"H {h1}-{h2}, S {s1}-{s2}, V {v1}-{v2}", 6000)
+        self.message_posted.emit(
+            f"Ball colour {'widened' if additive else 'learned'}: "
+            f"H {h1}-{h2}, S {s1}-{s2}, V {v1}-{v2}",
+            6000,
+        )
         return True
 
     def set_plate_corners(self, corners_px: list | None) -> None:
         """Fix the plate outline by hand (four [x, y] points), or None to detect it again."""
-        self.settings.plate_corners_px = None if corners_px is None else [
-            [float(x), float(y)] for x, y in corners_px]
-        self.pipeline.config.plate_corners_px = None if corners_px is None else tuple(
-            (float(x), float(y)) for x, y in corners_px)
+        self.settings.plate_corners_px = (
+            None if corners_px is None else [[float(x), float(y)] for x, y in corners_px]
+        )
+        self.pipeline.config.plate_corners_px = (
+            None if corners_px is None else tuple((float(x), float(y)) for x, y in corners_px)
+        )
         self.pipeline.reset()
         self._push_vision()
 
@@ -340,8 +357,9 @@ class Session(QObject):
         self.loop = self._make_loop()
         self.available = True
         self._set_state("IDLE", "ready")
-        on_sim = [name for name, device in (("camera", source), ("board", board))
-                  if device is self.rig]
+        on_sim = [
+            name for name, device in (("camera", source), ("board", board)) if device is self.rig
+        ]
         text = "Simulator: " + " and ".join(on_sim) if on_sim else "Hardware ready"
         if self.fallbacks:
             text += " — " + "; ".join(self.fallbacks.values())
@@ -389,12 +407,15 @@ class Session(QObject):
 
         sim = self.settings.sim
         config = SimConfig(
-            plant=PlantConfig(ball=ball_spec(sim.ball), rim=sim.rim,
-                              plate_size_mm=self.settings.plate_size_mm),
+            plant=PlantConfig(
+                ball=ball_spec(sim.ball), rim=sim.rim, plate_size_mm=self.settings.plate_size_mm
+            ),
             servo=ServoSpec(speed_s_per_60deg=sim.servo_s_per_60deg),
-            camera=CameraConfig(fps=sim.fps, latency_frames=sim.latency_frames,
-                                noise_sigma=sim.noise_sigma),
-            seed=sim.seed)
+            camera=CameraConfig(
+                fps=sim.fps, latency_frames=sim.latency_frames, noise_sigma=sim.noise_sigma
+            ),
+            seed=sim.seed,
+        )
         rig = SimRig(config, geometry=self.geometry, clock=WallClock())
         rig.connect()
         return rig
@@ -415,12 +436,16 @@ class Session(QObject):
         fps = self.settings.sim.fps if self.source is self.rig else 60.0
         loop_pipeline = type(self.pipeline)(dataclasses.replace(self.pipeline.config))
         loop = ControlLoop(
-            sensor=VisionSensor(self.source, loop_pipeline), board=self.board,
-            controller=self._make_controller(), estimator=make_estimator(self.settings.estimator),
-            geometry=self.geometry, clock=clock,
+            sensor=VisionSensor(self.source, loop_pipeline),
+            board=self.board,
+            controller=self._make_controller(),
+            estimator=make_estimator(self.settings.estimator),
+            geometry=self.geometry,
+            clock=clock,
             calibration=self._saved_calibration(),
             config=LoopConfig(period_s=1.0 / fps, telemetry_s=TELEMETRY_S),
-            setpoint=tuple(self.settings.setpoint_mm))
+            setpoint=tuple(self.settings.setpoint_mm),
+        )
         # psygnal calls these on the loop's thread; the Qt signals queue them to ours.
         self._loop_handlers = (lambda st, why: self._loop_state.emit(st, why),)
         loop.state_changed.connect(self._loop_handlers[0])
@@ -533,8 +558,9 @@ class Session(QObject):
         if state != "RUNNING":
             self.preview_source = self.source
         if state == "FAULT":
-            self.message_posted.emit(f"FAULT: {reason}. The platform was levelled; fix it and "
-                                     "Start again.", 0)
+            self.message_posted.emit(
+                f"FAULT: {reason}. The platform was levelled; fix it and Start again.", 0
+            )
         self._set_state(state, reason)
 
     def _set_state(self, state: str, reason: str) -> None:
@@ -576,9 +602,11 @@ class Session(QObject):
         if isinstance(status, dict):  # the simulator
             return f"simulator — {'connected' if status.get('connected') else 'disconnected'}"
         c = status.counters
-        text = (f"{status.kind} on {status.port} — "
-                f"{'connected' if status.connected else 'disconnected'}; sent {c.sent}, "
-                f"acked {c.acknowledged}, errors {c.errors}, reconnects {c.reconnects}")
+        text = (
+            f"{status.kind} on {status.port} — "
+            f"{'connected' if status.connected else 'disconnected'}; sent {c.sent}, "
+            f"acked {c.acknowledged}, errors {c.errors}, reconnects {c.reconnects}"
+        )
         return text + (f"; last error: {status.last_error}" if status.last_error else "")
 
     @property

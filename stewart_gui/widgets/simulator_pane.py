@@ -33,9 +33,15 @@ from PySide6.QtWidgets import (
 
 from stewart_gui.widgets.style import on_screen
 
-METRIC_COLUMNS = [("start", "Start mm"), ("state", "End"), ("settling_time_s", "Settled s"),
-                  ("band_peak_mm", "Peak mm"), ("band_rms_mm", "RMS mm"),
-                  ("overshoot_pct", "Overshoot %"), ("tracking_rms_mm", "Track RMS mm")]
+METRIC_COLUMNS = [
+    ("start", "Start mm"),
+    ("state", "End"),
+    ("settling_time_s", "Settled s"),
+    ("band_peak_mm", "Peak mm"),
+    ("band_rms_mm", "RMS mm"),
+    ("overshoot_pct", "Overshoot %"),
+    ("tracking_rms_mm", "Track RMS mm"),
+]
 
 
 class _Cancelled(Exception):
@@ -84,9 +90,11 @@ class PlateClicker(pg.PlotWidget):
         self.getPlotItem().getViewBox().setMouseEnabled(False, False)
         self.hideAxis("left")
         self.hideAxis("bottom")
-        self.plot([-half_mm, half_mm, half_mm, -half_mm, -half_mm],
-                  [-half_mm, -half_mm, half_mm, half_mm, -half_mm],
-                  pen=pg.mkPen((0, 190, 240), width=2))
+        self.plot(
+            [-half_mm, half_mm, half_mm, -half_mm, -half_mm],
+            [-half_mm, -half_mm, half_mm, half_mm, -half_mm],
+            pen=pg.mkPen((0, 190, 240), width=2),
+        )
         self.ball = self.plot(pen=None, symbol="o", symbolSize=12, symbolBrush=(255, 140, 0))
         self.setRange(xRange=(-half_mm, half_mm), yRange=(-half_mm, half_mm), padding=0.05)
         self.setFixedSize(170, 170)
@@ -116,8 +124,14 @@ class SimulatorPane(QWidget):
         place = QGridLayout(place_box)
         self.clicker = PlateClicker(place_box, half_mm=half, on_click=self.place_ball)
         place.addWidget(self.clicker, 0, 0, 4, 1)
-        for i, (label, x, y) in enumerate((("↖", -corner, corner), ("↗", corner, corner),
-                                           ("↙", -corner, -corner), ("↘", corner, -corner))):
+        for i, (label, x, y) in enumerate(
+            (
+                ("↖", -corner, corner),
+                ("↗", corner, corner),
+                ("↙", -corner, -corner),
+                ("↘", corner, -corner),
+            )
+        ):
             b = QPushButton(label, place_box)
             b.setObjectName(f"button_corner_{i}")
             b.setToolTip(f"Put the ball at ({x:+.0f}, {y:+.0f}) mm")
@@ -134,8 +148,12 @@ class SimulatorPane(QWidget):
         self.push_speed.setSuffix(" mm/s")
         place.addWidget(self.push_speed, 3, 1, 1, 2)
         pushes = QHBoxLayout()
-        for label, name, dx, dy in (("←", "left", -1, 0), ("→", "right", 1, 0),
-                                    ("↑", "up", 0, 1), ("↓", "down", 0, -1)):
+        for label, name, dx, dy in (
+            ("←", "left", -1, 0),
+            ("→", "right", 1, 0),
+            ("↑", "up", 0, 1),
+            ("↓", "down", 0, -1),
+        ):
             b = QPushButton(f"Push {label}", place_box)
             b.setObjectName(f"button_push_{name}")
             b.clicked.connect(lambda _c=False, dx=dx, dy=dy: self.push(dx, dy))
@@ -152,8 +170,9 @@ class SimulatorPane(QWidget):
         self.latency.setRange(0, 10)
         self.latency.setValue(sim.latency_frames)
         self.latency.setSuffix(" frames")
-        self.servo_speed = self._spin(rig_box, "spin_servo_speed", 0.02, 1.0,
-                                      sim.servo_s_per_60deg, " s/60°", 2)
+        self.servo_speed = self._spin(
+            rig_box, "spin_servo_speed", 0.02, 1.0, sim.servo_s_per_60deg, " s/60°", 2
+        )
         self.ball_combo = QComboBox(rig_box)
         self.ball_combo.setObjectName("combo_ball")
         from stewart_gui.core.sim import BALLS
@@ -163,10 +182,14 @@ class SimulatorPane(QWidget):
         self.rim_box = QCheckBox("Rim", rig_box)
         self.rim_box.setObjectName("check_rim")
         self.rim_box.setChecked(sim.rim)
-        for row, (label, widget) in enumerate((("Camera noise", self.noise),
-                                               ("Latency", self.latency),
-                                               ("Servo speed", self.servo_speed),
-                                               ("Ball", self.ball_combo))):
+        for row, (label, widget) in enumerate(
+            (
+                ("Camera noise", self.noise),
+                ("Latency", self.latency),
+                ("Servo speed", self.servo_speed),
+                ("Ball", self.ball_combo),
+            )
+        ):
             rig.addWidget(QLabel(label), row, 0)
             rig.addWidget(widget, row, 1)
         rig.addWidget(self.rim_box, 4, 1)
@@ -289,11 +312,17 @@ class SimulatorPane(QWidget):
         from stewart_gui.core.experiment import ExperimentConfig, circle, corner_starts
 
         sim = self.session.settings.sim
-        config = ExperimentConfig(duration_s=float(self.duration.value()), seed=sim.seed,
-                                  fps=sim.fps, latency_frames=sim.latency_frames,
-                                  servo_speed_s_per_60deg=sim.servo_s_per_60deg, ball=sim.ball,
-                                  rim=sim.rim, noise_sigma=sim.noise_sigma,
-                                  estimator=self.session.settings.estimator)
+        config = ExperimentConfig(
+            duration_s=float(self.duration.value()),
+            seed=sim.seed,
+            fps=sim.fps,
+            latency_frames=sim.latency_frames,
+            servo_speed_s_per_60deg=sim.servo_s_per_60deg,
+            ball=sim.ball,
+            rim=sim.rim,
+            noise_sigma=sim.noise_sigma,
+            estimator=self.session.settings.estimator,
+        )
         choice = self.start_combo.currentIndex()
         starts = list(corner_starts(self.session.settings.plate_size_mm))
         trajectory = None
@@ -319,8 +348,12 @@ class SimulatorPane(QWidget):
         self.run_button.setEnabled(False)
         self.cancel_button.setEnabled(True)
         self.message.setText(f"Running {len(starts)} run(s) of {config.duration_s:g} s…")
-        self._worker = threading.Thread(target=self._work, name="experiment", daemon=True,
-                                        args=(make, starts, config, trajectory))
+        self._worker = threading.Thread(
+            target=self._work,
+            name="experiment",
+            daemon=True,
+            args=(make, starts, config, trajectory),
+        )
         self._worker.start()
         return True
 
@@ -350,14 +383,15 @@ class SimulatorPane(QWidget):
         self.table.setRowCount(len(self._results))
         for row, result in enumerate(self._results):
             d = result.to_dict()
-            values = {"start": "({:+.0f}, {:+.0f})".format(*result.start_mm),
-                      "state": result.reason if result.state != "idle" else "ran"}
+            values = {
+                "start": "({:+.0f}, {:+.0f})".format(*result.start_mm),
+                "state": result.reason if result.state != "idle" else "ran",
+            }
             for col, (key, _label) in enumerate(METRIC_COLUMNS):
                 value = values.get(key, d.get(key))
                 if isinstance(value, float):
                     value = "—" if not np.isfinite(value) else f"{value:.2f}"
-                self.table.setItem(row, col, QTableWidgetItem("—" if value is None else
-                                                              str(value)))
+                self.table.setItem(row, col, QTableWidgetItem("—" if value is None else str(value)))
         if self._error:
             text = f"Failed: {self._error}"
         elif self._cancel.is_set():

@@ -29,8 +29,12 @@ def test_ik_unreachable_exits_nonzero_with_the_legs():
 def test_bad_input_gives_one_line_and_status_2(tmp_path):
     bad = tmp_path / "g.toml"
     bad.write_text("[base]\nradius_mm = 1\n")
-    for args in (["ik", "--geometry", str(bad)], ["sizing", "--payload-kg", "0"],
-                 ["sizing", "--payload-kg", "1", "--servo", "nope"], ["ik", "--geometry", "missing.toml"]):
+    for args in (
+        ["ik", "--geometry", str(bad)],
+        ["sizing", "--payload-kg", "0"],
+        ["sizing", "--payload-kg", "1", "--servo", "nope"],
+        ["ik", "--geometry", "missing.toml"],
+    ):
         result = run_cli(*args)
         assert result.returncode == 2, args
         assert "Traceback" not in result.stderr
@@ -46,10 +50,12 @@ def test_workspace_and_sizing_print_tables():
 
 
 def test_non_finite_values_and_unreachable_heights_are_one_line_errors():
-    for args, message in ((["ik", "--roll", "nan"], "--roll must be a finite number"),
-                          (["ik", "--pitch", "inf"], "--pitch must be a finite number"),
-                          (["workspace", "--z", "nan"], "--z must be a finite number"),
-                          (["workspace", "--z", "1000"], "nothing is reachable at z = 1000 mm")):
+    for args, message in (
+        (["ik", "--roll", "nan"], "--roll must be a finite number"),
+        (["ik", "--pitch", "inf"], "--pitch must be a finite number"),
+        (["workspace", "--z", "nan"], "--z must be a finite number"),
+        (["workspace", "--z", "1000"], "nothing is reachable at z = 1000 mm"),
+    ):
         result = run_cli(*args)
         assert result.returncode == 2, args
         assert message in result.stderr and "Traceback" not in result.stderr

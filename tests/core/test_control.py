@@ -32,8 +32,16 @@ G_MM_S2 = 9810.0
 SOLID_BALL = 5.0 / 7.0 * G_MM_S2  # a = (5/7) g sin(tilt) for a solid ball rolling without slip
 
 
-def simulate(controller, *, start=(80.0, -60.0), setpoint=(0.0, 0.0), t_end=20.0, seed=0,
-             noise_mm=0.5, estimator=None):
+def simulate(
+    controller,
+    *,
+    start=(80.0, -60.0),
+    setpoint=(0.0, 0.0),
+    t_end=20.0,
+    seed=0,
+    noise_mm=0.5,
+    estimator=None,
+):
     """Double integrator per axis: +pitch pushes toward +x, +roll toward -y. 100 Hz, jittered."""
     rnd = random.Random(seed)
     est = estimator or KalmanEstimator()
@@ -80,8 +88,13 @@ def test_fuzzy1_is_proportional_only_so_the_ball_swings_at_the_predicted_period(
     # input step (80 mm), so the ball is an undamped oscillator, omega^2 = a_per_rad * gain
     gain_rad_per_mm = math.radians(3.0 / 80.0)
     period_s = 2 * math.pi / math.sqrt(SOLID_BALL * gain_rad_per_mm)
-    path = simulate(make_controller("fuzzy1"), start=(40.0, 0.0), t_end=12.0, noise_mm=0.0,
-                    estimator=RawDifferenceEstimator())
+    path = simulate(
+        make_controller("fuzzy1"),
+        start=(40.0, 0.0),
+        t_end=12.0,
+        noise_mm=0.0,
+        estimator=RawDifferenceEstimator(),
+    )
     ups = [t for (t, x, *_), (_, x2, *_) in itertools.pairwise(path) if x < 0 <= x2]
     measured = (ups[-1] - ups[0]) / (len(ups) - 1)
     assert measured == pytest.approx(period_s, rel=0.1)
@@ -89,8 +102,9 @@ def test_fuzzy1_is_proportional_only_so_the_ball_swings_at_the_predicted_period(
 
 def test_fuzzy_pd_follows_a_moving_set_point():
     circle = Circle(radius_mm=50.0, period_s=20.0)
-    path = simulate(make_controller("fuzzy-pd"), start=(50.0, 0.0), setpoint=circle.position,
-                    t_end=30.0)
+    path = simulate(
+        make_controller("fuzzy-pd"), start=(50.0, 0.0), setpoint=circle.position, t_end=30.0
+    )
     errors = [math.hypot(x - sp[0], y - sp[1]) for t, x, y, sp, _ in path if t > 10.0]
     assert max(errors) < 25.0
 
@@ -106,7 +120,9 @@ def test_output_limit_clamps_every_controller():
 
 def test_pid_terms_on_known_signals():
     pid = PIDController(kp=0.1, ki=0.0, kd=0.0, output_limit_deg=100.0)
-    assert pid.update(BallState(0, 10.0, 0, 0, 0), (0.0, 0.0), 0.01).pitch_deg == pytest.approx(-1.0)
+    assert pid.update(BallState(0, 10.0, 0, 0, 0), (0.0, 0.0), 0.01).pitch_deg == pytest.approx(
+        -1.0
+    )
     # integral of a constant error of 10 mm for 2 s at ki = 0.05: 0.05 * 10 * 2 = 1 deg
     pid = PIDController(kp=0.0, ki=0.05, kd=0.0, output_limit_deg=100.0)
     for k in range(200):
@@ -135,8 +151,11 @@ def test_pid_anti_windup_stops_the_integral_while_saturated():
     assert pid._axes["x"].integral < 2.1
 
 
-@pytest.mark.parametrize("estimator", [RawDifferenceEstimator(), LowPassDerivativeEstimator(5.0),
-                                       KalmanEstimator()], ids=lambda e: type(e).__name__)
+@pytest.mark.parametrize(
+    "estimator",
+    [RawDifferenceEstimator(), LowPassDerivativeEstimator(5.0), KalmanEstimator()],
+    ids=lambda e: type(e).__name__,
+)
 def test_estimators_recover_a_ramps_speed_at_irregular_times(estimator):
     rnd = random.Random(2)
     t = 0.0
@@ -158,8 +177,11 @@ def test_raw_difference_is_exact_and_ignores_repeated_timestamps():
 
 def test_filters_beat_the_raw_difference_on_noise():
     rnd = random.Random(3)
-    ests = {"raw": RawDifferenceEstimator(), "lowpass": LowPassDerivativeEstimator(3.0),
-            "kalman": KalmanEstimator(accel_std_mm_s2=200.0, meas_std_mm=1.0)}
+    ests = {
+        "raw": RawDifferenceEstimator(),
+        "lowpass": LowPassDerivativeEstimator(3.0),
+        "kalman": KalmanEstimator(accel_std_mm_s2=200.0, meas_std_mm=1.0),
+    }
     sq = {k: 0.0 for k in ests}
     t = 0.0
     for i in range(2000):
@@ -226,10 +248,18 @@ def test_table_mode_stays_within_its_reported_error():
     err = table.table_error_fraction["roll"] * 10.0  # roll spans 10 deg
     rnd = random.Random(4)
     for _ in range(100):
-        s = BallState(0, rnd.uniform(-140, 140), rnd.uniform(-140, 140), rnd.uniform(-150, 150),
-                      rnd.uniform(-150, 150))
+        s = BallState(
+            0,
+            rnd.uniform(-140, 140),
+            rnd.uniform(-140, 140),
+            rnd.uniform(-150, 150),
+            rnd.uniform(-150, 150),
+        )
         a, b = exact.update(s, (0, 0), 0.01), table.update(s, (0, 0), 0.01)
-        assert abs(a.roll_deg - b.roll_deg) <= 1.5 * err and abs(a.pitch_deg - b.pitch_deg) <= 1.5 * err
+        assert (
+            abs(a.roll_deg - b.roll_deg) <= 1.5 * err
+            and abs(a.pitch_deg - b.pitch_deg) <= 1.5 * err
+        )
 
 
 def test_fuzzy_controller_reports_when_no_rule_fired():

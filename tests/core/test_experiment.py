@@ -36,8 +36,7 @@ def test_underdamped_second_order_overshoot_and_first_crossing():
     x = x0 * np.exp(-zeta * w * t) * (np.cos(wd * t) + zeta / s * np.sin(wd * t))
     # Approach along the diagonal from the corner (-x, -x) toward a set point at (5, 5).
     m = compute_metrics(t, 5 - x / math.sqrt(2), 5 - x / math.sqrt(2), 5.0, 5.0)
-    assert m.overshoot_pct == pytest.approx(100 * math.exp(-math.pi * zeta / s),
-                                            rel=1e-3)
+    assert m.overshoot_pct == pytest.approx(100 * math.exp(-math.pi * zeta / s), rel=1e-3)
     t_cross = (math.pi - math.atan(math.sqrt(1 - zeta**2) / zeta)) / wd
     assert m.time_to_centre_s == pytest.approx(t_cross, abs=0.001)
 
@@ -86,7 +85,12 @@ def test_too_short_a_trace_is_refused():
 from stewart_gui.core.control import PIDController, make_estimator  # noqa: E402
 
 from stewart_gui.core.experiment import (  # noqa: E402
-    ExperimentConfig, Push, circle, corner_starts, run_experiment, summarise,
+    ExperimentConfig,
+    Push,
+    circle,
+    corner_starts,
+    run_experiment,
+    summarise,
 )
 
 
@@ -113,8 +117,13 @@ def test_run_from_a_corner_settles_and_reports_metrics():
 
 
 def test_push_disturbance_moves_the_ball_mid_run():
-    r = run_experiment(_pid, (0.0, 0.0), _cfg(duration_s=4.0), push=Push(1.0, 400.0, 0.0),
-                       estimator=make_estimator("lowpass"))
+    r = run_experiment(
+        _pid,
+        (0.0, 0.0),
+        _cfg(duration_s=4.0),
+        push=Push(1.0, 400.0, 0.0),
+        estimator=make_estimator("lowpass"),
+    )
     t, x = r.trace["t_s"], r.trace["x_mm"]
     assert np.abs(x[t < 0.99]).max() < 1.0
     assert x[(t > 1.0) & (t < 2.0)].max() > 20.0
@@ -122,8 +131,13 @@ def test_push_disturbance_moves_the_ball_mid_run():
 
 def test_circle_tracking_error_is_measured():
     path = circle()
-    r = run_experiment(_pid, path.position(0.0), _cfg(duration_s=10.0), trajectory=path,
-                       estimator=make_estimator("lowpass"))
+    r = run_experiment(
+        _pid,
+        path.position(0.0),
+        _cfg(duration_s=10.0),
+        trajectory=path,
+        estimator=make_estimator("lowpass"),
+    )
     assert r.metrics.tracking_rms_mm is not None and 0.0 < r.metrics.tracking_rms_mm < 80.0
 
 
@@ -131,9 +145,13 @@ def test_ball_flung_off_a_plate_without_rim_is_lost():
     from stewart_gui.core.experiment import build_sim_loop
 
     cfg = _cfg(rim=False, duration_s=3.0)
-    r = run_experiment(lambda: _pid(kp=0.0, kd=0.0), (135.0, 0.0), cfg,
-                       estimator=make_estimator("lowpass"),
-                       push=Push(0.1, 1000.0, 0.0))
+    r = run_experiment(
+        lambda: _pid(kp=0.0, kd=0.0),
+        (135.0, 0.0),
+        cfg,
+        estimator=make_estimator("lowpass"),
+        push=Push(0.1, 1000.0, 0.0),
+    )
     assert r.metrics.ball_lost and r.state == "fault" and "ball lost" in r.reason
     assert not r.metrics.settled
     _, rig = build_sim_loop(_pid(), cfg, estimator=make_estimator("lowpass"))
@@ -154,14 +172,29 @@ def _pd_dict():
     tri = lambda n, a, b, c: {"name": n, "shape": "triangle", "params": [a, b, c]}  # noqa: E731
     return {
         "name": "pd",
-        "inputs": [{"name": "e", "range": [-100, 100], "terms": [
-            tri("N", -200, -100, 0), tri("Z", -50, 0, 50), tri("P", 0, 100, 200)]},
-            {"name": "r", "range": [-400, 400], "terms": [
-            tri("N", -800, -400, 0), tri("Z", -200, 0, 200), tri("P", 0, 400, 800)]}],
-        "outputs": [{"name": "roll", "range": [-5, 5], "terms": [
-            tri("N", -10, -5, 0), tri("Z", -5, 0, 5), tri("P", 0, 5, 10)]}],
-        "binding": {"mode": "per-axis", "inputs": {"e": {"signal": "error", "gain": 1.5},
-                                                   "r": {"signal": "rate", "gain": 2.0}}},
+        "inputs": [
+            {
+                "name": "e",
+                "range": [-100, 100],
+                "terms": [tri("N", -200, -100, 0), tri("Z", -50, 0, 50), tri("P", 0, 100, 200)],
+            },
+            {
+                "name": "r",
+                "range": [-400, 400],
+                "terms": [tri("N", -800, -400, 0), tri("Z", -200, 0, 200), tri("P", 0, 400, 800)],
+            },
+        ],
+        "outputs": [
+            {
+                "name": "roll",
+                "range": [-5, 5],
+                "terms": [tri("N", -10, -5, 0), tri("Z", -5, 0, 5), tri("P", 0, 5, 10)],
+            }
+        ],
+        "binding": {
+            "mode": "per-axis",
+            "inputs": {"e": {"signal": "error", "gain": 1.5}, "r": {"signal": "rate", "gain": 2.0}},
+        },
     }
 
 
@@ -200,8 +233,9 @@ def test_the_seed_decides_a_noisy_virtual_camera_run():
     def trace(seed):
         config = ExperimentConfig(duration_s=1.5, seed=seed, camera="virtual", noise_sigma=6.0)
         result = run_experiment(controller_factory("fuzzy-pd"), (100.0, -80.0), config)
-        return np.column_stack([result.trace[k] for k in sorted(result.trace)
-                                if np.ndim(result.trace[k]) == 1])
+        return np.column_stack(
+            [result.trace[k] for k in sorted(result.trace) if np.ndim(result.trace[k]) == 1]
+        )
 
     first, again, other = trace(3), trace(3), trace(4)
     np.testing.assert_array_equal(first, again)

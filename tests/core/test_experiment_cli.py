@@ -13,8 +13,22 @@ from tests.support import run_cli
 def test_experiment_json_from_one_point_with_the_pid_baseline(tmp_path):
     out = tmp_path / "trace.csv"
     png = tmp_path / "runs.png"
-    r = run_cli("experiment", "--controller", "pid", "--start", "100,-80", "--duration", "4",
-                "--camera", "ideal", "--json", "--csv", str(out), "--plot", str(png))
+    r = run_cli(
+        "experiment",
+        "--controller",
+        "pid",
+        "--start",
+        "100,-80",
+        "--duration",
+        "4",
+        "--camera",
+        "ideal",
+        "--json",
+        "--csv",
+        str(out),
+        "--plot",
+        str(png),
+    )
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
     run = data["controllers"]["pid"]["runs"][0]
@@ -38,23 +52,26 @@ def test_bad_arguments_give_one_line_errors():
     assert r.returncode == 2 and "Traceback" not in r.stderr
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--circle", "80,0"], "period must be a positive number"),
-    (["--fps", "0"], "fps must be a positive number"),
-    (["--fps", "nan"], "fps must be a positive number"),
-    (["--servo-speed", "0"], "servo speed must be a positive number"),
-    (["--latency", "-1"], "latency must be a whole number of frames >= 0"),
-    (["--band", "-5"], "settling band must be a positive number"),
-    (["--duration", "0"], "duration must be a positive number"),
-    (["--start", "nan,0"], "--start must be finite"),
-    (["--start", "0,inf"], "--start must be finite"),
-    (["--start", "140,0"], "off the plate"),  # 300 mm plate, 20 mm ball: centre within ±130
-    (["--push", "0.5,nan,0"], "--push must be finite"),
-    (["--push", "5,100,0"], "must come during the run"),
-    (["--trajectory", "square", "--size", "131"], "leaves the plate"),
-    (["--trajectory", "eight", "--period", "-8"], "period must be a positive number"),
-    (["--trajectory", "circle", "--circle", "80,8"], "not both"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--circle", "80,0"], "period must be a positive number"),
+        (["--fps", "0"], "fps must be a positive number"),
+        (["--fps", "nan"], "fps must be a positive number"),
+        (["--servo-speed", "0"], "servo speed must be a positive number"),
+        (["--latency", "-1"], "latency must be a whole number of frames >= 0"),
+        (["--band", "-5"], "settling band must be a positive number"),
+        (["--duration", "0"], "duration must be a positive number"),
+        (["--start", "nan,0"], "--start must be finite"),
+        (["--start", "0,inf"], "--start must be finite"),
+        (["--start", "140,0"], "off the plate"),  # 300 mm plate, 20 mm ball: centre within ±130
+        (["--push", "0.5,nan,0"], "--push must be finite"),
+        (["--push", "5,100,0"], "must come during the run"),
+        (["--trajectory", "square", "--size", "131"], "leaves the plate"),
+        (["--trajectory", "eight", "--period", "-8"], "period must be a positive number"),
+        (["--trajectory", "circle", "--circle", "80,8"], "not both"),
+    ],
+)
 def test_bad_settings_are_refused_before_the_runs(args, message):
     r = run_cli("experiment", "--controller", "pid", "--camera", "ideal", "--duration", "1", *args)
     assert r.returncode == 2, r.stderr
@@ -64,8 +81,23 @@ def test_bad_settings_are_refused_before_the_runs(args, message):
 
 def test_an_eight_and_a_square_are_tracked_with_no_overshoot_column(tmp_path):
     out = tmp_path / "eight.csv"
-    r = run_cli("experiment", "--controller", "pid", "--camera", "ideal", "--duration", "8",
-                "--trajectory", "eight", "--size", "80", "--period", "8", "--csv", str(out))
+    r = run_cli(
+        "experiment",
+        "--controller",
+        "pid",
+        "--camera",
+        "ideal",
+        "--duration",
+        "8",
+        "--trajectory",
+        "eight",
+        "--size",
+        "80",
+        "--period",
+        "8",
+        "--csv",
+        str(out),
+    )
     assert r.returncode == 0, r.stderr
     row = r.stdout.splitlines()[2].split()
     assert row[0] == "pid" and "%" not in r.stdout
@@ -78,8 +110,20 @@ def test_an_eight_and_a_square_are_tracked_with_no_overshoot_column(tmp_path):
     assert max(sy) == pytest.approx(40, abs=0.5) and min(sy) == pytest.approx(-40, abs=0.5)
     assert (sx[0], sy[0]) == pytest.approx((0, 0), abs=1e-9)
 
-    r = run_cli("experiment", "--controller", "pid", "--camera", "ideal", "--duration", "3",
-                "--trajectory", "square", "--size", "70", "--json")
+    r = run_cli(
+        "experiment",
+        "--controller",
+        "pid",
+        "--camera",
+        "ideal",
+        "--duration",
+        "3",
+        "--trajectory",
+        "square",
+        "--size",
+        "70",
+        "--json",
+    )
     assert r.returncode == 0, r.stderr
     run = json.loads(r.stdout)["controllers"]["pid"]["runs"][0]
     assert run["start_mm"] == [-70.0, -70.0]  # the square's first corner, 140 mm side
@@ -95,21 +139,52 @@ def test_the_command_offers_every_trajectory_the_core_builds():
 
 
 def test_the_circle_shorthand_starts_on_the_circle():
-    r = run_cli("experiment", "--controller", "pid", "--camera", "ideal", "--duration", "2",
-                "--circle", "60,4", "--json")
+    r = run_cli(
+        "experiment",
+        "--controller",
+        "pid",
+        "--camera",
+        "ideal",
+        "--duration",
+        "2",
+        "--circle",
+        "60,4",
+        "--json",
+    )
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["controllers"]["pid"]["runs"][0]["start_mm"] == [60.0, 0.0]
 
 
 def test_tune_runs_a_few_evaluations_and_writes_a_loadable_rule_set(tmp_path):
     out = tmp_path / "tuned.json"
-    r = run_cli("tune", "--camera", "ideal", "--duration", "2", "--maxiter", "3", "--no-track",
-                "--out", str(out), "--json")
+    r = run_cli(
+        "tune",
+        "--camera",
+        "ideal",
+        "--duration",
+        "2",
+        "--maxiter",
+        "3",
+        "--no-track",
+        "--out",
+        str(out),
+        "--json",
+    )
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
     assert data["evaluations"] >= 3
-    r = run_cli("experiment", "--controller", str(out), "--start", "50,50", "--duration", "2",
-                "--camera", "ideal", "--json")
+    r = run_cli(
+        "experiment",
+        "--controller",
+        str(out),
+        "--start",
+        "50,50",
+        "--duration",
+        "2",
+        "--camera",
+        "ideal",
+        "--json",
+    )
     assert r.returncode == 0, r.stderr
 
 
@@ -117,8 +192,17 @@ def test_experiment_saves_the_camera_frames_as_a_video(tmp_path):
     import cv2
 
     video = tmp_path / "run.avi"
-    r = run_cli("experiment", "--controller", "tuned-pd", "--start", "60,60", "--duration", "1",
-                "--video", str(video))
+    r = run_cli(
+        "experiment",
+        "--controller",
+        "tuned-pd",
+        "--start",
+        "60,60",
+        "--duration",
+        "1",
+        "--video",
+        str(video),
+    )
     assert r.returncode == 0, r.stderr
     cap = cv2.VideoCapture(str(video))
     frames = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
@@ -130,14 +214,26 @@ def test_experiment_saves_the_camera_frames_as_a_video(tmp_path):
     assert r.returncode == 2 and "virtual camera" in r.stderr
 
 
-@pytest.mark.parametrize("name, message", [
-    ("run.txt", "--video must end in .avi or .mp4"),
-    ("missing/run.avi", "--video: no folder"),
-])
+@pytest.mark.parametrize(
+    "name, message",
+    [
+        ("run.txt", "--video must end in .avi or .mp4"),
+        ("missing/run.avi", "--video: no folder"),
+    ],
+)
 def test_a_video_that_cannot_be_written_is_refused_before_the_runs(tmp_path, name, message):
     video = tmp_path / name
-    r = run_cli("experiment", "--controller", "pid", "--start", "30,30", "--duration", "1",
-                "--video", str(video))
+    r = run_cli(
+        "experiment",
+        "--controller",
+        "pid",
+        "--start",
+        "30,30",
+        "--duration",
+        "1",
+        "--video",
+        str(video),
+    )
     assert r.returncode == 2 and message in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert not video.exists()

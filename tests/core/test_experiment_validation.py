@@ -17,12 +17,22 @@ from stewart_gui.core.experiment import (
 from stewart_gui.core.loop import Recorder
 
 
-@pytest.mark.parametrize("field, value", [
-    ("fps", 0.0), ("fps", math.nan), ("fps", math.inf), ("latency_frames", -1),
-    ("latency_frames", 1.5), ("latency_frames", True), ("servo_speed_s_per_60deg", 0.0),
-    ("band_mm", -5.0), ("control_period_s", 0.0), ("duration_s", math.inf),
-    ("noise_sigma", -1.0),
-])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("fps", 0.0),
+        ("fps", math.nan),
+        ("fps", math.inf),
+        ("latency_frames", -1),
+        ("latency_frames", 1.5),
+        ("latency_frames", True),
+        ("servo_speed_s_per_60deg", 0.0),
+        ("band_mm", -5.0),
+        ("control_period_s", 0.0),
+        ("duration_s", math.inf),
+        ("noise_sigma", -1.0),
+    ],
+)
 def test_config_refuses_values_the_simulator_cannot_use(field, value):
     with pytest.raises(ValueError):
         ExperimentConfig(**{field: value})
@@ -48,8 +58,13 @@ def test_trajectories_reach_their_size_and_refuse_bad_ones():
     assert square.position(1.0) == pytest.approx((50.0, -50.0))  # one side of 100 mm
     eight = trajectory("eight", 50, 4)
     assert eight.position(1.0) == pytest.approx((50.0, 0.0))  # widest point, back at y = 0
-    for args in (("circle", 50, 0), ("eight", -1, 4), ("square", 131, 4), ("spiral", 50, 4),
-                 ("circle", math.nan, 4)):
+    for args in (
+        ("circle", 50, 0),
+        ("eight", -1, 4),
+        ("square", 131, 4),
+        ("spiral", 50, 4),
+        ("circle", math.nan, 4),
+    ):
         with pytest.raises(ValueError):
             trajectory(*args)
 
@@ -63,8 +78,9 @@ def test_a_push_outside_the_run_is_refused():
 def test_a_failed_recorder_is_reported_in_the_result(tmp_path):
     recorder = Recorder(None, video_path=tmp_path / "frames.txt", fps=60)  # no codec for .txt
     try:
-        result = run_experiment(controller_factory("pid"), (40, 40),
-                                ExperimentConfig(duration_s=0.5), recorder=recorder)
+        result = run_experiment(
+            controller_factory("pid"), (40, 40), ExperimentConfig(duration_s=0.5), recorder=recorder
+        )
     finally:
         recorder.close()
     assert "cannot write video" in result.recorder_error

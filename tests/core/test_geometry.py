@@ -34,7 +34,10 @@ def test_toml_round_trip(tmp_path):
         (lambda d: d["servos"].__setitem__("horn_length_mm", -3), "servos.horn_length_mm"),
         (lambda d: d["base"].__setitem__("radius_mm", 0), "base.radius_mm"),
         (lambda d: d["servos"].__setitem__("rod_length_mm", 20.0), "servos.rod_length_mm"),
-        (lambda d: d["platform"].__setitem__("joint_angles_deg", [1, 2, 3]), "platform.joint_angles_deg"),
+        (
+            lambda d: d["platform"].__setitem__("joint_angles_deg", [1, 2, 3]),
+            "platform.joint_angles_deg",
+        ),
         (lambda d: d.pop("base"), "[base]"),
         (lambda d: d["servos"].__setitem__("beta_deg", "north"), "servos.beta_deg"),
     ],
@@ -60,6 +63,7 @@ def test_malformed_toml_names_the_file(tmp_path):
 def test_rotation_is_z_y_x_and_orthonormal():
     r = rotation_matrix(10, 20, 30)
     assert np.allclose(r @ r.T, np.eye(3)) and np.isclose(np.linalg.det(r), 1)
+
     def axis_rotation(axis, angle_deg):
         c, s = np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))
         i, j = [k for k in range(3) if k != axis]

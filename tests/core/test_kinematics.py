@@ -130,7 +130,9 @@ def test_vectorised_matches_scalar(geometry):
     poses = random_reachable_poses(geometry, 50, seed=3)
     many = inverse_kinematics_many(geometry, np.array([p.as_array() for p in poses]))
     for row, pose in zip(many, poses):
-        np.testing.assert_allclose(row, inverse_kinematics(geometry, pose).servo_angles_deg, atol=1e-12)
+        np.testing.assert_allclose(
+            row, inverse_kinematics(geometry, pose).servo_angles_deg, atol=1e-12
+        )
 
 
 def test_servo_jacobian_matches_finite_differences(geometry):
@@ -170,7 +172,9 @@ def test_tilt_workspace_clamps_into_reach(geometry):
         r, p, clamped = workspace.clamp(roll, pitch)
         assert inverse_kinematics(geometry, Pose(roll=r, pitch=p)).reachable
         if clamped:  # kept its direction
-            assert np.degrees(np.arctan2(p, r)) == pytest.approx(np.degrees(np.arctan2(pitch, roll)))
+            assert np.degrees(np.arctan2(p, r)) == pytest.approx(
+                np.degrees(np.arctan2(pitch, roll))
+            )
     assert workspace.clamp(2.0, -3.0) == (2.0, -3.0, False)
 
 

@@ -12,8 +12,16 @@ from stewart_gui.core.control import PIDController, make_estimator
 from stewart_gui.core.geometry import PlatformGeometry, Pose
 from stewart_gui.core.kinematics import inverse_kinematics
 from stewart_gui.core.loop import (
-    TELEMETRY_FIELDS, ControlLoop, IdealSensor, LoopConfig, LoopState, PoseSolver, Recorder,
-    SimClock, Telemetry, WallClock,
+    TELEMETRY_FIELDS,
+    ControlLoop,
+    IdealSensor,
+    LoopConfig,
+    LoopState,
+    PoseSolver,
+    Recorder,
+    SimClock,
+    Telemetry,
+    WallClock,
 )
 from stewart_gui.core.sim.rig import SimConfig, SimRig
 
@@ -27,19 +35,28 @@ def _loop(rig_config=None, loop_config=None, clock=None):
     clock = clock or SimClock()
     rig = SimRig(rig_config or SimConfig(), clock=clock)
     rig.connect()
-    loop = ControlLoop(sensor=IdealSensor(rig), board=rig, controller=_pid(),
-                       estimator=make_estimator("lowpass"), clock=clock, config=loop_config)
+    loop = ControlLoop(
+        sensor=IdealSensor(rig),
+        board=rig,
+        controller=_pid(),
+        estimator=make_estimator("lowpass"),
+        clock=clock,
+        config=loop_config,
+    )
     return loop, rig
 
 
-@pytest.mark.parametrize(("roll", "pitch", "yaw", "offset"),
-                         [(0, 0, 0, None), (3, -2, 0, None), (-6, 5, 4, (2.0, -1.0, 5.0))])
+@pytest.mark.parametrize(
+    ("roll", "pitch", "yaw", "offset"),
+    [(0, 0, 0, None), (3, -2, 0, None), (-6, 5, 4, (2.0, -1.0, 5.0))],
+)
 def test_pose_solver_matches_inverse_kinematics(roll, pitch, yaw, offset):
     g = PlatformGeometry.default()
     x, y, z = offset or (0, 0, 0)
     expected = inverse_kinematics(g, Pose(x, y, z, roll, pitch, yaw)).servo_angles_deg
-    np.testing.assert_allclose(PoseSolver(g).angles_deg(roll, pitch, yaw, offset), expected,
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        PoseSolver(g).angles_deg(roll, pitch, yaw, offset), expected, atol=1e-9
+    )
 
 
 def test_loop_brings_the_ball_from_a_corner_to_the_centre():
@@ -227,6 +244,7 @@ def test_telemetry_fields_hold_what_their_names_say():
     angles = np.column_stack([tel[f"servo{i}_deg"] for i in range(6)])
     pulses = np.column_stack([tel[f"pulse{i}_us"] for i in range(6)])
     np.testing.assert_allclose(pulses[-1], loop.calibration.angles_to_pulses(angles[-1]).pulses_us)
-    np.testing.assert_allclose(angles[-1], PoseSolver(loop.geometry).angles_deg(
-        tel["roll_deg"][-1], tel["pitch_deg"][-1]))
+    np.testing.assert_allclose(
+        angles[-1], PoseSolver(loop.geometry).angles_deg(tel["roll_deg"][-1], tel["pitch_deg"][-1])
+    )
     assert np.all(tel["work_ms"] >= tel["sense_ms"]) and np.all(tel["dt_s"] > 0)

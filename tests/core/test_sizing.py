@@ -47,8 +47,9 @@ def test_static_torque_matches_virtual_work(geometry, pose):
     for j in range(6):
         step = np.zeros(6)
         step[j] = eps_deg
-        du = (potential_energy_j(geometry, angles + step, payload, links, pose)
-              - potential_energy_j(geometry, angles - step, payload, links, pose))
+        du = potential_energy_j(geometry, angles + step, payload, links, pose) - potential_energy_j(
+            geometry, angles - step, payload, links, pose
+        )
         assert tau[j] == pytest.approx(du / (2 * eps_deg * DEG), rel=1e-6)
 
 

@@ -13,12 +13,23 @@ import json
 import pytest
 
 from stewart_gui.core.experiment import (
-    ExperimentConfig, circle, controller_factory, corner_starts, run_experiment,
+    ExperimentConfig,
+    circle,
+    controller_factory,
+    corner_starts,
+    run_experiment,
 )
 from stewart_gui.data_files import resource_path
 
-CONFIG = ExperimentConfig(camera="virtual", fps=60.0, latency_frames=1,
-                          servo_speed_s_per_60deg=0.17, duration_s=6.0, band_mm=5.0, seed=0)
+CONFIG = ExperimentConfig(
+    camera="virtual",
+    fps=60.0,
+    latency_frames=1,
+    servo_speed_s_per_60deg=0.17,
+    duration_s=6.0,
+    band_mm=5.0,
+    seed=0,
+)
 
 
 @pytest.fixture(scope="module")

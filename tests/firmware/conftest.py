@@ -22,8 +22,14 @@ def firmware_build(tmp_path_factory) -> Path:
     if not sys.platform.startswith("linux"):
         pytest.skip("the host build (ptys, sanitizers) is set up for Linux")
     out = tmp_path_factory.mktemp("firmware-build")
-    result = subprocess.run(["make", "-j2", f"BUILD_DIR={out}"], cwd=FIRMWARE,
-                            capture_output=True, text=True, timeout=300, check=False)
+    result = subprocess.run(
+        ["make", "-j2", f"BUILD_DIR={out}"],
+        cwd=FIRMWARE,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     if result.returncode != 0:
         pytest.fail("firmware host build failed:\n" + result.stdout + result.stderr)
     return out
@@ -34,9 +40,13 @@ class VirtualBoard:
 
     def __init__(self, exe: Path, link: Path, *args: str) -> None:
         env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0")
-        self.proc = subprocess.Popen([str(exe), "--link", str(link), *args],
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                     env=env)
+        self.proc = subprocess.Popen(
+            [str(exe), "--link", str(link), *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
         self.pts = self.proc.stdout.readline().strip()
         if not self.pts:
             raise RuntimeError("virtual_board did not start: " + self.proc.stderr.read())

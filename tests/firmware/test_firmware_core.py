@@ -14,8 +14,13 @@ from stewart_gui.core.boards import protocol as p
 
 
 def run_harness(build, data: bytes, ms_per_byte: int = 0):
-    result = subprocess.run([str(build / "harness"), str(ms_per_byte)], input=data,
-                            capture_output=True, timeout=60, check=False)
+    result = subprocess.run(
+        [str(build / "harness"), str(ms_per_byte)],
+        input=data,
+        capture_output=True,
+        timeout=60,
+        check=False,
+    )
     assert result.returncode == 0, result.stderr.decode()
     lines = result.stdout.decode().splitlines()
     replies = [p.decode_all(bytes.fromhex(line[3:])) for line in lines if line.startswith("TX ")]
@@ -24,15 +29,21 @@ def run_harness(build, data: bytes, ms_per_byte: int = 0):
 
 
 def test_core_unit_checks(firmware_build):
-    result = subprocess.run([str(firmware_build / "core_test")], capture_output=True, text=True,
-                            timeout=60, check=False)
+    result = subprocess.run(
+        [str(firmware_build / "core_test")], capture_output=True, text=True, timeout=60, check=False
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     assert "all checks passed" in result.stdout
 
 
 def test_fuzz_100k_frames_under_sanitizers(firmware_build):
-    result = subprocess.run([str(firmware_build / "fuzz"), "100000", "1"], capture_output=True,
-                            text=True, timeout=120, check=False)
+    result = subprocess.run(
+        [str(firmware_build / "fuzz"), "100000", "1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     assert "iterations=100000" in result.stdout and "violations=0" in result.stdout
 
@@ -44,8 +55,11 @@ def test_crc_matches_the_catalogue_check_value():
 
 def test_python_frames_decoded_by_the_firmware(firmware_build):
     limits = ([1100] * 6, [1450] * 6, [1900] * 6)
-    stream = (p.encode_hello(1) + p.encode_set_limits(*limits, seq=2)
-              + p.encode_pulses([1000, 1200, 1450, 1700, 1899, 2400], seq=3))
+    stream = (
+        p.encode_hello(1)
+        + p.encode_set_limits(*limits, seq=2)
+        + p.encode_pulses([1000, 1200, 1450, 1700, 1899, 2400], seq=3)
+    )
     replies, state = run_harness(firmware_build, stream)
     # Clamping to [1100, 1900], derived here from the limits we sent.
     assert state["outputs"] == "1100,1200,1450,1700,1899,1900"
@@ -74,24 +88,43 @@ def test_random_python_frames_clamped_by_the_firmware_as_python_clamps_them(firm
     mid = [(a + b) // 2 for a, b in zip(lo, hi)]
     limits = PulseLimits(lo, mid, hi)
     commands = [[rng.randint(500, 2500) for _ in range(6)] for _ in range(300)]
-    stream = p.encode_hello(1) + p.encode_set_limits(lo, mid, hi, seq=2) + b"".join(
-        p.encode_pulses(c, seq=(3 + k) % 255 + 1) for k, c in enumerate(commands))
-    result = subprocess.run([str(firmware_build / "harness")], input=stream,
-                            capture_output=True, timeout=60, check=False)
+    stream = (
+        p.encode_hello(1)
+        + p.encode_set_limits(lo, mid, hi, seq=2)
+        + b"".join(p.encode_pulses(c, seq=(3 + k) % 255 + 1) for k, c in enumerate(commands))
+    )
+    result = subprocess.run(
+        [str(firmware_build / "harness")],
+        input=stream,
+        capture_output=True,
+        timeout=60,
+        check=False,
+    )
     assert result.returncode == 0, result.stderr.decode()
-    outs = [tuple(map(int, line[4:].split(","))) for line in result.stdout.decode().splitlines()
-            if line.startswith("OUT ")]
+    outs = [
+        tuple(map(int, line[4:].split(",")))
+        for line in result.stdout.decode().splitlines()
+        if line.startswith("OUT ")
+    ]
     expected = []
     for c in commands:  # one OUT line per command that changed something
         out = tuple(int(v) for v in limits.clamp(c)[0])
         if not expected or expected[-1] != out:
             expected.append(out)
     assert outs == expected
-    acks = [p.parse_ack(m.payload) for m in p.decode_all(b"".join(
-        bytes.fromhex(line[3:]) for line in result.stdout.decode().splitlines()
-        if line.startswith("TX ")))[2:]]
+    acks = [
+        p.parse_ack(m.payload)
+        for m in p.decode_all(
+            b"".join(
+                bytes.fromhex(line[3:])
+                for line in result.stdout.decode().splitlines()
+                if line.startswith("TX ")
+            )
+        )[2:]
+    ]
     assert [a.clamped_mask for a in acks] == [
-        sum(1 << i for i, v in enumerate(c) if not lo[i] <= v <= hi[i]) for c in commands]
+        sum(1 << i for i, v in enumerate(c) if not lo[i] <= v <= hi[i]) for c in commands
+    ]
 
 
 def test_no_motion_before_hello_and_status_round_trip(firmware_build):
@@ -108,8 +141,9 @@ def test_corrupt_python_frame_rejected_then_resync(firmware_build):
     good = p.encode_pulses([1300] * 6, seq=5)
     bad = bytearray(p.encode_pulses([1700] * 6, seq=4))
     bad[5] ^= 0x10  # one flipped bit inside a pulse value
-    replies, state = run_harness(firmware_build, p.encode_hello(1) + b"\x13\x37garbage"
-                                 + bytes(bad) + good)
+    replies, state = run_harness(
+        firmware_build, p.encode_hello(1) + b"\x13\x37garbage" + bytes(bad) + good
+    )
     assert state["outputs"] == "1300,1300,1300,1300,1300,1300"
     assert state["bad_crc"] == "1"
     assert [m.seq for m in replies] == [1, 5]
@@ -129,7 +163,9 @@ def test_bad_length_and_unknown_type_refused(firmware_build):
     unknown = p.encode_frame(0x42, 4, b"")
     replies, state = run_harness(firmware_build, p.encode_hello(1) + short + unknown)
     assert [p.parse_ack(m.payload).errors for m in replies[1:]] == [
-        p.ERR_BAD_LENGTH, p.ERR_UNKNOWN_TYPE]
+        p.ERR_BAD_LENGTH,
+        p.ERR_UNKNOWN_TYPE,
+    ]
     assert state["driving"] == "0" and state["accepted"] == "1"
 
 
@@ -137,7 +173,13 @@ def test_sketch_and_core_compile_for_an_arduino_uno(tmp_path):
     if shutil.which("avr-g++") is None:
         pytest.skip("avr-g++ not installed (Debian: apt-get install arduino-core-avr)")
     firmware = Path(__file__).resolve().parents[2] / "firmware"
-    result = subprocess.run(["make", "avr-check", f"BUILD_DIR={tmp_path}"], cwd=firmware,
-                            capture_output=True, text=True, timeout=300, check=False)
+    result = subprocess.run(
+        ["make", "avr-check", f"BUILD_DIR={tmp_path}"],
+        cwd=firmware,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     assert "servo_core.o" in result.stdout

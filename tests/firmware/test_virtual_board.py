@@ -53,8 +53,9 @@ def test_host_clamps_to_limits_and_pushes_them_to_the_board(start_virtual_board)
     vb = start_virtual_board()
     limits = PulseLimits((1100,) * 6, (1400,) * 6, (1800,) * 6)
     with FirmwareBoard(str(vb.link), limits=limits) as board:
-        assert board.encode_pulses([900, 1900, 1500, 1500, 1500, 1500]) == \
-            p.encode_pulses([1100, 1800, 1500, 1500, 1500, 1500], seq=board._peek_seq())
+        assert board.encode_pulses([900, 1900, 1500, 1500, 1500, 1500]) == p.encode_pulses(
+            [1100, 1800, 1500, 1500, 1500, 1500], seq=board._peek_seq()
+        )
         board.write_pulses([900, 1900, 1500, 1500, 1500, 1500])
         board.flush()
         status = board.read_status()
@@ -76,8 +77,11 @@ def test_limits_the_firmware_cannot_take_are_a_clear_error(start_virtual_board):
 def test_firmware_clamps_out_of_range_frames_itself(start_virtual_board):
     vb = start_virtual_board()
     with serial.serial_for_url(str(vb.link), 115200, timeout=2) as raw:
-        raw.write(p.encode_hello(1) + p.encode_pulses([500, 2500, 1000, 2000, 999, 2001], seq=2)
-                  + p.encode_get_status(3))
+        raw.write(
+            p.encode_hello(1)
+            + p.encode_pulses([500, 2500, 1000, 2000, 999, 2001], seq=2)
+            + p.encode_get_status(3)
+        )
         dec = p.FrameDecoder()
         msgs = []
         while len(msgs) < 3:
@@ -94,8 +98,13 @@ def test_watchdog_trips_after_silence_and_servos_go_neutral(start_virtual_board)
         assert board.info.watchdog_ms == 50
         board.write_pulses([1000, 2000, 1200, 1800, 1000, 2000])
         board.flush()
-        status = wait_for(lambda: (s := board.read_status()).board["watchdog_tripped"]
-                          and s.outputs_us == (1500,) * 6 and s)
+        status = wait_for(
+            lambda: (
+                (s := board.read_status()).board["watchdog_tripped"]
+                and s.outputs_us == (1500,) * 6
+                and s
+            )
+        )
         assert status.board["watchdog_trips"] == 1
         board.write_pulses([1600] * 6)  # a new command resumes
         board.flush()
@@ -172,8 +181,9 @@ def test_reconnect_after_the_board_is_killed_and_restarted(start_virtual_board):
     board.close()
 
 
-def test_reconnect_finds_the_device_under_a_new_name_by_usb_identity(start_virtual_board,
-                                                                    monkeypatch):
+def test_reconnect_finds_the_device_under_a_new_name_by_usb_identity(
+    start_virtual_board, monkeypatch
+):
     # The system's port list is faked (ptys have no USB identity); the ports are real.
     from serial.tools import list_ports
     from serial.tools.list_ports_common import ListPortInfo

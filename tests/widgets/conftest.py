@@ -10,7 +10,8 @@ from pathlib import Path
 # Offscreen, on one 1920x1200 screen (the plugin's default 800x600 would clamp restored windows).
 if os.environ.get("QT_QPA_PLATFORM", "offscreen") == "offscreen":
     os.environ["QT_QPA_PLATFORM"] = (
-        f"offscreen:configfile={Path(__file__).with_name('offscreen_screen.json')}")
+        f"offscreen:configfile={Path(__file__).with_name('offscreen_screen.json')}"
+    )
 
 import pytest  # noqa: E402
 
@@ -44,10 +45,10 @@ def leak_guard(qapp):
         elif thread.is_alive():
             leaked_threads.append(thread.name + " (daemon)")
     gc.collect()
-    windows = [w for w in qapp.topLevelWidgets()
-               if w.isVisible() and id(w) not in windows_before]
-    timers = [t for t in _qt_objects(QTimer)
-              if _alive(t) and t.isActive() and id(t) not in timers_before]
+    windows = [w for w in qapp.topLevelWidgets() if w.isVisible() and id(w) not in windows_before]
+    timers = [
+        t for t in _qt_objects(QTimer) if _alive(t) and t.isActive() and id(t) not in timers_before
+    ]
     qthreads = [t for t in _qt_objects(QThread) if _alive(t) and t.isRunning()]
     problems = []
     if leaked_threads:

@@ -32,8 +32,9 @@ class SynthSource:
     def __init__(self, ball_mm=(40.0, -30.0), colour_bgr=None):
         from stewart_gui.core.vision import synth
 
-        self.scene = synth.SynthScene(balls=[synth.SynthBall(*ball_mm, color_bgr=colour_bgr
-                                                             or synth.ORANGE_BGR)])
+        self.scene = synth.SynthScene(
+            balls=[synth.SynthBall(*ball_mm, color_bgr=colour_bgr or synth.ORANGE_BGR)]
+        )
         self.index = 0
         self.truth = None
 

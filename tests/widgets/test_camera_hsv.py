@@ -44,8 +44,9 @@ def test_clicking_the_ball_learns_a_range_that_tracks_it(camera, qtbot):
     # The default range is for an orange ball: the green one is not seen.
     assert session.last_detection.ball_px is None
     bx, by = camera.session.preview_source.truth.balls_px[0]
-    qtbot.mouseClick(camera.view.viewport(), Qt.MouseButton.LeftButton,
-                     pos=_widget_point(camera.view, bx, by))
+    qtbot.mouseClick(
+        camera.view.viewport(), Qt.MouseButton.LeftButton, pos=_widget_point(camera.view, bx, by)
+    )
     green_hue = 60  # OpenCV hue of (50, 170, 40) BGR is about 58
     r = session.hsv_range
     assert r.h_min <= green_hue <= r.h_max
@@ -67,8 +68,12 @@ def test_shift_click_widens_the_range(camera, qtbot):
     camera.session.learn_colour(bx, by)
     first = camera.session.hsv_range
     # Shift-click on the table: the range must now cover both colours.
-    qtbot.mouseClick(camera.view.viewport(), Qt.MouseButton.LeftButton,
-                     Qt.KeyboardModifier.ShiftModifier, pos=_widget_point(camera.view, 20, 20))
+    qtbot.mouseClick(
+        camera.view.viewport(),
+        Qt.MouseButton.LeftButton,
+        Qt.KeyboardModifier.ShiftModifier,
+        pos=_widget_point(camera.view, 20, 20),
+    )
     wider = camera.session.hsv_range
     assert wider.s_min <= first.s_min and wider.v_min <= first.v_min
 
@@ -76,8 +81,9 @@ def test_shift_click_widens_the_range(camera, qtbot):
 def test_right_click_puts_the_set_point_there(camera, qtbot):
     truth = camera.session.preview_source.truth
     bx, by = truth.balls_px[0]
-    qtbot.mouseClick(camera.view.viewport(), Qt.MouseButton.RightButton,
-                     pos=_widget_point(camera.view, bx, by))
+    qtbot.mouseClick(
+        camera.view.viewport(), Qt.MouseButton.RightButton, pos=_widget_point(camera.view, bx, by)
+    )
     # The click is on the ball's centre, seen one radius above the plate; the set point is on
     # the plate: the parallax of a 20 mm radius seen from 700 mm, about 40 mm off centre, is
     # under 2 mm.
@@ -102,7 +108,8 @@ def test_dragging_plate_corners_fixes_the_outline(camera):
     assert fixed[1:] == pytest.approx(detected[1:], abs=0.5)
     camera.refresh()
     assert np.array(camera.session.last_detection.plate_corners_px)[0] == pytest.approx(
-        target, abs=1.0)
+        target, abs=1.0
+    )
     camera.auto_button.click()
     assert camera.session.settings.plate_corners_px is None
 
@@ -148,8 +155,10 @@ def test_mask_preview_updates_with_the_camera_pane_hidden(window, qtbot):
 
     qtbot.waitUntil(lambda: not on_screen(window.panes["dock_camera"]), timeout=2000)
     pane = window.panes["dock_hsv"]
-    qtbot.waitUntil(lambda: pane.mask_view.pixmap() is not None
-                    and not pane.mask_view.pixmap().isNull(), timeout=3000)
+    qtbot.waitUntil(
+        lambda: pane.mask_view.pixmap() is not None and not pane.mask_view.pixmap().isNull(),
+        timeout=3000,
+    )
 
 
 def test_the_trail_is_cleared_when_the_ball_is_put_down_or_the_source_changes(window, qtbot):

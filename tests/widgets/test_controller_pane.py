@@ -12,13 +12,18 @@ def pane(window):
     return window.panes["dock_controller"]
 
 
-@pytest.mark.parametrize("content, words", [
-    ("{ not json", "not valid JSON"),
-    ("UNKNOWN_TERM", "NOPE"),
-    ('{"schema_version": 1, "name": "empty", "inputs": [], "outputs": [], "rules": []}',
-     "no inputs"),
-    ("", "JSON"),
-])
+@pytest.mark.parametrize(
+    "content, words",
+    [
+        ("{ not json", "not valid JSON"),
+        ("UNKNOWN_TERM", "NOPE"),
+        (
+            '{"schema_version": 1, "name": "empty", "inputs": [], "outputs": [], "rules": []}',
+            "no inputs",
+        ),
+        ("", "JSON"),
+    ],
+)
 def test_a_bad_rule_file_is_refused_and_nothing_changes(pane, tmp_path, content, words):
     before_rules = pane.editor.ruleset.to_dict()
     before_settings = pane.session.settings.to_dict()
@@ -89,7 +94,8 @@ def test_fis_export_and_import_round_trip(pane, tmp_path):
     span = 10.0
     for x, dx in ((0, 0), (40, -100), (-90, 250)):
         assert imported.evaluate({"x": x, "dx": dx})["roll"] == pytest.approx(
-            exported.evaluate({"x": x, "dx": dx})["roll"], abs=1e-3 * span)
+            exported.evaluate({"x": x, "dx": dx})["roll"], abs=1e-3 * span
+        )
 
 
 def test_the_shipped_tuned_preset_is_offered(pane):

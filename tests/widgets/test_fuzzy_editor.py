@@ -34,8 +34,9 @@ def editor(qtbot):
 def test_dragging_a_vertex_changes_the_controllers_output(editor, qtbot):
     # At x = 0, dx = 0 only "x Z and dx Z -> roll PC" fires, fully: the output is PC's centroid.
     pc = editor.ruleset.variable("roll").term("PC")
-    assert compile_ruleset(editor.ruleset).evaluate({"x": 0, "dx": 0})["roll"] == \
-        pytest.approx(_triangle_centroid(pc.params), abs=2e-3)
+    assert compile_ruleset(editor.ruleset).evaluate({"x": 0, "dx": 0})["roll"] == pytest.approx(
+        _triangle_centroid(pc.params), abs=2e-3
+    )
     plot = editor.variable_editors["roll"].plot
     drag_handle(qtbot, plot, "PC", 1, 1.0)  # PC's peak from 0 to about +1 deg
     moved = editor.ruleset.variable("roll").term("PC").params
@@ -132,8 +133,10 @@ def test_composing_a_rule_with_not_or_and_a_weight(editor):
     composer.weight.setValue(0.5)
     assert composer.add_rule()
     assert len(editor.ruleset.rules) == n + 1
-    assert editor.rule_list.item(n, 0).text() == \
-        "IF x is not Z OR dx is EPG THEN roll is PPG (weight 0.5)"
+    assert (
+        editor.rule_list.item(n, 0).text()
+        == "IF x is not Z OR dx is EPG THEN roll is PPG (weight 0.5)"
+    )
     # At x = 0 (Z fully, so NOT Z is 0) and dx = 600 (EPG fully): OR is max(0, 1) = 1,
     # and times the weight, 0.5.
     editor.tabs.setCurrentWidget(editor.rule_list.parentWidget())

@@ -73,8 +73,9 @@ def test_a_saved_board_on_a_missing_port_is_reported_at_launch(qtbot, config_dir
     from stewart_gui.app import build_window
 
     config_dir.mkdir(parents=True)
-    (config_dir / settings_io.SETTINGS_FILE).write_text(json.dumps(
-        {"board": {"kind": "firmware", "port": str(tmp_path / "gone")}}))
+    (config_dir / settings_io.SETTINGS_FILE).write_text(
+        json.dumps({"board": {"kind": "firmware", "port": str(tmp_path / "gone")}})
+    )
     win = build_window(str(config_dir))
     qtbot.addWidget(win)
     assert "board not connected" in win.session.fallbacks["board"]

@@ -15,17 +15,29 @@ from stewart_gui.widgets.main_window import PANES
 def test_every_pane_is_a_named_dock(window):
     names = {d.objectName() for d in window.findChildren(QDockWidget)}
     assert names == {name for name, _t, _a in PANES}
-    for name in ("action_start", "action_stop", "action_estop", "combo_source", "combo_board",
-                 "label_fps", "label_rate", "label_latency", "label_state", "button_start",
-                 "button_stop", "button_estop"):
+    for name in (
+        "action_start",
+        "action_stop",
+        "action_estop",
+        "combo_source",
+        "combo_board",
+        "label_fps",
+        "label_rate",
+        "label_latency",
+        "label_state",
+        "button_start",
+        "button_stop",
+        "button_estop",
+    ):
         assert window.findChild(object, name) is not None, name
     # Every button a user (or a test, or an accessibility tool) reaches has a stable name.
     from PySide6.QtWidgets import QAbstractButton
 
     for pane_name in ("dock_simulator", "dock_hardware"):
         pane = window.panes[pane_name]
-        unnamed = [b.text() for b in pane.findChildren(QAbstractButton)
-                   if not b.objectName() and b.text()]
+        unnamed = [
+            b.text() for b in pane.findChildren(QAbstractButton) if not b.objectName() and b.text()
+        ]
         assert unnamed == [], (pane_name, unnamed)
 
 
@@ -83,14 +95,21 @@ def test_launch_imports_no_heavy_modules(tmp_path):
     import sys
     from pathlib import Path
 
-    code = ("import sys\nfrom PySide6.QtWidgets import QApplication\napp = QApplication([])\n"
-            "from stewart_gui.app import dispose, show_window\n"
-            f"w = show_window({str(tmp_path / 'cfg')!r})\napp.processEvents()\n"
-            "print(sorted(m for m in ('skfuzzy', 'scipy', 'matplotlib', 'networkx') "
-            "if m in sys.modules))\nw.close()\ndispose(w)\n")
-    result = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).parents[2],
-                            capture_output=True, text=True, timeout=120,
-                            env={**os.environ, "QT_QPA_PLATFORM": "offscreen"})
+    code = (
+        "import sys\nfrom PySide6.QtWidgets import QApplication\napp = QApplication([])\n"
+        "from stewart_gui.app import dispose, show_window\n"
+        f"w = show_window({str(tmp_path / 'cfg')!r})\napp.processEvents()\n"
+        "print(sorted(m for m in ('skfuzzy', 'scipy', 'matplotlib', 'networkx') "
+        "if m in sys.modules))\nw.close()\ndispose(w)\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=Path(__file__).parents[2],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "QT_QPA_PLATFORM": "offscreen"},
+    )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip().splitlines()[-1] == "[]"
 
@@ -101,9 +120,12 @@ def test_gui_command_help(cli):
 
 
 def test_damaged_parts_of_the_settings_fall_back_with_messages(qtbot, config_dir):
-    settings = s.Settings(controller="fuzzy2", ruleset_json="{ not a rule set",
-                          geometry_toml="[base]\nradius_mm = 'wide'\n",
-                          hsv_range={"h_min": 900})
+    settings = s.Settings(
+        controller="fuzzy2",
+        ruleset_json="{ not a rule set",
+        geometry_toml="[base]\nradius_mm = 'wide'\n",
+        hsv_range={"h_min": 900},
+    )
     s.save_settings(config_dir, settings)
     win = build_window(str(config_dir))
     qtbot.addWidget(win)

@@ -35,8 +35,10 @@ def test_window_balances_the_ball_on_the_simulator(running, qtbot):
     assert session.state == "RUNNING"
     rates = session.rates()
     assert rates["loop_hz"] and rates["loop_hz"] > 20
-    qtbot.waitUntil(lambda: "Hz" in running.rate_label.text() and "—" not in
-                    running.rate_label.text(), timeout=2000)
+    qtbot.waitUntil(
+        lambda: "Hz" in running.rate_label.text() and "—" not in running.rate_label.text(),
+        timeout=2000,
+    )
     plots = running.panes["dock_plots"]
     assert plots.refresh()
     x, _y = plots.curves["error_x_mm"].getData()
@@ -51,13 +53,20 @@ def test_escape_levels_the_platform_and_stops_the_loop(running, qtbot):
     qtbot.waitUntil(lambda: session.state == "E-STOP", timeout=3000)
     assert not session.loop._thread.is_alive()
     # The last pulses sent are the level pose's, and the plate gets there.
-    np.testing.assert_allclose(session.rig.servos.command_deg,
-                               session.rig.calibration.pulses_to_angles(_level_pulses(session)),
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        session.rig.servos.command_deg,
+        session.rig.calibration.pulses_to_angles(_level_pulses(session)),
+        atol=1e-6,
+    )
     # The servos stop within their dead band of the level pose.
     dead_band = session.rig.config.servo.dead_band_deg
-    qtbot.waitUntil(lambda: np.abs(session.rig.servos.angles_deg - session.rig.servos.command_deg
-                                   ).max() <= dead_band + 0.05, timeout=5000)
+    qtbot.waitUntil(
+        lambda: (
+            np.abs(session.rig.servos.angles_deg - session.rig.servos.command_deg).max()
+            <= dead_band + 0.05
+        ),
+        timeout=5000,
+    )
     assert running.state_label.text() == "E-STOP"
     assert running.action_start.isEnabled()
 
@@ -217,12 +226,18 @@ def test_an_edit_reaches_the_running_controller(running, qtbot):
     # The loop now runs a new controller built from the edited rule set.
     assert loop.controller is not before
     assert editor.grid.find("Z", "Z")[1] == "PPG"
-    rule = next(r for r in loop.controller.ruleset.rules
-                if {(c.variable, c.term) for c in r.antecedents} == {("x", "Z"), ("dx", "Z")})
+    rule = next(
+        r
+        for r in loop.controller.ruleset.rules
+        if {(c.variable, c.term) for c in r.antecedents} == {("x", "Z"), ("dx", "Z")}
+    )
     assert rule.consequents[0].term == "PPG"
     editor.undo()
-    rule = next(r for r in loop.controller.ruleset.rules
-                if {(c.variable, c.term) for c in r.antecedents} == {("x", "Z"), ("dx", "Z")})
+    rule = next(
+        r
+        for r in loop.controller.ruleset.rules
+        if {(c.variable, c.term) for c in r.antecedents} == {("x", "Z"), ("dx", "Z")}
+    )
     assert rule.consequents[0].term == "PC"
 
 

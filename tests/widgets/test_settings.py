@@ -10,8 +10,9 @@ from stewart_gui import settings as s
 
 
 def test_round_trip_keeps_every_field(tmp_path):
-    original = s.Settings(controller="fuzzy2", hsv_range={"lo": [1, 2, 3], "hi": [4, 5, 6]},
-                          setpoint_mm=[12.5, -3.0])
+    original = s.Settings(
+        controller="fuzzy2", hsv_range={"lo": [1, 2, 3], "hi": [4, 5, 6]}, setpoint_mm=[12.5, -3.0]
+    )
     original.board.kind, original.board.port, original.board.baud = "maestro", "COM3", 9600
     original.sim.ball = "steel"
     s.save_settings(tmp_path, original)
@@ -26,13 +27,16 @@ def test_missing_file_gives_defaults(tmp_path):
     assert loaded == s.Settings() and problem == ""
 
 
-@pytest.mark.parametrize("text, words", [
-    ("{not json", "could not be read"),
-    ('{"schema_version": 99}', "newer"),
-    ('{"controller": 5}', "controller"),
-    ('{"board": "COM3"}', "board"),
-    ("[1, 2]", "object"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("{not json", "could not be read"),
+        ('{"schema_version": 99}', "newer"),
+        ('{"controller": 5}', "controller"),
+        ('{"board": "COM3"}', "board"),
+        ("[1, 2]", "object"),
+    ],
+)
 def test_bad_file_is_set_aside_with_a_message(tmp_path, text, words):
     (tmp_path / s.SETTINGS_FILE).write_text(text)
     loaded, problem = s.load_settings(tmp_path)
@@ -71,21 +75,24 @@ def test_layout_round_trip(tmp_path):
     assert s.load_layout(tmp_path) is None
 
 
-@pytest.mark.parametrize("data, field, words", [
-    ({"sim": {"ball": "lead"}}, ("sim", "ball"), "sim.ball"),
-    ({"estimator": "nope"}, ("estimator",), "estimator"),
-    ({"source": {"kind": "webcam"}}, ("source", "kind"), "source.kind"),
-    ({"board": {"kind": "arduino"}}, ("board", "kind"), "board.kind"),
-    ({"setpoint_mm": [1.0]}, ("setpoint_mm",), "setpoint_mm"),
-    ({"setpoint_mm": ["a", 2]}, ("setpoint_mm",), "setpoint_mm"),
-    ({"plate_corners_px": [[0, 0], [1, 0], [1, 1]]}, ("plate_corners_px",), "plate_corners"),
-    ({"plate_corners_px": [[0, 0], [1, 0], [1, 1], [0, "x"]]}, ("plate_corners_px",), "plate"),
-    ({"sim": {"fps": 0}}, ("sim", "fps"), "sim.fps"),
-    ({"plate_size_mm": -300}, ("plate_size_mm",), "plate_size_mm"),
-    ({"history_s": 0}, ("history_s",), "history_s"),
-    ({"pid_gains": {"kp": 0.1, "kq": 1}}, ("pid_gains",), "pid_gains"),
-    ({"pid_gains": {"kp": "fast"}}, ("pid_gains",), "pid_gains"),
-])
+@pytest.mark.parametrize(
+    "data, field, words",
+    [
+        ({"sim": {"ball": "lead"}}, ("sim", "ball"), "sim.ball"),
+        ({"estimator": "nope"}, ("estimator",), "estimator"),
+        ({"source": {"kind": "webcam"}}, ("source", "kind"), "source.kind"),
+        ({"board": {"kind": "arduino"}}, ("board", "kind"), "board.kind"),
+        ({"setpoint_mm": [1.0]}, ("setpoint_mm",), "setpoint_mm"),
+        ({"setpoint_mm": ["a", 2]}, ("setpoint_mm",), "setpoint_mm"),
+        ({"plate_corners_px": [[0, 0], [1, 0], [1, 1]]}, ("plate_corners_px",), "plate_corners"),
+        ({"plate_corners_px": [[0, 0], [1, 0], [1, 1], [0, "x"]]}, ("plate_corners_px",), "plate"),
+        ({"sim": {"fps": 0}}, ("sim", "fps"), "sim.fps"),
+        ({"plate_size_mm": -300}, ("plate_size_mm",), "plate_size_mm"),
+        ({"history_s": 0}, ("history_s",), "history_s"),
+        ({"pid_gains": {"kp": 0.1, "kq": 1}}, ("pid_gains",), "pid_gains"),
+        ({"pid_gains": {"kp": "fast"}}, ("pid_gains",), "pid_gains"),
+    ],
+)
 def test_a_bad_value_is_reset_to_its_default_with_a_message(tmp_path, data, field, words):
     good = {"controller": "fuzzy2", "sim": {"rim": False}}
     merged = {**good, **data, "sim": {**good["sim"], **data.get("sim", {})}}
@@ -105,8 +112,9 @@ def test_the_window_opens_on_settings_with_bad_names(qtbot, config_dir):
     from stewart_gui.app import build_window
 
     config_dir.mkdir(parents=True)
-    (config_dir / s.SETTINGS_FILE).write_text(json.dumps(
-        {"sim": {"ball": "lead"}, "estimator": "nope"}))
+    (config_dir / s.SETTINGS_FILE).write_text(
+        json.dumps({"sim": {"ball": "lead"}, "estimator": "nope"})
+    )
     win = build_window(str(config_dir))
     qtbot.addWidget(win)
     assert win.session.rig is not None

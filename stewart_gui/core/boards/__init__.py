@@ -75,13 +75,27 @@ def open_board(kind: str, port_or_url: str, baud: int | None = None, **options) 
     try:
         factory = _KINDS[kind]
     except KeyError:
-        raise ValueError(f"unknown board kind {kind!r}; known: {', '.join(board_kinds())}") \
-            from None
+        raise ValueError(
+            f"unknown board kind {kind!r}; known: {', '.join(board_kinds())}"
+        ) from None
     return factory(port_or_url, baud, **options)
 
 
 __all__ = [
-    "BoardDisconnected", "BoardError", "BoardInfo", "BoardStatus", "FirmwareBoard",
-    "LinkCounters", "MaestroBoard", "PortInfo", "PulseLimits", "SerialBoard", "ServoBoard",
-    "Ssc32Board", "board_kinds", "list_serial_ports", "open_board", "register_board",
+    "BoardDisconnected",
+    "BoardError",
+    "BoardInfo",
+    "BoardStatus",
+    "FirmwareBoard",
+    "LinkCounters",
+    "MaestroBoard",
+    "PortInfo",
+    "PulseLimits",
+    "SerialBoard",
+    "ServoBoard",
+    "Ssc32Board",
+    "board_kinds",
+    "list_serial_ports",
+    "open_board",
+    "register_board",
 ]

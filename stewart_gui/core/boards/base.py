@@ -50,12 +50,14 @@ class PulseLimits:
             object.__setattr__(self, name, values)
         for ch, (lo, mid, hi) in enumerate(zip(self.min_us, self.neutral_us, self.max_us)):
             if not (lo <= mid <= hi) or any(math.isnan(v) for v in (lo, mid, hi)):
-                raise ValueError(f"servo {ch}: limits need min <= neutral <= max, "
-                                 f"got {lo}, {mid}, {hi} µs")
+                raise ValueError(
+                    f"servo {ch}: limits need min <= neutral <= max, got {lo}, {mid}, {hi} µs"
+                )
 
     @classmethod
-    def uniform(cls, min_us: float = 1000, neutral_us: float = 1500,
-                max_us: float = 2000) -> PulseLimits:
+    def uniform(
+        cls, min_us: float = 1000, neutral_us: float = 1500, max_us: float = 2000
+    ) -> PulseLimits:
         """The same limits for all six servos."""
         return cls((min_us,) * CHANNELS, (neutral_us,) * CHANNELS, (max_us,) * CHANNELS)
 
@@ -63,8 +65,11 @@ class PulseLimits:
     def from_calibration(cls, calibration) -> PulseLimits:
         """The limits of a :class:`stewart_gui.core.servo.ServoCalibrationSet`."""
         servos = calibration.servos
-        return cls(tuple(s.min_us for s in servos), tuple(s.neutral_us for s in servos),
-                   tuple(s.max_us for s in servos))
+        return cls(
+            tuple(s.min_us for s in servos),
+            tuple(s.neutral_us for s in servos),
+            tuple(s.max_us for s in servos),
+        )
 
     def clamp(self, pulses_us: Sequence[float]) -> tuple[list[float], int]:
         """``(pulses within the limits, how many had to be clamped)``; NaN goes to neutral.
@@ -102,10 +107,10 @@ class BoardInfo:
 class LinkCounters:
     """Host-side counts of one board's link, cumulative over reconnects."""
 
-    sent: int = 0           # pulse commands written
-    acknowledged: int = 0   # ... that the board confirmed (our firmware only)
-    errors: int = 0         # bad replies, error bits, missing acks, link losses
-    clamped: int = 0        # pulse values the host clamped before sending
+    sent: int = 0  # pulse commands written
+    acknowledged: int = 0  # ... that the board confirmed (our firmware only)
+    errors: int = 0  # bad replies, error bits, missing acks, link losses
+    clamped: int = 0  # pulse values the host clamped before sending
     reconnects: int = 0
     disconnects: int = 0
     bytes_out: int = 0
@@ -121,7 +126,7 @@ class BoardStatus:
     connected: bool
     counters: LinkCounters
     board: dict = field(default_factory=dict)  # the board's own counters and flags, by name
-    outputs_us: tuple[int, ...] | None = None   # what the board drives now, if it can tell
+    outputs_us: tuple[int, ...] | None = None  # what the board drives now, if it can tell
     last_error: str = ""
 
 
@@ -169,13 +174,21 @@ class SerialBoard:
 
     kind = "serial"
     default_baud = 115200
-    link_lost = Signal(str)          # why (the GUI shows it)
-    link_restored = Signal(object)   # the BoardInfo after a reconnect
+    link_lost = Signal(str)  # why (the GUI shows it)
+    link_restored = Signal(object)  # the BoardInfo after a reconnect
 
-    def __init__(self, port: str, baud: int | None = None, *, limits: PulseLimits | None = None,
-                 hello_timeout_s: float = 3.0, write_timeout_s: float = 0.5,
-                 silence_timeout_s: float = 1.0, max_rate_hz: float | None = None,
-                 serial_factory: SerialFactory = serial.serial_for_url) -> None:
+    def __init__(
+        self,
+        port: str,
+        baud: int | None = None,
+        *,
+        limits: PulseLimits | None = None,
+        hello_timeout_s: float = 3.0,
+        write_timeout_s: float = 0.5,
+        silence_timeout_s: float = 1.0,
+        max_rate_hz: float | None = None,
+        serial_factory: SerialFactory = serial.serial_for_url,
+    ) -> None:
         self.port = port
         self.baud = int(baud or self.default_baud)
         self.limits = limits or PulseLimits()
@@ -263,8 +276,15 @@ class SerialBoard:
                     board, outputs = self._query_status()
                 except BoardError as exc:
                     self.last_error = str(exc)
-            return BoardStatus(self.kind, self.port, self.connected, replace(self.counters),
-                               board, outputs, self.last_error)
+            return BoardStatus(
+                self.kind,
+                self.port,
+                self.connected,
+                replace(self.counters),
+                board,
+                outputs,
+                self.last_error,
+            )
 
     def close(self) -> None:
         """Stop sending and release the port (drivers whose board has no failsafe of its own
@@ -328,8 +348,9 @@ class SerialBoard:
 
     def _open(self, port: str) -> None:
         try:
-            self._ser = self._serial_factory(port, baudrate=self.baud, timeout=_POLL_S,
-                                             write_timeout=self.write_timeout_s)
+            self._ser = self._serial_factory(
+                port, baudrate=self.baud, timeout=_POLL_S, write_timeout=self.write_timeout_s
+            )
         except (serial.SerialException, OSError, ValueError) as exc:
             self._ser = None
             raise BoardDisconnected(f"cannot open {port}: {exc}") from exc

@@ -38,14 +38,28 @@ class FirmwareBoard(SerialBoard):
     kind = "firmware"
     default_baud = 115200
 
-    def __init__(self, port: str, baud: int | None = None, *, watchdog_ms: int | None = None,
-                 window: int = 8, ack_timeout_s: float = 0.2, **kwargs) -> None:
+    def __init__(
+        self,
+        port: str,
+        baud: int | None = None,
+        *,
+        watchdog_ms: int | None = None,
+        window: int = 8,
+        ack_timeout_s: float = 0.2,
+        **kwargs,
+    ) -> None:
         super().__init__(port, baud, **kwargs)
         self.watchdog_ms = watchdog_ms
         self.window = window
         self.ack_timeout_s = ack_timeout_s
-        self.board_errors: dict[str, int] = {"clamped": 0, "not_armed": 0, "refused": 0,
-                                             "board_resets": 0, "bad_crc_in": 0, "bad_in": 0}
+        self.board_errors: dict[str, int] = {
+            "clamped": 0,
+            "not_armed": 0,
+            "refused": 0,
+            "board_resets": 0,
+            "bad_crc_in": 0,
+            "bad_in": 0,
+        }
         self._decoder = p.FrameDecoder()
         self._seq = 0
         self._pending: OrderedDict[int, float] = OrderedDict()  # seq -> time sent
@@ -84,20 +98,25 @@ class FirmwareBoard(SerialBoard):
         while reply is None:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
-                raise BoardError(f"{self.port}: no HELLO from the board in {timeout_s:g} s "
-                                 f"(wrong port, wrong baud, or not our firmware?)")
+                raise BoardError(
+                    f"{self.port}: no HELLO from the board in {timeout_s:g} s "
+                    f"(wrong port, wrong baud, or not our firmware?)"
+                )
             seq = self._next_seq()
             self._write(p.encode_hello(seq))
             msg = self._wait_reply(p.MSG_HELLO_REPLY, seq, min(remaining, 0.25))
             if msg is not None:
                 reply = p.parse_hello_reply(msg.payload)
         if reply.protocol != p.PROTOCOL_VERSION:
-            raise BoardError(f"{self.port}: firmware speaks protocol {reply.protocol}, "
-                             f"this program {p.PROTOCOL_VERSION}: reflash the firmware")
+            raise BoardError(
+                f"{self.port}: firmware speaks protocol {reply.protocol}, "
+                f"this program {p.PROTOCOL_VERSION}: reflash the firmware"
+            )
         if self._user_limits:
             try:
-                frame = p.encode_set_limits(self.limits.min_us, self.limits.neutral_us,
-                                            self.limits.max_us, self._next_seq())
+                frame = p.encode_set_limits(
+                    self.limits.min_us, self.limits.neutral_us, self.limits.max_us, self._next_seq()
+                )
             except ValueError as exc:
                 raise BoardError(f"{self.port}: limits the firmware cannot take: {exc}") from None
             self._command(frame, "limits")
@@ -108,8 +127,15 @@ class FirmwareBoard(SerialBoard):
             self._command(p.encode_set_watchdog(self.watchdog_ms, self._next_seq()), "watchdog")
             watchdog_ms = self.watchdog_ms
         self._rearm = False
-        return BoardInfo(self.kind, self.port, f"stewart-servo {reply.firmware}", reply.protocol,
-                         reply.channels, self.limits, watchdog_ms)
+        return BoardInfo(
+            self.kind,
+            self.port,
+            f"stewart-servo {reply.firmware}",
+            reply.protocol,
+            reply.channels,
+            self.limits,
+            watchdog_ms,
+        )
 
     def _command(self, frame: bytes, what: str) -> None:
         """Send a setting and insist on a clean ACK."""
@@ -121,8 +147,9 @@ class FirmwareBoard(SerialBoard):
         ack = p.parse_ack(msg.payload)
         if ack.errors & ~p.ERR_CLAMPED:
             self.board_errors["refused"] += 1
-            raise BoardError(f"{self.port}: the board refused the {what} setting "
-                             f"(error bits 0x{ack.errors:02x})")
+            raise BoardError(
+                f"{self.port}: the board refused the {what} setting (error bits 0x{ack.errors:02x})"
+            )
 
     # -- replies ----------------------------------------------------------------------------
 
@@ -132,8 +159,9 @@ class FirmwareBoard(SerialBoard):
         msgs = self._decoder.feed(data)
         self.board_errors["bad_crc_in"] = self._decoder.bad_crc
         self.board_errors["bad_in"] = self._decoder.bad_frames
-        self.counters.errors += (self._decoder.bad_crc - before[0]) + \
-            (self._decoder.bad_frames - before[1])
+        self.counters.errors += (self._decoder.bad_crc - before[0]) + (
+            self._decoder.bad_frames - before[1]
+        )
         others = []
         for msg in msgs:
             if msg.msg_type == p.MSG_ACK and len(msg.payload) == 3:
@@ -230,10 +258,15 @@ class FirmwareBoard(SerialBoard):
             raise BoardError(f"{self.port}: no STATUS reply")
         s = p.parse_status(msg.payload)
         board = {
-            "frames_good": s.frames_good, "frames_bad_crc": s.frames_bad_crc,
-            "frames_bad": s.frames_bad, "clamped": s.clamped, "watchdog_trips": s.watchdog_trips,
-            "uptime_ms": s.uptime_ms, "watchdog_ms": s.watchdog_ms,
-            "armed": bool(s.flags & p.FLAG_ARMED), "driving": bool(s.flags & p.FLAG_DRIVING),
+            "frames_good": s.frames_good,
+            "frames_bad_crc": s.frames_bad_crc,
+            "frames_bad": s.frames_bad,
+            "clamped": s.clamped,
+            "watchdog_trips": s.watchdog_trips,
+            "uptime_ms": s.uptime_ms,
+            "watchdog_ms": s.watchdog_ms,
+            "armed": bool(s.flags & p.FLAG_ARMED),
+            "driving": bool(s.flags & p.FLAG_DRIVING),
             "watchdog_tripped": bool(s.flags & p.FLAG_WATCHDOG),
             **{f"host_{k}": v for k, v in self.board_errors.items()},
         }

@@ -24,9 +24,17 @@ from stewart_gui.core.boards.base import BoardError, BoardInfo, SerialBoard
 SET_TARGET = 0x84
 SET_MULTIPLE_TARGETS = 0x9F
 GET_ERRORS = 0xA1
-ERROR_BITS = ("serial signal", "serial overrun", "serial RX buffer full", "serial CRC",
-              "serial protocol", "serial timeout", "script stack", "script call stack",
-              "script program counter")
+ERROR_BITS = (
+    "serial signal",
+    "serial overrun",
+    "serial RX buffer full",
+    "serial CRC",
+    "serial protocol",
+    "serial timeout",
+    "script stack",
+    "script call stack",
+    "script program counter",
+)
 _MAX_TARGET = 0x3FFF  # 14 bits of quarter-µs: 4095.75 µs
 
 
@@ -36,8 +44,9 @@ def _target(pulse_us: float) -> int:
     return round(pulse_us * 4)
 
 
-def encode_pulses(pulses_us: Sequence[float], first_channel: int = 0,
-                  set_multiple: bool = True) -> bytes:
+def encode_pulses(
+    pulses_us: Sequence[float], first_channel: int = 0, set_multiple: bool = True
+) -> bytes:
     """Compact-protocol bytes for consecutive channels from ``first_channel``.
 
     >>> encode_pulses([0, 1500], first_channel=3).hex(" ")  # the User's Guide example
@@ -51,8 +60,10 @@ def encode_pulses(pulses_us: Sequence[float], first_channel: int = 0,
         for t in targets:
             out += bytes((t & 0x7F, (t >> 7) & 0x7F))
         return bytes(out)
-    return b"".join(bytes((SET_TARGET, first_channel + i, t & 0x7F, (t >> 7) & 0x7F))
-                    for i, t in enumerate(targets))
+    return b"".join(
+        bytes((SET_TARGET, first_channel + i, t & 0x7F, (t >> 7) & 0x7F))
+        for i, t in enumerate(targets)
+    )
 
 
 def decode_errors(reply: bytes) -> list[str]:
@@ -67,8 +78,16 @@ class MaestroBoard(SerialBoard):
     kind = "maestro"
     default_baud = 115200  # the USB command port ignores it; on TTL use the Maestro's setting
 
-    def __init__(self, port: str, baud: int | None = None, *, first_channel: int = 0,
-                 set_multiple: bool = True, health_interval_s: float = 0.25, **kwargs) -> None:
+    def __init__(
+        self,
+        port: str,
+        baud: int | None = None,
+        *,
+        first_channel: int = 0,
+        set_multiple: bool = True,
+        health_interval_s: float = 0.25,
+        **kwargs,
+    ) -> None:
         super().__init__(port, baud, **kwargs)
         self.first_channel = first_channel
         self.set_multiple = set_multiple
@@ -91,8 +110,10 @@ class MaestroBoard(SerialBoard):
                 self._note_errors(bytes(self._rx[:2]))
                 del self._rx[:2]
                 return BoardInfo(self.kind, self.port, "Pololu Maestro", None, 6, self.limits)
-        raise BoardError(f"{self.port}: no answer to Get Errors in {timeout_s:g} s "
-                         "(is it the Maestro's command port, and in USB Dual Port mode?)")
+        raise BoardError(
+            f"{self.port}: no answer to Get Errors in {timeout_s:g} s "
+            "(is it the Maestro's command port, and in USB Dual Port mode?)"
+        )
 
     def _got_two(self, data: bytes) -> bool:
         self._rx += data

@@ -10,14 +10,31 @@ from serial.tools import list_ports
 
 # USB vendor id -> (maker, {product id: model}); an empty model map matches any product.
 _KNOWN_USB: dict[int, tuple[str, dict[int, str]]] = {
-    0x2341: ("Arduino", {0x0043: "Uno", 0x0001: "Uno", 0x0042: "Mega 2560", 0x0010: "Mega 2560",
-                         0x8036: "Leonardo", 0x0036: "Leonardo", 0x0058: "Nano Every"}),
-    0x2A03: ("Arduino", {}),   # arduino.org boards
+    0x2341: (
+        "Arduino",
+        {
+            0x0043: "Uno",
+            0x0001: "Uno",
+            0x0042: "Mega 2560",
+            0x0010: "Mega 2560",
+            0x8036: "Leonardo",
+            0x0036: "Leonardo",
+            0x0058: "Nano Every",
+        },
+    ),
+    0x2A03: ("Arduino", {}),  # arduino.org boards
     0x1A86: ("CH340 USB-serial", {0x7523: "CH340", 0x5523: "CH341"}),
     0x0403: ("FTDI USB-serial", {0x6001: "FT232R", 0x6015: "FT231X"}),
     0x10C4: ("CP210x USB-serial", {0xEA60: "CP2102"}),
-    0x1FFB: ("Pololu", {0x0089: "Micro Maestro 6", 0x008A: "Mini Maestro 12",
-                        0x008B: "Mini Maestro 18", 0x008C: "Mini Maestro 24"}),
+    0x1FFB: (
+        "Pololu",
+        {
+            0x0089: "Micro Maestro 6",
+            0x008A: "Mini Maestro 12",
+            0x008B: "Mini Maestro 18",
+            0x008C: "Mini Maestro 24",
+        },
+    ),
 }
 # What each maker usually means for us: which driver to try first.
 _SUGGESTED_KIND = {"Pololu": "maestro", "FTDI USB-serial": "ssc32"}
@@ -33,7 +50,7 @@ class PortInfo:
     pid: int | None = None
     serial_number: str | None = None
     location: str | None = None
-    likely: str = ""          # e.g. "Arduino Uno", "CH340 USB-serial (CH340)"; "" if unknown
+    likely: str = ""  # e.g. "Arduino Uno", "CH340 USB-serial (CH340)"; "" if unknown
     suggested_kind: str = ""  # "firmware", "maestro", "ssc32" or ""
 
     @property
@@ -57,8 +74,11 @@ def describe_usb(vid: int | None, pid: int | None) -> tuple[str, str]:
         return "", ""
     maker, models = _KNOWN_USB[vid]
     model = models.get(pid) if pid is not None else None
-    likely = maker if model is None else (
-        f"{maker} {model}" if maker in ("Arduino", "Pololu") else f"{maker} ({model})")
+    likely = (
+        maker
+        if model is None
+        else (f"{maker} {model}" if maker in ("Arduino", "Pololu") else f"{maker} ({model})")
+    )
     return likely, _SUGGESTED_KIND.get(maker, "firmware")
 
 
@@ -67,9 +87,16 @@ def _from_system(p) -> PortInfo:
     if likely.startswith("Pololu") and "TTL" in (p.description or ""):
         # A Maestro shows two ports; commands go to the Command Port, not the TTL one.
         likely, kind = likely + " TTL port (use its Command Port)", ""
-    return PortInfo(device=p.device, description=p.description or "", vid=p.vid, pid=p.pid,
-                    serial_number=p.serial_number, location=p.location, likely=likely,
-                    suggested_kind=kind)
+    return PortInfo(
+        device=p.device,
+        description=p.description or "",
+        vid=p.vid,
+        pid=p.pid,
+        serial_number=p.serial_number,
+        location=p.location,
+        likely=likely,
+        suggested_kind=kind,
+    )
 
 
 def list_serial_ports(only_likely: bool = False) -> list[PortInfo]:
@@ -99,8 +126,9 @@ def find_device(identity: PortIdentity | None, last_name: str) -> str | None:
         if "://" in last_name or os.path.exists(last_name) or listed:
             return last_name
         return None
-    candidates = [p for p in list_ports.comports()
-                  if p.vid == identity.vid and p.pid == identity.pid]
+    candidates = [
+        p for p in list_ports.comports() if p.vid == identity.vid and p.pid == identity.pid
+    ]
     if identity.serial_number:
         for p in candidates:
             if p.serial_number == identity.serial_number:

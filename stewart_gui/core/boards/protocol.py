@@ -103,8 +103,10 @@ def encode_set_watchdog(timeout_ms: int, seq: int) -> bytes:
 def encode_set_limits(
     min_us: Sequence[float], neutral_us: Sequence[float], max_us: Sequence[float], seq: int
 ) -> bytes:
-    lo, mid, hi = (_u16_pulses(v, name) for v, name in
-                   ((min_us, "min"), (neutral_us, "neutral"), (max_us, "max")))
+    lo, mid, hi = (
+        _u16_pulses(v, name)
+        for v, name in ((min_us, "min"), (neutral_us, "neutral"), (max_us, "max"))
+    )
     fields = [x for ch in range(CHANNELS) for x in (lo[ch], mid[ch], hi[ch])]
     return encode_frame(MSG_SET_LIMITS, seq, struct.pack("<18H", *fields))
 
@@ -154,8 +156,9 @@ def parse_hello_reply(payload: bytes) -> HelloReply:
         raise ValueError(f"HELLO reply of {len(payload)} bytes, expected {6 + 6 * CHANNELS}")
     proto, major, minor, channels, watchdog_ms = struct.unpack_from("<4BH", payload)
     lim = struct.unpack_from("<18H", payload, 6)
-    return HelloReply(proto, f"{major}.{minor}", channels, watchdog_ms,
-                      lim[0::3], lim[1::3], lim[2::3])
+    return HelloReply(
+        proto, f"{major}.{minor}", channels, watchdog_ms, lim[0::3], lim[1::3], lim[2::3]
+    )
 
 
 def parse_ack(payload: bytes) -> Ack:

@@ -19,8 +19,9 @@ MIN_US = 500
 MAX_US = 2500
 
 
-def encode_pulses(pulses_us: Sequence[float], channels: Sequence[int] = range(6),
-                  time_ms: int | None = 20) -> bytes:
+def encode_pulses(
+    pulses_us: Sequence[float], channels: Sequence[int] = range(6), time_ms: int | None = 20
+) -> bytes:
     """ASCII group move, e.g. ``b"#0P1500#1P1500#2P1500#3P1500#4P1500#5P1500T20\\r"``.
 
     ``time_ms=None`` leaves out the T (full speed). Raises ValueError for pulses outside
@@ -51,9 +52,17 @@ class Ssc32Board(SerialBoard):
     kind = "ssc32"
     default_baud = 9600
 
-    def __init__(self, port: str, baud: int | None = None, *, channels: Sequence[int] = range(6),
-                 move_time_ms: int | None = 20, close_time_ms: int = 1000,
-                 health_interval_s: float = 0.25, **kwargs) -> None:
+    def __init__(
+        self,
+        port: str,
+        baud: int | None = None,
+        *,
+        channels: Sequence[int] = range(6),
+        move_time_ms: int | None = 20,
+        close_time_ms: int = 1000,
+        health_interval_s: float = 0.25,
+        **kwargs,
+    ) -> None:
         super().__init__(port, baud, **kwargs)
         self.channels = tuple(channels)
         self.move_time_ms = move_time_ms
@@ -77,10 +86,13 @@ class Ssc32Board(SerialBoard):
                 line, _, rest = bytes(self._rx).partition(b"\r")
                 self._rx = bytearray(rest)
                 version = line.decode("ascii", "replace").strip()
-                return BoardInfo(self.kind, self.port, version, None, len(self.channels),
-                                 self.limits)
-        raise BoardError(f"{self.port}: no answer to VER in {timeout_s:g} s "
-                         f"(wrong port, or the board is not at {self.baud} baud?)")
+                return BoardInfo(
+                    self.kind, self.port, version, None, len(self.channels), self.limits
+                )
+        raise BoardError(
+            f"{self.port}: no answer to VER in {timeout_s:g} s "
+            f"(wrong port, or the board is not at {self.baud} baud?)"
+        )
 
     def _got_line(self, data: bytes) -> bool:
         self._rx += data
@@ -119,8 +131,10 @@ class Ssc32Board(SerialBoard):
         if not self._read_for(0.5, lambda data: (self._rx.extend(data), self._take_q())[1]):
             raise BoardError(f"{self.port}: no answer to Q")
         self._query_sent_s = None
-        return {"moves_done": self.moving_replies["."],
-                "moves_in_progress": self.moving_replies["+"]}, None
+        return {
+            "moves_done": self.moving_replies["."],
+            "moves_in_progress": self.moving_replies["+"],
+        }, None
 
     def _before_close(self) -> None:
         clamped, _ = self.limits.clamp(self.limits.neutral_us)

@@ -63,8 +63,12 @@ class _Output:
         self.mf = self.mf.reshape(len(terms), len(self.universe))
         self.du = np.diff(self.universe)
         # which rules feed which term: (term row, rule index) pairs, and a padded matrix
-        pairs = [(self.term_names.index(c.term), r) for r, rule in enumerate(ruleset.rules)
-                 for c in rule.consequents if c.variable == var.name]
+        pairs = [
+            (self.term_names.index(c.term), r)
+            for r, rule in enumerate(ruleset.rules)
+            for c in rule.consequents
+            if c.variable == var.name
+        ]
         self.pair_rows = np.array([p[0] for p in pairs], dtype=np.intp)
         self.pair_rules = np.array([p[1] for p in pairs], dtype=np.intp)
         width = max([sum(1 for p in pairs if p[0] == k) for k in range(len(terms))] or [1])
@@ -72,7 +76,7 @@ class _Output:
         table = np.full((len(terms), width), pad, dtype=np.intp)
         for k in range(len(terms)):
             rules_k = [p[1] for p in pairs if p[0] == k]
-            table[k, :len(rules_k)] = rules_k
+            table[k, : len(rules_k)] = rules_k
         self.term_rules = table
         self._prepare_fast_centroid()
 
@@ -93,7 +97,7 @@ class _Output:
         self.unimodal = True
         for row in self.mf:
             p = int(np.argmax(row))
-            rise, fall = row[:p + 1], -row[p:]
+            rise, fall = row[: p + 1], -row[p:]
             self.unimodal &= bool(np.all(np.diff(rise) >= 0) and np.all(np.diff(fall) >= 0))
             self.peak.append(p)
             self.rise.append(rise.tolist())
@@ -124,18 +128,19 @@ class _Output:
                 return
             if k + 2 < len(lo) and hi[k] >= lo[k + 2]:
                 return
-            if lo[k + 1] <= hi[k] and not (lo[k + 1] >= self.peak[k]
-                                           and hi[k] <= last_peak[k + 1]):
+            if lo[k + 1] <= hi[k] and not (lo[k + 1] >= self.peak[k] and hi[k] <= last_peak[k + 1]):
                 return
         zero = np.zeros((2, 1))
         self.lo, self.hi = lo, hi
         self.prefix = np.hstack([zero, np.cumsum(self.weights, axis=1)]).tolist()
-        self.term_prefix = [np.hstack([zero, np.cumsum(self.weights * row, axis=1)]).tolist()
-                            for row in self.mf]
+        self.term_prefix = [
+            np.hstack([zero, np.cumsum(self.weights * row, axis=1)]).tolist() for row in self.mf
+        ]
         self.chained = True
 
-    def _chained_sums(self, rows: list[int], cut: list[float],
-                      plateaus: list[tuple[int, int] | None]) -> tuple[float, float]:
+    def _chained_sums(
+        self, rows: list[int], cut: list[float], plateaus: list[tuple[int, int] | None]
+    ) -> tuple[float, float]:
         """The trapezoid area and moment of the aggregated set on the output samples (as
         ``weights @ y``), for a chain of terms (:meth:`_prepare_chained`). ``plateaus``:
         per row, the first and last sample where the term reaches its cut (None: nowhere)."""
@@ -296,8 +301,7 @@ class Evaluator:
         width = max(len(r.antecedents) for r in ruleset.rules)
         and_rows, or_rows, and_pos, or_pos = [], [], [], []
         for i, r in enumerate(ruleset.rules):
-            slots = [offsets[(c.variable, c.term)] + (n if c.negated else 0)
-                     for c in r.antecedents]
+            slots = [offsets[(c.variable, c.term)] + (n if c.negated else 0) for c in r.antecedents]
             if r.connective == "or" and len(slots) > 1:
                 or_rows.append(slots + [zero] * (width - len(slots)))
                 or_pos.append(i)
@@ -312,8 +316,11 @@ class Evaluator:
         self._weights = np.array([r.weight for r in ruleset.rules], dtype=float)
         self._outputs = [_Output(ruleset, i) for i in range(len(ruleset.outputs))]
         self._compile_python_rules(ruleset, offsets)
-        self._fast = (s.semantics == "skfuzzy" and s.defuzzification == "centroid"
-                      and all(o.unimodal for o in self._outputs))
+        self._fast = (
+            s.semantics == "skfuzzy"
+            and s.defuzzification == "centroid"
+            and all(o.unimodal for o in self._outputs)
+        )
         self._output_spans = {o.name: o.universe[-1] - o.universe[0] for o in self._outputs}
 
     def _compile_python_rules(self, ruleset: RuleSet, offsets: dict) -> None:
@@ -325,16 +332,23 @@ class Evaluator:
         """
         n = self._n_terms
         self._negations = any(c.negated for r in ruleset.rules for c in r.antecedents)
-        rows = {(o.name, t): (j, o.term_names.index(t))
-                for j, o in enumerate(self._outputs) for t in o.term_names}
+        rows = {
+            (o.name, t): (j, o.term_names.index(t))
+            for j, o in enumerate(self._outputs)
+            for t in o.term_names
+        }
         self._rules_by_slot: list[list[tuple]] = [[] for _ in range(n)]
         self._always_rules: list[tuple] = []
         for r in ruleset.rules:
-            slots = tuple(offsets[(c.variable, c.term)] + (n if c.negated else 0)
-                          for c in r.antecedents)
+            slots = tuple(
+                offsets[(c.variable, c.term)] + (n if c.negated else 0) for c in r.antecedents
+            )
             is_or = r.connective == "or" and len(slots) > 1
-            kind = 0 if len(slots) == 1 else (
-                1 if len(slots) == 2 and not is_or and self.settings.and_op == "min" else 2)
+            kind = (
+                0
+                if len(slots) == 1
+                else (1 if len(slots) == 2 and not is_or and self.settings.and_op == "min" else 2)
+            )
             cons = tuple(rows[(c.variable, c.term)] for c in r.consequents)
             rule = (kind, slots[0], slots[-1], slots, is_or, r.weight, cons)
             plain = [j for j in slots if j < n]
@@ -375,8 +389,9 @@ class Evaluator:
 
     # -- public -----------------------------------------------------------------------------
 
-    def evaluate(self, inputs: Mapping[str, float], *,
-                 defaulted: list[str] | None = None) -> dict[str, float]:
+    def evaluate(
+        self, inputs: Mapping[str, float], *, defaulted: list[str] | None = None
+    ) -> dict[str, float]:
         """Crisp outputs for crisp inputs ({name: value}); clipped to the input ranges.
 
         Outputs for which no rule fired take their default; pass a list as ``defaulted``
@@ -440,15 +455,15 @@ class Evaluator:
                 defaulted.append(o.name)
         memberships, k = {}, 0
         for name, terms in zip(self.input_names, self._term_names):
-            memberships[name] = dict(zip(terms, mu[k:k + len(terms)]))
+            memberships[name] = dict(zip(terms, mu[k : k + len(terms)]))
             k += len(terms)
-        return Inference(outputs, tuple(defaulted), firing, act[:-1], memberships, cuts,
-                         aggregated)
+        return Inference(outputs, tuple(defaulted), firing, act[:-1], memberships, cuts, aggregated)
 
     def evaluate_many(self, inputs: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         """:meth:`evaluate` over arrays (broadcast together), e.g. for a control surface."""
-        arrays = np.broadcast_arrays(*[np.asarray(self._get(inputs, n), dtype=float)
-                                       for n in self.input_names])
+        arrays = np.broadcast_arrays(
+            *[np.asarray(self._get(inputs, n), dtype=float) for n in self.input_names]
+        )
         shape = arrays[0].shape
         flat = [a.ravel() for a in arrays]
         out = {n: np.empty(flat[0].size) for n in self.output_names}
@@ -497,8 +512,7 @@ class Evaluator:
             firing = f_and
         else:
             or_vals = ext[self._or_idx]
-            f_or = (or_vals.max(axis=1) if s.or_op == "max"
-                    else 1.0 - (1.0 - or_vals).prod(axis=1))
+            f_or = or_vals.max(axis=1) if s.or_op == "max" else 1.0 - (1.0 - or_vals).prod(axis=1)
             firing = np.empty(self.rule_count)
             firing[self._and_pos] = f_and
             firing[self._or_pos] = f_or
@@ -643,8 +657,7 @@ class LookupTable:
         grid = evaluator.evaluate_many(dict(zip(self.input_names, mesh)))
         self._tables = [grid[name].ravel().tolist() for name in self.output_names]
         self._strides = [n ** (n_in - 1 - d) for d in range(n_in)]
-        self._corners = [[(c >> (n_in - 1 - d)) & 1 for d in range(n_in)]
-                         for c in range(2 ** n_in)]
+        self._corners = [[(c >> (n_in - 1 - d)) & 1 for d in range(n_in)] for c in range(2**n_in)]
         self._inv_step = [1.0 / st for st in self._step]
         if n_in == 2:
             self.evaluate = self._evaluate_2d  # the common case, unrolled for speed
@@ -693,8 +706,9 @@ class LookupTable:
         """Interpolated outputs; inputs are clipped to their ranges like the engine's."""
         base, fracs = 0, []
         last = self.points_per_axis - 2
-        for name, lo, hi, step, stride in zip(self.input_names, self._lo, self._hi,
-                                              self._step, self._strides):
+        for name, lo, hi, step, stride in zip(
+            self.input_names, self._lo, self._hi, self._step, self._strides
+        ):
             v = float(inputs[name])
             if not math.isfinite(v):
                 raise ValueError(f"input {name!r} is not a finite number: {v}")
@@ -715,5 +729,7 @@ class LookupTable:
                     w *= 1.0 - f
             weights.append(w)
             offsets.append(off)
-        return {name: sum(w * table[i] for w, i in zip(weights, offsets))
-                for name, table in zip(self.output_names, self._tables)}
+        return {
+            name: sum(w * table[i] for w, i in zip(weights, offsets))
+            for name, table in zip(self.output_names, self._tables)
+        }

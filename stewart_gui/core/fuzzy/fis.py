@@ -51,8 +51,10 @@ _RULE = re.compile(r"^([-\d\s]+),([-\d\s]+)\(\s*([^)]*)\)\s*:\s*(\d+)$")
 # output_samples), variables ({name: {"unit": ..., "default": ...}})
 _OURS = re.compile(r"^%\s*stewart-gui\s+(\w+)\s+(.*)$")
 _OUR_KEYS = ("binding", "settings", "variables")
-_OUR_HEADER = ["% Written by stewart-gui: the '% stewart-gui' lines below say how its controller",
-               "% runs this system (MATLAB skips comment lines)."]
+_OUR_HEADER = [
+    "% Written by stewart-gui: the '% stewart-gui' lines below say how its controller",
+    "% runs this system (MATLAB skips comment lines).",
+]
 
 
 def _numbers(text: str, line: int) -> list[float]:
@@ -92,8 +94,10 @@ def parse_fis(text: str, name: str = "fis") -> RuleSet:
         mine = _OURS.match(line)
         if mine:
             if mine.group(1) not in _OUR_KEYS or mine.group(1) in ours:
-                raise FisError(f"line {lineno}: unknown or repeated '% stewart-gui "
-                               f"{mine.group(1)}' line (known: {', '.join(_OUR_KEYS)})")
+                raise FisError(
+                    f"line {lineno}: unknown or repeated '% stewart-gui "
+                    f"{mine.group(1)}' line (known: {', '.join(_OUR_KEYS)})"
+                )
             ours[mine.group(1)] = (mine.group(2), lineno)
             continue
         if not line or line.startswith(("%", "#")):
@@ -121,8 +125,12 @@ def parse_fis(text: str, name: str = "fis") -> RuleSet:
             index = int(mf.group(1))
             if index in current["mfs"]:
                 raise FisError(f"line {lineno}: MF{index} defined twice")
-            current["mfs"][index] = (mf.group(2), mf.group(3), _numbers(mf.group(4), lineno),
-                                     lineno)
+            current["mfs"][index] = (
+                mf.group(2),
+                mf.group(3),
+                _numbers(mf.group(4), lineno),
+                lineno,
+            )
             continue
         kv = _KEY.match(line)
         if not kv:
@@ -151,19 +159,29 @@ def _method(system: dict, key: str, allowed: tuple[str, ...], default: str) -> s
         return default
     value = _unquote(*system[key])
     if value not in allowed:
-        raise FisError(f"line {system[key][1]}: {key} {value!r} is not supported "
-                       f"(supported: {', '.join(allowed)})")
+        raise FisError(
+            f"line {system[key][1]}: {key} {value!r} is not supported "
+            f"(supported: {', '.join(allowed)})"
+        )
     return value
 
 
-def _build(system: dict, first: int, variables: dict, rule_lines: list, name: str,
-           ours: dict[str, tuple[str, int]]) -> RuleSet:
+def _build(
+    system: dict,
+    first: int,
+    variables: dict,
+    rule_lines: list,
+    name: str,
+    ours: dict[str, tuple[str, int]],
+) -> RuleSet:
     if not system:
         raise FisError(f"line {first}: no [System] section, or an empty one")
     fis_type = _unquote(*_get(system, "Type", "[System]", first)).lower()
     if fis_type != "mamdani":
-        raise FisError(f"line {system['Type'][1]}: only Mamdani systems are supported, "
-                       f"this one is {fis_type!r}")
+        raise FisError(
+            f"line {system['Type'][1]}: only Mamdani systems are supported, "
+            f"this one is {fis_type!r}"
+        )
     n_in = _int(_get(system, "NumInputs", "[System]", first), "NumInputs")
     n_out = _int(_get(system, "NumOutputs", "[System]", first), "NumOutputs")
     settings = InferenceSettings(
@@ -180,15 +198,24 @@ def _build(system: dict, first: int, variables: dict, rule_lines: list, name: st
     extra = sorted(k for k in variables if k[1] > (n_in if k[0] == "input" else n_out))
     if extra:
         kind, i = extra[0]
-        raise FisError(f"line {variables[extra[0]]['line']}: [{kind.title()}{i}] beyond "
-                       f"Num{kind.title()}s")
+        raise FisError(
+            f"line {variables[extra[0]]['line']}: [{kind.title()}{i}] beyond Num{kind.title()}s"
+        )
     rules = [_rule(text, line, inputs, outputs) for text, line in rule_lines]
     if "NumRules" in system and _int(system["NumRules"], "NumRules") != len(rules):
-        raise FisError(f"line {system['NumRules'][1]}: NumRules is "
-                       f"{_int(system['NumRules'], 'NumRules')} but [Rules] has {len(rules)}")
+        raise FisError(
+            f"line {system['NumRules'][1]}: NumRules is "
+            f"{_int(system['NumRules'], 'NumRules')} but [Rules] has {len(rules)}"
+        )
     title = _unquote(*system["Name"]) if "Name" in system else name
-    rs = RuleSet(title, inputs, outputs, rules, settings,
-                 description=f"Imported from a MATLAB .fis file ({name}).")
+    rs = RuleSet(
+        title,
+        inputs,
+        outputs,
+        rules,
+        settings,
+        description=f"Imported from a MATLAB .fis file ({name}).",
+    )
     _apply_ours(rs, ours)
     errors = rs.errors()
     if errors:
@@ -207,8 +234,9 @@ def _apply_ours(rs: RuleSet, ours: dict[str, tuple[str, int]]) -> None:
         try:
             parsed[key] = json.loads(text)
         except json.JSONDecodeError as exc:
-            raise FisError(f"line {line}: '% stewart-gui {key}' is not valid JSON: "
-                           f"{exc.msg}") from None
+            raise FisError(
+                f"line {line}: '% stewart-gui {key}' is not valid JSON: {exc.msg}"
+            ) from None
         if not isinstance(parsed[key], dict):
             raise FisError(f"line {line}: '% stewart-gui {key}' must be a JSON object")
     if "binding" in parsed:
@@ -219,8 +247,10 @@ def _apply_ours(rs: RuleSet, ours: dict[str, tuple[str, int]]) -> None:
     settings = parsed.get("settings", {})
     extra = set(settings) - {"semantics", "output_samples"}
     if extra:
-        raise FisError(f"line {ours['settings'][1]}: unknown setting(s) "
-                       f"{', '.join(sorted(extra))} (the .fis [System] holds the others)")
+        raise FisError(
+            f"line {ours['settings'][1]}: unknown setting(s) "
+            f"{', '.join(sorted(extra))} (the .fis [System] holds the others)"
+        )
     for key, value in settings.items():
         setattr(rs.settings, key, value)
     for vname, props in parsed.get("variables", {}).items():
@@ -234,10 +264,13 @@ def _apply_ours(rs: RuleSet, ours: dict[str, tuple[str, int]]) -> None:
         if not isinstance(props.get("unit", ""), str):
             raise FisError(f"line {line}: the unit of {vname!r} must be a text")
         default = props.get("default")
-        if default is not None and (isinstance(default, bool) or rs.is_input(vname)
-                                    or not isinstance(default, (int, float))):
-            raise FisError(f"line {line}: the default of {vname!r} must be a number, and "
-                           "only an output has one")
+        if default is not None and (
+            isinstance(default, bool) or rs.is_input(vname) or not isinstance(default, (int, float))
+        ):
+            raise FisError(
+                f"line {line}: the default of {vname!r} must be a number, and "
+                "only an output has one"
+            )
         v.unit = props.get("unit", "")
         v.default = None if default is None else float(default)
 
@@ -255,15 +288,19 @@ def _variable(variables: dict, kind: str, index: int) -> Variable:
         raise FisError(f"line {rng_line}: Range must be [lo hi] with lo < hi, got {rng_text}")
     n_mfs = _int(_get(v, "NumMFs", section, start), "NumMFs")
     if sorted(v["mfs"]) != list(range(1, n_mfs + 1)):
-        raise FisError(f"line {v['NumMFs'][1]}: NumMFs={n_mfs} but {section} defines "
-                       f"MF{', MF'.join(map(str, sorted(v['mfs']))) or ' none'}")
+        raise FisError(
+            f"line {v['NumMFs'][1]}: NumMFs={n_mfs} but {section} defines "
+            f"MF{', MF'.join(map(str, sorted(v['mfs']))) or ' none'}"
+        )
     terms = []
     for i in range(1, n_mfs + 1):
         term_name, fis_shape, params, line = v["mfs"][i]
         shape = FIS_NAMES.get(fis_shape)
         if shape is None:
-            raise FisError(f"line {line}: membership function {fis_shape!r} is not supported "
-                           f"(supported: {', '.join(FIS_NAMES)})")
+            raise FisError(
+                f"line {line}: membership function {fis_shape!r} is not supported "
+                f"(supported: {', '.join(FIS_NAMES)})"
+            )
         why = check_params(shape, params)
         if why:
             raise FisError(f"line {line}: MF{i} {term_name!r}: {why}")
@@ -274,8 +311,10 @@ def _variable(variables: dict, kind: str, index: int) -> Variable:
 def _rule(text: str, line: int, inputs: list[Variable], outputs: list[Variable]) -> Rule:
     m = _RULE.match(text)
     if not m:
-        raise FisError(f"line {line}: cannot read rule {text!r} "
-                       "(expected 'in1 in2 ..., out1 ... (weight) : 1|2')")
+        raise FisError(
+            f"line {line}: cannot read rule {text!r} "
+            "(expected 'in1 in2 ..., out1 ... (weight) : 1|2')"
+        )
     try:
         ants = [int(v) for v in m.group(1).split()]
         cons = [int(v) for v in m.group(2).split()]
@@ -283,8 +322,10 @@ def _rule(text: str, line: int, inputs: list[Variable], outputs: list[Variable])
     except ValueError:
         raise FisError(f"line {line}: rule indices must be integers: {text!r}") from None
     if len(ants) != len(inputs) or len(cons) != len(outputs):
-        raise FisError(f"line {line}: rule has {len(ants)} input and {len(cons)} output "
-                       f"indices, the system has {len(inputs)} and {len(outputs)}")
+        raise FisError(
+            f"line {line}: rule has {len(ants)} input and {len(cons)} output "
+            f"indices, the system has {len(inputs)} and {len(outputs)}"
+        )
     connection = int(m.group(4))
     if connection not in (1, 2):
         raise FisError(f"line {line}: connection must be 1 (AND) or 2 (OR), got {connection}")
@@ -293,19 +334,24 @@ def _rule(text: str, line: int, inputs: list[Variable], outputs: list[Variable])
         if idx == 0:
             continue
         if abs(idx) > len(var.terms):
-            raise FisError(f"line {line}: input {var.name!r} has {len(var.terms)} terms, "
-                           f"rule names term {abs(idx)}")
+            raise FisError(
+                f"line {line}: input {var.name!r} has {len(var.terms)} terms, "
+                f"rule names term {abs(idx)}"
+            )
         clauses.append(Clause(var.name, var.terms[abs(idx) - 1].name, idx < 0))
     consequents = []
     for var, idx in zip(outputs, cons):
         if idx == 0:
             continue
         if idx < 0:
-            raise FisError(f"line {line}: negated consequents (output index {idx}) are not "
-                           "supported")
+            raise FisError(
+                f"line {line}: negated consequents (output index {idx}) are not supported"
+            )
         if idx > len(var.terms):
-            raise FisError(f"line {line}: output {var.name!r} has {len(var.terms)} terms, "
-                           f"rule names term {idx}")
+            raise FisError(
+                f"line {line}: output {var.name!r} has {len(var.terms)} terms, "
+                f"rule names term {idx}"
+            )
         consequents.append(Consequent(var.name, var.terms[idx - 1].name))
     if not clauses or not consequents:
         raise FisError(f"line {line}: rule has no {'input' if not clauses else 'output'} term")
@@ -325,23 +371,43 @@ def format_fis(ruleset: RuleSet) -> str:
     if problems:
         raise ValueError(f"rule set {ruleset.name!r} is not valid: {problems[0].message}")
     s = ruleset.settings
-    names = [ruleset.name] + [v.name for v in [*ruleset.inputs, *ruleset.outputs]] + [
-        t.name for v in [*ruleset.inputs, *ruleset.outputs] for t in v.terms]
+    names = (
+        [ruleset.name]
+        + [v.name for v in [*ruleset.inputs, *ruleset.outputs]]
+        + [t.name for v in [*ruleset.inputs, *ruleset.outputs] for t in v.terms]
+    )
     quoted = [n for n in names if "'" in n]
     if quoted:
         raise ValueError(f".fis names cannot contain a quote: {quoted[0]!r}")
-    lines = [*_our_lines(ruleset), "[System]", f"Name='{ruleset.name}'", "Type='mamdani'", "Version=2.0",
-             f"NumInputs={len(ruleset.inputs)}", f"NumOutputs={len(ruleset.outputs)}",
-             f"NumRules={len(ruleset.rules)}", f"AndMethod='{s.and_op}'",
-             f"OrMethod='{s.or_op}'", f"ImpMethod='{s.implication}'",
-             f"AggMethod='{s.aggregation}'", f"DefuzzMethod='{s.defuzzification}'", ""]
+    lines = [
+        *_our_lines(ruleset),
+        "[System]",
+        f"Name='{ruleset.name}'",
+        "Type='mamdani'",
+        "Version=2.0",
+        f"NumInputs={len(ruleset.inputs)}",
+        f"NumOutputs={len(ruleset.outputs)}",
+        f"NumRules={len(ruleset.rules)}",
+        f"AndMethod='{s.and_op}'",
+        f"OrMethod='{s.or_op}'",
+        f"ImpMethod='{s.implication}'",
+        f"AggMethod='{s.aggregation}'",
+        f"DefuzzMethod='{s.defuzzification}'",
+        "",
+    ]
     for kind, group in (("Input", ruleset.inputs), ("Output", ruleset.outputs)):
         for i, v in enumerate(group, start=1):
-            lines += [f"[{kind}{i}]", f"Name='{v.name}'",
-                      f"Range=[{_num(v.range[0])} {_num(v.range[1])}]", f"NumMFs={len(v.terms)}"]
-            lines += [f"MF{j}='{t.name}':'{SHAPES[t.shape].fis_name}',"
-                      f"[{' '.join(_num(p) for p in t.params)}]"
-                      for j, t in enumerate(v.terms, start=1)]
+            lines += [
+                f"[{kind}{i}]",
+                f"Name='{v.name}'",
+                f"Range=[{_num(v.range[0])} {_num(v.range[1])}]",
+                f"NumMFs={len(v.terms)}",
+            ]
+            lines += [
+                f"MF{j}='{t.name}':'{SHAPES[t.shape].fis_name}',"
+                f"[{' '.join(_num(p) for p in t.params)}]"
+                for j, t in enumerate(v.terms, start=1)
+            ]
             lines.append("")
     lines.append("[Rules]")
     for n, r in enumerate(ruleset.rules, start=1):
@@ -357,13 +423,15 @@ def format_fis(ruleset: RuleSet) -> str:
             mine = [c for c in r.consequents if c.variable == v.name]
             cons.append(v.term_names().index(mine[0].term) + 1 if mine else 0)
         conn = 1 if r.connective == "and" or len(r.antecedents) == 1 else 2
-        lines.append(f"{' '.join(map(str, ants))}, {' '.join(map(str, cons))} "
-                     f"({_num(r.weight)}) : {conn}")
+        lines.append(
+            f"{' '.join(map(str, ants))}, {' '.join(map(str, cons))} ({_num(r.weight)}) : {conn}"
+        )
     return "\n".join(lines) + "\n"
 
 
 def _our_lines(ruleset: RuleSet) -> list[str]:
     """The ``% stewart-gui`` lines for what differs from a plain .fis read (none for one)."""
+
     def dump(obj) -> str:
         return json.dumps(obj, ensure_ascii=False)
 
@@ -372,12 +440,16 @@ def _our_lines(ruleset: RuleSet) -> list[str]:
         found.append(f"% stewart-gui binding {dump(ruleset.binding.to_dict())}")
     s = ruleset.settings
     if (s.semantics, s.output_samples) != ("matlab", MATLAB_OUTPUT_SAMPLES):
-        found.append("% stewart-gui settings "
-                     f"{dump({'semantics': s.semantics, 'output_samples': s.output_samples})}")
+        found.append(
+            "% stewart-gui settings "
+            f"{dump({'semantics': s.semantics, 'output_samples': s.output_samples})}"
+        )
     props = {}
     for v in (*ruleset.inputs, *ruleset.outputs):
-        p = {**({"unit": v.unit} if v.unit else {}),
-             **({"default": v.default} if v.default is not None else {})}
+        p = {
+            **({"unit": v.unit} if v.unit else {}),
+            **({"default": v.default} if v.default is not None else {}),
+        }
         if p:
             props[v.name] = p
     if props:

@@ -111,8 +111,9 @@ class Rule:
 
     def describe(self) -> str:
         joiner = f" {self.connective.upper()} "
-        ifs = joiner.join(f"{c.variable} is {'not ' if c.negated else ''}{c.term}"
-                          for c in self.antecedents)
+        ifs = joiner.join(
+            f"{c.variable} is {'not ' if c.negated else ''}{c.term}" for c in self.antecedents
+        )
         thens = ", ".join(f"{c.variable} is {c.term}" for c in self.consequents)
         w = "" if self.weight == 1.0 else f" (weight {self.weight:g})"
         return f"IF {ifs} THEN {thens}{w}"
@@ -156,9 +157,11 @@ class Binding:
     outputs: dict[str, str] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        return {"mode": self.mode,
-                "inputs": {k: vars(b).copy() for k, b in self.inputs.items()},
-                "outputs": dict(self.outputs)}
+        return {
+            "mode": self.mode,
+            "inputs": {k: vars(b).copy() for k, b in self.inputs.items()},
+            "outputs": dict(self.outputs),
+        }
 
     @classmethod
     def from_dict(cls, data: Any, where: str = "binding") -> Binding:
@@ -169,10 +172,12 @@ class Binding:
         for name, ib in r.obj(b.get("inputs", {}), f"{where}.inputs").items():
             at = f"{where}.inputs.{name}"
             ib = r.obj(ib, at)
-            inputs[name] = InputBinding(r.text(ib, "signal", at), ib.get("axis"),
-                                        r.num(ib.get("gain", 1.0), f"{at}.gain"))
-        return cls(r.text(b, "mode", where), inputs,
-                   dict(r.obj(b.get("outputs", {}), f"{where}.outputs")))
+            inputs[name] = InputBinding(
+                r.text(ib, "signal", at), ib.get("axis"), r.num(ib.get("gain", 1.0), f"{at}.gain")
+            )
+        return cls(
+            r.text(b, "mode", where), inputs, dict(r.obj(b.get("outputs", {}), f"{where}.outputs"))
+        )
 
 
 @dataclass
@@ -208,9 +213,17 @@ class RuleSet:
 
     changed = Signal(str)
 
-    def __init__(self, name: str, inputs: list[Variable], outputs: list[Variable],
-                 rules: list[Rule], settings: InferenceSettings | None = None, *,
-                 description: str = "", binding: Binding | None = None) -> None:
+    def __init__(
+        self,
+        name: str,
+        inputs: list[Variable],
+        outputs: list[Variable],
+        rules: list[Rule],
+        settings: InferenceSettings | None = None,
+        *,
+        description: str = "",
+        binding: Binding | None = None,
+    ) -> None:
         self.name = name
         self.description = description
         self.inputs = inputs
@@ -234,8 +247,10 @@ class RuleSet:
         return RuleSet.from_dict(self.to_dict())
 
     def __repr__(self) -> str:
-        return (f"RuleSet({self.name!r}, inputs={[v.name for v in self.inputs]}, "
-                f"outputs={[v.name for v in self.outputs]}, rules={len(self.rules)})")
+        return (
+            f"RuleSet({self.name!r}, inputs={[v.name for v in self.inputs]}, "
+            f"outputs={[v.name for v in self.outputs]}, rules={len(self.rules)})"
+        )
 
     # -- validation -------------------------------------------------------------------------
 
@@ -271,11 +286,16 @@ class RuleSet:
                 if p_hi >= lo and p_lo <= hi:
                     continue
                 if float(np.max(evaluate_mf(t.shape, t.params, grid))) <= 1e-9:
-                    err("outside-range", f"{v.name}.{t.name} lies outside the range "
-                        f"[{lo:g}, {hi:g}]: it is zero everywhere in it")
+                    err(
+                        "outside-range",
+                        f"{v.name}.{t.name} lies outside the range "
+                        f"[{lo:g}, {hi:g}]: it is zero everywhere in it",
+                    )
                 else:
-                    warn("outside-range", f"{v.name}.{t.name} peaks outside the range "
-                         f"[{lo:g}, {hi:g}]")
+                    warn(
+                        "outside-range",
+                        f"{v.name}.{t.name} peaks outside the range [{lo:g}, {hi:g}]",
+                    )
         for o in self.outputs:
             if o.default is not None and not o.range[0] <= o.default <= o.range[1]:
                 err("default", f"{o.name}: default {o.default} is outside its range")
@@ -322,24 +342,47 @@ class RuleSet:
         if not matches:
             return [f"names unknown {kind} variable {var!r}"]
         if term not in matches[0].term_names():
-            return [f"names unknown term {term!r} of {var!r} "
-                    f"(terms: {', '.join(matches[0].term_names())})"]
+            return [
+                f"names unknown term {term!r} of {var!r} "
+                f"(terms: {', '.join(matches[0].term_names())})"
+            ]
         return []
 
     def _settings_issues(self) -> list[Issue]:
         s, out = self.settings, []
-        for attr, allowed in (("and_op", AND_OPS), ("or_op", OR_OPS),
-                              ("implication", IMPLICATIONS), ("aggregation", AGGREGATIONS),
-                              ("defuzzification", DEFUZZIFICATIONS), ("semantics", SEMANTICS)):
+        for attr, allowed in (
+            ("and_op", AND_OPS),
+            ("or_op", OR_OPS),
+            ("implication", IMPLICATIONS),
+            ("aggregation", AGGREGATIONS),
+            ("defuzzification", DEFUZZIFICATIONS),
+            ("semantics", SEMANTICS),
+        ):
             if getattr(s, attr) not in allowed:
-                out.append(Issue("error", "settings", f"{attr} must be one of "
-                                 f"{', '.join(allowed)}, got {getattr(s, attr)!r}"))
+                out.append(
+                    Issue(
+                        "error",
+                        "settings",
+                        f"{attr} must be one of {', '.join(allowed)}, got {getattr(s, attr)!r}",
+                    )
+                )
         if not (isinstance(s.output_samples, int) and 3 <= s.output_samples <= 100001):
-            out.append(Issue("error", "settings", "output_samples must be an integer in "
-                             f"[3, 100001], got {s.output_samples!r}"))
+            out.append(
+                Issue(
+                    "error",
+                    "settings",
+                    f"output_samples must be an integer in [3, 100001], got {s.output_samples!r}",
+                )
+            )
         if s.semantics == "skfuzzy" and (s.implication != "min" or s.aggregation != "max"):
-            out.append(Issue("error", "settings", "scikit-fuzzy semantics supports only "
-                             "implication 'min' and aggregation 'max'; use semantics 'matlab'"))
+            out.append(
+                Issue(
+                    "error",
+                    "settings",
+                    "scikit-fuzzy semantics supports only "
+                    "implication 'min' and aggregation 'max'; use semantics 'matlab'",
+                )
+            )
         return out
 
     def _binding_issues(self) -> list[Issue]:
@@ -367,7 +410,8 @@ class RuleSet:
                 if cmd not in ("roll", "pitch"):
                     bad(f"binding of output {name!r} must be 'roll' or 'pitch', got {cmd!r}")
             if sorted(b.outputs.values()) != ["pitch", "roll"] or any(
-                    n not in [o.name for o in self.outputs] for n in b.outputs):
+                n not in [o.name for o in self.outputs] for n in b.outputs
+            ):
                 bad("a two-axis binding must map one output each to 'roll' and 'pitch'")
         return out
 
@@ -386,11 +430,17 @@ class RuleSet:
                 mu = evaluate_mf(t.shape, t.params, values[c.variable])
                 strengths.append(1.0 - mu if c.negated else mu)
             if rule.connective == "and":
-                f = (np.minimum.reduce(strengths) if self.settings.and_op == "min"
-                     else np.multiply.reduce(strengths))
+                f = (
+                    np.minimum.reduce(strengths)
+                    if self.settings.and_op == "min"
+                    else np.multiply.reduce(strengths)
+                )
             else:
-                f = (np.maximum.reduce(strengths) if self.settings.or_op == "max"
-                     else 1.0 - np.multiply.reduce([1.0 - s for s in strengths]))
+                f = (
+                    np.maximum.reduce(strengths)
+                    if self.settings.or_op == "max"
+                    else 1.0 - np.multiply.reduce([1.0 - s for s in strengths])
+                )
             best = np.maximum(best, f * rule.weight)
         return axes, best
 
@@ -420,8 +470,10 @@ class RuleSet:
                             seen[nb] = True
                             queue.append(nb)
             idx = np.array(cells)
-            box = {v.name: (float(axes[d][idx[:, d].min()]), float(axes[d][idx[:, d].max()]))
-                   for d, v in enumerate(self.inputs)}
+            box = {
+                v.name: (float(axes[d][idx[:, d].min()]), float(axes[d][idx[:, d].max()]))
+                for d, v in enumerate(self.inputs)
+            }
             gaps.append(CoverageGap(box, len(cells)))
         return gaps
 
@@ -448,14 +500,17 @@ class RuleSet:
         for attr in ("name", "description", "inputs", "outputs", "rules", "settings", "binding"):
             setattr(self, attr, getattr(other, attr))
 
-    def set_params(self, variable: str, term: str, params: list[float],
-                   shape: str | None = None) -> None:
+    def set_params(
+        self, variable: str, term: str, params: list[float], shape: str | None = None
+    ) -> None:
         """Give a term new parameters (and optionally a new shape)."""
+
         def mutate():
             t = self.variable(variable).term(term)
             if shape is not None:
                 t.shape = shape
             t.params = [float(p) for p in params]
+
         self._edit(f"set {variable}.{term}", mutate)
 
     def move_vertex(self, variable: str, term: str, index: int, x: float) -> None:
@@ -473,24 +528,33 @@ class RuleSet:
             if term.name in v.term_names():
                 raise ValueError(f"{variable} already has a term named {term.name!r}")
             v.terms.append(Term(term.name, term.shape, [float(p) for p in term.params]))
+
         self._edit(f"add term {variable}.{term.name}", mutate)
 
     def remove_term(self, variable: str, term: str) -> None:
         """Remove a term; refused while a rule uses it (the reason lists those rules)."""
-        users = [i for i, r in enumerate(self.rules, start=1)
-                 if any(c.variable == variable and c.term == term
-                        for c in [*r.antecedents, *r.consequents])]
+        users = [
+            i
+            for i, r in enumerate(self.rules, start=1)
+            if any(
+                c.variable == variable and c.term == term for c in [*r.antecedents, *r.consequents]
+            )
+        ]
         if users:
-            raise EditRefused(f"remove {variable}.{term} refused: used by rule(s) "
-                              f"{', '.join(map(str, users))}; change or remove them first")
+            raise EditRefused(
+                f"remove {variable}.{term} refused: used by rule(s) "
+                f"{', '.join(map(str, users))}; change or remove them first"
+            )
 
         def mutate():
             v = self.variable(variable)
             v.terms.remove(v.term(term))
+
         self._edit(f"remove term {variable}.{term}", mutate)
 
     def rename_term(self, variable: str, old: str, new: str) -> None:
         """Rename a term and every rule clause that names it."""
+
         def mutate():
             v = self.variable(variable)
             if new in v.term_names():
@@ -500,54 +564,69 @@ class RuleSet:
                 for c in [*r.antecedents, *r.consequents]:
                     if c.variable == variable and c.term == old:
                         c.term = new
+
         self._edit(f"rename {variable}.{old}", mutate)
 
     def set_range(self, variable: str, lo: float, hi: float) -> None:
         def mutate():
             self.variable(variable).range = (float(lo), float(hi))
+
         self._edit(f"set range of {variable}", mutate)
 
     def add_rule(self, rule: Rule, index: int | None = None) -> None:
         def mutate():
             self.rules.insert(len(self.rules) if index is None else index, rule)
+
         self._edit("add rule", mutate)
 
     def replace_rule(self, index: int, rule: Rule) -> None:
         """Replace rule ``index`` (0-based)."""
+
         def mutate():
             self.rules[index] = rule
+
         self._edit(f"change rule {index + 1}", mutate)
 
     def remove_rule(self, index: int) -> None:
         def mutate():
             del self.rules[index]
+
         self._edit(f"remove rule {index + 1}", mutate)
 
     def set_gain(self, variable: str, gain: float) -> None:
         """Change the gain by which the controller scales an input (e.g. Fuzzy PD's kp, kd)."""
+
         def mutate():
             if self.binding is None or variable not in self.binding.inputs:
                 raise ValueError(f"no binding for input {variable!r}")
             if not (isinstance(gain, (int, float)) and math.isfinite(gain) and gain > 0):
                 raise ValueError(f"gain must be a positive number, got {gain!r}")
             self.binding.inputs[variable].gain = float(gain)
+
         self._edit(f"set gain of {variable}", mutate)
 
     def set_setting(self, name: str, value: Any) -> None:
         """Change one inference setting (``and_op``, ``defuzzification``, ...)."""
+
         def mutate():
             if not hasattr(self.settings, name):
                 raise ValueError(f"no inference setting named {name!r}")
             setattr(self.settings, name, value)
+
         self._edit(f"set {name}", mutate)
 
     # -- JSON -------------------------------------------------------------------------------
 
     def to_dict(self) -> dict:
         def var(v: Variable) -> dict:
-            d = {"name": v.name, "range": [v.range[0], v.range[1]], "unit": v.unit,
-                 "terms": [{"name": t.name, "shape": t.shape, "params": list(t.params)}
-                           for t in v.terms]}
+            d = {
+                "name": v.name,
+                "range": [v.range[0], v.range[1]],
+                "unit": v.unit,
+                "terms": [
+                    {"name": t.name, "shape": t.shape, "params": list(t.params)} for t in v.terms
+                ],
+            }
             if v.default is not None:
                 d["default"] = v.default
             return d
@@ -558,12 +637,18 @@ class RuleSet:
             "description": self.description,
             "inputs": [var(v) for v in self.inputs],
             "outputs": [var(v) for v in self.outputs],
-            "rules": [{"if": [{"variable": c.variable, "term": c.term, "not": c.negated}
-                              for c in r.antecedents],
-                       "connective": r.connective,
-                       "then": [{"variable": c.variable, "term": c.term}
-                                for c in r.consequents],
-                       "weight": r.weight} for r in self.rules],
+            "rules": [
+                {
+                    "if": [
+                        {"variable": c.variable, "term": c.term, "not": c.negated}
+                        for c in r.antecedents
+                    ],
+                    "connective": r.connective,
+                    "then": [{"variable": c.variable, "term": c.term} for c in r.consequents],
+                    "weight": r.weight,
+                }
+                for r in self.rules
+            ],
             "settings": vars(self.settings).copy(),
         }
         if self.binding is not None:
@@ -582,8 +667,9 @@ class RuleSet:
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
-            raise RuleSetError(f"not valid JSON: {exc.msg} at line {exc.lineno} "
-                               f"column {exc.colno}") from None
+            raise RuleSetError(
+                f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}"
+            ) from None
         return cls.from_dict(data)
 
     @classmethod
@@ -603,8 +689,7 @@ class RuleSet:
             raise RuleSetError(f"schema_version must be {SCHEMA_VERSION}, got {version!r}")
         s = r.obj(data.get("settings", {}), "settings")
         defaults = InferenceSettings()
-        settings = InferenceSettings(**{k: s.get(k, getattr(defaults, k))
-                                        for k in vars(defaults)})
+        settings = InferenceSettings(**{k: s.get(k, getattr(defaults, k)) for k in vars(defaults)})
         unknown = set(s) - set(vars(defaults))
         if unknown:
             raise RuleSetError(f"settings: unknown key(s) {', '.join(sorted(unknown))}")
@@ -614,20 +699,37 @@ class RuleSet:
             where = f"rules[{i}]"
             rd = r.obj(rd, where)
             conn = rd.get("connective", "and")
-            ants = [Clause(r.text(c, "variable", f"{where}.if[{j}]"),
-                           r.text(c, "term", f"{where}.if[{j}]"), bool(c.get("not", False)))
-                    for j, c in enumerate(r.objs(rd, "if", where))]
-            cons = [Consequent(r.text(c, "variable", f"{where}.then[{j}]"),
-                               r.text(c, "term", f"{where}.then[{j}]"))
-                    for j, c in enumerate(r.objs(rd, "then", where))]
+            ants = [
+                Clause(
+                    r.text(c, "variable", f"{where}.if[{j}]"),
+                    r.text(c, "term", f"{where}.if[{j}]"),
+                    bool(c.get("not", False)),
+                )
+                for j, c in enumerate(r.objs(rd, "if", where))
+            ]
+            cons = [
+                Consequent(
+                    r.text(c, "variable", f"{where}.then[{j}]"),
+                    r.text(c, "term", f"{where}.then[{j}]"),
+                )
+                for j, c in enumerate(r.objs(rd, "then", where))
+            ]
             rules.append(Rule(ants, cons, conn, r.num(rd.get("weight", 1.0), f"{where}.weight")))
-        return cls(r.text(data, "name", "rule set"),
-                   [r.variable(v, f"inputs[{i}]") for i, v in
-                    enumerate(r.arr(data, "inputs", "rule set"))],
-                   [r.variable(v, f"outputs[{i}]") for i, v in
-                    enumerate(r.arr(data, "outputs", "rule set"))],
-                   rules, settings, description=str(data.get("description", "")),
-                   binding=binding)
+        return cls(
+            r.text(data, "name", "rule set"),
+            [
+                r.variable(v, f"inputs[{i}]")
+                for i, v in enumerate(r.arr(data, "inputs", "rule set"))
+            ],
+            [
+                r.variable(v, f"outputs[{i}]")
+                for i, v in enumerate(r.arr(data, "outputs", "rule set"))
+            ],
+            rules,
+            settings,
+            description=str(data.get("description", "")),
+            binding=binding,
+        )
 
 
 class _Reader:
@@ -669,7 +771,10 @@ class _Reader:
             params = [self.num(p, f"{tw}.params") for p in self.arr(t, "params", tw)]
             terms.append(Term(self.text(t, "name", tw), self.text(t, "shape", tw), params))
         default = v.get("default")
-        return Variable(self.text(v, "name", where),
-                        (self.num(rng[0], f"{where}.range"), self.num(rng[1], f"{where}.range")),
-                        terms, str(v.get("unit", "")),
-                        None if default is None else self.num(default, f"{where}.default"))
+        return Variable(
+            self.text(v, "name", where),
+            (self.num(rng[0], f"{where}.range"), self.num(rng[1], f"{where}.range")),
+            terms,
+            str(v.get("unit", "")),
+            None if default is None else self.num(default, f"{where}.default"),
+        )

@@ -42,5 +42,6 @@ def load_ruleset(name_or_path: str | Path) -> RuleSet:
         return read_fis(path)
     if path.suffix.lower() == ".json":
         return RuleSet.load(path)
-    raise ValueError(f"not a rule set: {text!r} (use a preset: {', '.join(names)}; "
-                     "or a .json or .fis file)")
+    raise ValueError(
+        f"not a rule set: {text!r} (use a preset: {', '.join(names)}; or a .json or .fis file)"
+    )

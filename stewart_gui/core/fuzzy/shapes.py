@@ -70,8 +70,10 @@ def check_params(shape: str, params: Sequence[float]) -> str | None:
     if spec is None:
         return f"unknown shape {shape!r} (known: {', '.join(SHAPES)})"
     if len(params) != len(spec.param_names):
-        return (f"{shape} takes {len(spec.param_names)} parameters "
-                f"({', '.join(spec.param_names)}), got {len(params)}")
+        return (
+            f"{shape} takes {len(spec.param_names)} parameters "
+            f"({', '.join(spec.param_names)}), got {len(params)}"
+        )
     if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in params):
         return f"{shape} parameters must be finite numbers, got {list(params)}"
     p = [float(v) for v in params]
@@ -115,6 +117,7 @@ def _tri(a: float, b: float, c: float) -> ScalarMF:
         if b < x < c:
             return (c - x) / (c - b)
         return 0.0
+
     return mf
 
 
@@ -127,6 +130,7 @@ def _trap(a: float, b: float, c: float, d: float) -> ScalarMF:
         if c < x < d:
             return (d - x) / (d - c)
         return 0.0
+
     return mf
 
 
@@ -144,6 +148,7 @@ def _gauss2(s1: float, c1: float, s2: float, c2: float) -> ScalarMF:
         if x > c2:
             return math.exp(k2 * (x - c2) * (x - c2))
         return 1.0
+
     return mf
 
 
@@ -155,6 +160,7 @@ def _sigmoid(a: float, c: float) -> ScalarMF:
     def mf(x: float) -> float:
         z = -a * (x - c)
         return 0.0 if z > 700.0 else 1.0 / (1.0 + math.exp(z))
+
     return mf
 
 
@@ -169,6 +175,7 @@ def _s(a: float, b: float) -> ScalarMF:
         if x <= m:
             return 2.0 * ((x - a) / w) ** 2
         return 1.0 - 2.0 * ((x - b) / w) ** 2
+
     return mf
 
 
@@ -182,8 +189,17 @@ def _pi(a: float, b: float, c: float, d: float) -> ScalarMF:
     return lambda x: rise(x) * fall(x)
 
 
-_SCALAR = {"triangle": _tri, "trapezoid": _trap, "gaussian": _gauss, "gaussian2": _gauss2,
-           "bell": _bell, "sigmoid": _sigmoid, "s": _s, "z": _z, "pi": _pi}
+_SCALAR = {
+    "triangle": _tri,
+    "trapezoid": _trap,
+    "gaussian": _gauss,
+    "gaussian2": _gauss2,
+    "bell": _bell,
+    "sigmoid": _sigmoid,
+    "s": _s,
+    "z": _z,
+    "pi": _pi,
+}
 
 
 def scalar_mf(shape: str, params: Sequence[float]) -> ScalarMF:

@@ -69,8 +69,11 @@ def to_skfuzzy(ruleset: RuleSet, input_points: int = 2001):
             ant[t.name] = _skfuzzy_mf(t.shape, t.params, ant.universe)
         variables[v.name] = ant
     for v in ruleset.outputs:
-        con = ctrl.Consequent(np.linspace(v.range[0], v.range[1], s.output_samples), v.name,
-                              defuzzify_method=s.defuzzification)
+        con = ctrl.Consequent(
+            np.linspace(v.range[0], v.range[1], s.output_samples),
+            v.name,
+            defuzzify_method=s.defuzzification,
+        )
         for t in v.terms:
             con[t.name] = _skfuzzy_mf(t.shape, t.params, con.universe)
         variables[v.name] = con
@@ -82,8 +85,11 @@ def to_skfuzzy(ruleset: RuleSet, input_points: int = 2001):
             term = ~term if c.negated else term
             expr = term if expr is None else (expr & term if r.connective == "and" else expr | term)
         consequents = [variables[c.variable][c.term] % r.weight for c in r.consequents]
-        rules.append(ctrl.Rule(expr, consequents, label=f"rule {i}",
-                               and_func=_AND[s.and_op], or_func=_OR[s.or_op]))
+        rules.append(
+            ctrl.Rule(
+                expr, consequents, label=f"rule {i}", and_func=_AND[s.and_op], or_func=_OR[s.or_op]
+            )
+        )
     return ctrl.ControlSystem(rules)
 
 

@@ -17,6 +17,15 @@ from stewart_gui.core.sim.rig import SimConfig, SimRig
 from stewart_gui.core.sim.servos import ServoBank, ServoSpec
 
 __all__ = [
-    "BALLS", "BallPlant", "BallSpec", "CameraConfig", "PlantConfig", "ServoBank", "ServoSpec",
-    "SimConfig", "SimRig", "VirtualCamera", "ball_spec",
+    "BALLS",
+    "BallPlant",
+    "BallSpec",
+    "CameraConfig",
+    "PlantConfig",
+    "ServoBank",
+    "ServoSpec",
+    "SimConfig",
+    "SimRig",
+    "VirtualCamera",
+    "ball_spec",
 ]

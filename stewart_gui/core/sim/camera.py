@@ -71,8 +71,9 @@ class VirtualCamera:
         self._background = np.empty_like(self._frame)
         self._background[:] = config.table_bgr
         half = plate_size_mm / 2.0
-        self._corners = np.array([[-half, half, 0.0], [half, half, 0.0], [half, -half, 0.0],
-                                  [-half, -half, 0.0]])
+        self._corners = np.array(
+            [[-half, half, 0.0], [half, half, 0.0], [half, -half, 0.0], [-half, -half, 0.0]]
+        )
         self._pts = np.empty((4, 2), np.int32)
         self.set_gradient(config.gradient)
         self.set_noise(config.noise_sigma)
@@ -98,8 +99,10 @@ class VirtualCamera:
         m = self._NOISE_MARGIN
         field = self.rng.standard_normal((h + m, w + m, c), dtype=np.float32)
         field *= sigma
-        self._noise = (np.clip(field, 0, 255).astype(np.uint8),
-                       np.clip(-field, 0, 255).astype(np.uint8))
+        self._noise = (
+            np.clip(field, 0, 255).astype(np.uint8),
+            np.clip(-field, 0, 255).astype(np.uint8),
+        )
 
     def project(self, points_mm: np.ndarray) -> np.ndarray:
         """Pixel (u, v) of base-frame points (N×3, mm, relative to the plate's home centre)."""
@@ -111,13 +114,22 @@ class VirtualCamera:
     def ball_pixel(self, rotation: np.ndarray, offset_mm, ball_xy_mm, radius_mm: float):
         """Pixel centre and radius of a ball at ``ball_xy_mm`` on the plate."""
         centre = np.asarray(offset_mm, float) + rotation @ np.array(
-            [ball_xy_mm[0], ball_xy_mm[1], radius_mm])
+            [ball_xy_mm[0], ball_xy_mm[1], radius_mm]
+        )
         depth = self.config.distance_mm - centre[2]
         uv = self.project(centre[None, :])[0]
         return uv, self.focal_px * radius_mm / depth
 
-    def render(self, rotation: np.ndarray, offset_mm, ball_xy_mm, radius_mm: float,
-               colour_bgr, *, ball_visible: bool = True) -> np.ndarray:
+    def render(
+        self,
+        rotation: np.ndarray,
+        offset_mm,
+        ball_xy_mm,
+        radius_mm: float,
+        colour_bgr,
+        *,
+        ball_visible: bool = True,
+    ) -> np.ndarray:
         """One frame (a buffer reused by the next call: copy it to keep it).
 
         Parameters
@@ -145,13 +157,20 @@ class VirtualCamera:
         cv2.fillConvexPoly(img, self._pts, self.config.plate_bgr, cv2.LINE_AA, _SHIFT)
         if ball_visible:
             uv, r_px = self.ball_pixel(rotation, offset_mm, ball_xy_mm, radius_mm)
-            cv2.circle(img, (int(round(uv[0] * _ONE)), int(round(uv[1] * _ONE))),
-                       int(round(r_px * _ONE)), colour_bgr, -1, cv2.LINE_AA, _SHIFT)
+            cv2.circle(
+                img,
+                (int(round(uv[0] * _ONE)), int(round(uv[1] * _ONE))),
+                int(round(r_px * _ONE)),
+                colour_bgr,
+                -1,
+                cv2.LINE_AA,
+                _SHIFT,
+            )
         if self._gain is not None:
             cv2.multiply(img, self._gain, dst=img, scale=1.0 / 255.0)
         if self._noise is not None:
             dy, dx = self.rng.integers(self._NOISE_MARGIN, size=2)
             h, w = img.shape[:2]
-            cv2.add(img, self._noise[0][dy:dy + h, dx:dx + w], dst=img)
-            cv2.subtract(img, self._noise[1][dy:dy + h, dx:dx + w], dst=img)
+            cv2.add(img, self._noise[0][dy : dy + h, dx : dx + w], dst=img)
+            cv2.subtract(img, self._noise[1][dy : dy + h, dx : dx + w], dst=img)
         return img

@@ -34,7 +34,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stewart_gui.core.boards import (
-    BoardDisconnected, BoardInfo, BoardStatus, LinkCounters, PulseLimits, register_board,
+    BoardDisconnected,
+    BoardInfo,
+    BoardStatus,
+    LinkCounters,
+    PulseLimits,
+    register_board,
 )
 from stewart_gui.core.geometry import PlatformGeometry, Pose
 from stewart_gui.core.kinematics import servo_jacobian
@@ -97,8 +102,14 @@ class SimRig:
 
     name = "simulator"
 
-    def __init__(self, config: SimConfig | None = None, *, geometry: PlatformGeometry | None = None,
-                 calibration: ServoCalibrationSet | None = None, clock=None) -> None:
+    def __init__(
+        self,
+        config: SimConfig | None = None,
+        *,
+        geometry: PlatformGeometry | None = None,
+        calibration: ServoCalibrationSet | None = None,
+        clock=None,
+    ) -> None:
         self.config = config or SimConfig()
         cfg = self.config
         self._lock = threading.RLock()
@@ -108,8 +119,9 @@ class SimRig:
         self.solver = PoseSolver(self.geometry)
         self._jinv = np.linalg.inv(servo_jacobian(self.geometry, Pose()))
         home = self.solver.angles_deg(0.0, 0.0)
-        self.servos = ServoBank(cfg.servo, self.geometry.servo_min_deg,
-                                self.geometry.servo_max_deg, home)
+        self.servos = ServoBank(
+            cfg.servo, self.geometry.servo_min_deg, self.geometry.servo_max_deg, home
+        )
         self.plant = BallPlant(cfg.plant)
         self.camera = VirtualCamera(cfg.camera, cfg.plant.plate_size_mm, seed=cfg.seed)
         self.pose = np.zeros(6)  # actual x, y, z, roll, pitch, yaw
@@ -178,8 +190,16 @@ class SimRig:
         x, y = self.plant.position_mm
         p = self.pose
         rotation = self.solver.rotation(p[3], p[4], p[5]).copy()
-        self._frames.append(_Snapshot(self._next_capture, self._next_capture / self._fps(),
-                                      rotation, p[:3].copy(), (x, y), self.plant.on_plate))
+        self._frames.append(
+            _Snapshot(
+                self._next_capture,
+                self._next_capture / self._fps(),
+                rotation,
+                p[:3].copy(),
+                (x, y),
+                self.plant.on_plate,
+            )
+        )
         while len(self._frames) > self.config.camera.latency_frames + 2:
             self._frames.popleft()
         self._next_capture += 1
@@ -206,8 +226,14 @@ class SimRig:
         snap = self._frames[want - self._frames[0].index]
         self._delivered = want
         ball = self.plant.config.ball
-        img = self.camera.render(snap.rotation, snap.offset, snap.ball, ball.radius_mm,
-                                 ball.colour_bgr, ball_visible=snap.visible)
+        img = self.camera.render(
+            snap.rotation,
+            snap.offset,
+            snap.ball,
+            ball.radius_mm,
+            ball.colour_bgr,
+            ball_visible=snap.visible,
+        )
         return Frame(img.copy(), snap.t_s, snap.index)
 
     # -- ServoBoard ------------------------------------------------------------------------------
@@ -245,9 +271,15 @@ class SimRig:
         self._counters.sent += 1
         self._advance_to(self.clock.now())
         # servo by servo in plain floats: for six values, cheaper than the vectorised set
-        self.servos.command([s.pulse_to_angle(p) for s, p in
-                             zip(self.calibration.servos, pulses_us.tolist()
-                                 if isinstance(pulses_us, np.ndarray) else pulses_us)])
+        self.servos.command(
+            [
+                s.pulse_to_angle(p)
+                for s, p in zip(
+                    self.calibration.servos,
+                    pulses_us.tolist() if isinstance(pulses_us, np.ndarray) else pulses_us,
+                )
+            ]
+        )
         if self.config.ideal:
             self.servos.reset(self.servos.command_deg)
             self._track_pose(self.servos.angles_deg, iterations=20)
@@ -256,9 +288,14 @@ class SimRig:
     @_locked
     def read_status(self) -> BoardStatus:
         pulses = self.calibration.angles_to_pulses(self.servos.angles_deg).pulses_us
-        return BoardStatus(kind="sim", port=self.port, connected=self._connected,
-                           counters=self._counters, board={"time_s": self.time_s},
-                           outputs_us=tuple(int(round(p)) for p in pulses))
+        return BoardStatus(
+            kind="sim",
+            port=self.port,
+            connected=self._connected,
+            counters=self._counters,
+            board={"time_s": self.time_s},
+            outputs_us=tuple(int(round(p)) for p in pulses),
+        )
 
     @_locked
     def neutral(self) -> None:
@@ -271,8 +308,9 @@ class SimRig:
 
     # -- controls ---------------------------------------------------------------------------------
     @_locked
-    def place_ball(self, x_mm: float, y_mm: float, vx_mm_s: float = 0.0,
-                   vy_mm_s: float = 0.0) -> None:
+    def place_ball(
+        self, x_mm: float, y_mm: float, vx_mm_s: float = 0.0, vy_mm_s: float = 0.0
+    ) -> None:
         """Put the ball at (x, y) on the plate (at rest unless given a velocity)."""
         self.plant.place(x_mm, y_mm, vx_mm_s, vy_mm_s)
 
@@ -354,8 +392,16 @@ class SimRig:
         return float(self.pose[3]), float(self.pose[4])
 
 
-def _open_sim_board(port_or_url: str = "sim://", baud: int | None = None, *, config=None,
-                    geometry=None, calibration=None, clock=None, **serial_options) -> SimRig:
+def _open_sim_board(
+    port_or_url: str = "sim://",
+    baud: int | None = None,
+    *,
+    config=None,
+    geometry=None,
+    calibration=None,
+    clock=None,
+    **serial_options,
+) -> SimRig:
     """``open_board("sim", ...)``: a SimRig. The port, baud and serial-link options (pulse
     ``limits``, timeouts) mean nothing to it: its servos stop at their own travel limits."""
     return SimRig(config, geometry=geometry, calibration=calibration, clock=clock)

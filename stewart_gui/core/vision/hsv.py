@@ -144,7 +144,7 @@ def click_blob_mask(frame_bgr: np.ndarray, x: int, y: int) -> np.ndarray:
     crop = cv2.GaussianBlur(frame_bgr[y0:y1, x0:x1], (5, 5), 0)
     sx, sy = x - x0, y - y0
     # Compare with the median colour around the click, not one (noisy) pixel.
-    around = crop[max(0, sy - 2):sy + 3, max(0, sx - 2):sx + 3].reshape(-1, 3)
+    around = crop[max(0, sy - 2) : sy + 3, max(0, sx - 2) : sx + 3].reshape(-1, 3)
     crop[sy, sx] = np.median(around, axis=0)
     fill = np.zeros((crop.shape[0] + 2, crop.shape[1] + 2), np.uint8)
     tol = (_FLOOD_TOLERANCE,) * 3
@@ -201,7 +201,8 @@ def union(a: HsvRange, b: HsvRange) -> HsvRange:
         for lo in (a.h_min, b.h_min):
             for hi in (a.h_max, b.h_max):
                 covers = all(
-                    arc(lo, r.h_min) <= arc(lo, hi) and arc(lo, r.h_max) <= arc(lo, hi)
+                    arc(lo, r.h_min) <= arc(lo, hi)
+                    and arc(lo, r.h_max) <= arc(lo, hi)
                     and arc(lo, r.h_min) <= arc(lo, r.h_max)
                     for r in (a, b)
                 )
@@ -209,6 +210,10 @@ def union(a: HsvRange, b: HsvRange) -> HsvRange:
                     best = (lo, hi)
         h_min, h_max = best if best is not None else (0, HUE_MAX)
     return HsvRange(
-        h_min, min(a.s_min, b.s_min), min(a.v_min, b.v_min),
-        h_max, max(a.s_max, b.s_max), max(a.v_max, b.v_max),
+        h_min,
+        min(a.s_min, b.s_min),
+        min(a.v_min, b.v_min),
+        h_max,
+        max(a.s_max, b.s_max),
+        max(a.v_max, b.v_max),
     )

@@ -94,12 +94,16 @@ class VisionConfig:
             raise ValueError(f"blur_kernel_px must be odd and positive, got {self.blur_kernel_px}")
         if self.plate_corners_px is not None:
             corners = tuple(tuple(float(c) for c in p) for p in self.plate_corners_px)
-            if (len(corners) != 4 or any(len(p) != 2 for p in corners)
-                    or not all(math.isfinite(c) for p in corners for c in p)):
+            if (
+                len(corners) != 4
+                or any(len(p) != 2 for p in corners)
+                or not all(math.isfinite(c) for p in corners for c in p)
+            ):
                 raise ValueError("plate_corners_px must be four finite (x, y) points")
             self.plate_corners_px = corners
         if self.camera_focal_px is not None and not (
-                math.isfinite(self.camera_focal_px) and self.camera_focal_px > 0):
+            math.isfinite(self.camera_focal_px) and self.camera_focal_px > 0
+        ):
             raise ValueError("camera_focal_px must be positive")
 
     def to_dict(self) -> dict:
@@ -149,15 +153,17 @@ class Detection:
         """The detection as plain, JSON-able data (no images, no homography)."""
 
         def pair(p):
-            return None if p is None else [round(float(p[0]), decimals),
-                                           round(float(p[1]), decimals)]
+            return (
+                None if p is None else [round(float(p[0]), decimals), round(float(p[1]), decimals)]
+            )
 
         corners = self.plate_corners_px
         return {
             "status": self.status,
             "ball_px": pair(self.ball_px),
             "ball_mm": pair(self.ball_mm),
-            "ball_radius_px": None if self.ball_radius_px is None
+            "ball_radius_px": None
+            if self.ball_radius_px is None
             else round(self.ball_radius_px, decimals),
             "confidence": round(self.confidence, decimals),
             "tracked": self.tracked,
@@ -270,8 +276,11 @@ class VisionPipeline:
         bbox = (max(0, int(x0)), max(0, int(y0)), min(cols, int(x1)), min(rows, int(y1)))
         bw, bh = bbox[2] - bbox[0], bbox[3] - bbox[1]
         # Exactly half (a last odd row or column is left out of the coarse search).
-        mask_half = cv2.resize(mask[bbox[1]:bbox[1] + bh // 2 * 2, bbox[0]:bbox[0] + bw // 2 * 2],
-                               (bw // 2, bh // 2), interpolation=cv2.INTER_NEAREST)
+        mask_half = cv2.resize(
+            mask[bbox[1] : bbox[1] + bh // 2 * 2, bbox[0] : bbox[0] + bw // 2 * 2],
+            (bw // 2, bh // 2),
+            interpolation=cv2.INTER_NEAREST,
+        )
         mids = (corners + np.roll(corners, -1, axis=0)) / 2
         normals = center - mids
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
@@ -279,11 +288,26 @@ class VisionPipeline:
         # Pixels just inside and just outside each edge's middle (those in the frame).
         points = np.round(np.vstack([mids + _PROBE_PX * normals, mids - _PROBE_PX * normals]))
         inside = np.arange(8) < 4
-        ok = ((points[:, 0] >= 0) & (points[:, 0] < cols)
-              & (points[:, 1] >= 0) & (points[:, 1] < rows))
+        ok = (
+            (points[:, 0] >= 0)
+            & (points[:, 0] < cols)
+            & (points[:, 1] >= 0)
+            & (points[:, 1] < rows)
+        )
         xs, ys = points[ok].astype(np.intp).T
-        return _Plate(corners, outline, h, (float(center[0]), float(center[1])), px_per_mm,
-                      camera, mask, mask_half, (xs, ys, inside[ok]), bbox, dark_threshold)
+        return _Plate(
+            corners,
+            outline,
+            h,
+            (float(center[0]), float(center[1])),
+            px_per_mm,
+            camera,
+            mask,
+            mask_half,
+            (xs, ys, inside[ok]),
+            bbox,
+            dark_threshold,
+        )
 
     def _expected_radius_px(self, px_per_mm: float, camera_mm: np.ndarray | None) -> float:
         r_mm = self.config.ball_diameter_mm / 2
@@ -337,15 +361,20 @@ class VisionPipeline:
         x0, y0 = max(0, x0 - _NEAR_PX), max(0, y0 - _NEAR_PX)
         x1, y1 = min(cols, x1 + _NEAR_PX), min(rows, y1 + _NEAR_PX)
         gray = cv2.cvtColor(frame[y0:y1, x0:x1], cv2.COLOR_BGR2GRAY)
-        fit = find_plate(gray, shape=self.config.plate_shape,
-                         dark_threshold=self.config.plate_dark_threshold)
+        fit = find_plate(
+            gray, shape=self.config.plate_shape, dark_threshold=self.config.plate_dark_threshold
+        )
         if fit is None:
             return None
         c = fit.corners_px
         w, h = x1 - x0, y1 - y0
         # A corner at the crop's edge (where that is not the frame's edge) means a cut plate.
-        cut = (((c[:, 0] < 3) & (x0 > 0)) | ((c[:, 0] > w - 4) & (x1 < cols))
-               | ((c[:, 1] < 3) & (y0 > 0)) | ((c[:, 1] > h - 4) & (y1 < rows)))
+        cut = (
+            ((c[:, 0] < 3) & (x0 > 0))
+            | ((c[:, 0] > w - 4) & (x1 < cols))
+            | ((c[:, 1] < 3) & (y0 > 0))
+            | ((c[:, 1] > h - 4) & (y1 < rows))
+        )
         if cut.any():
             return None
         return PlateFit(c + np.array([x0, y0]), fit.dark_threshold)
@@ -382,8 +411,13 @@ class VisionPipeline:
             # (grey of the ROI is non-zero exactly where the ANDed mask is), so the fast path
             # skips these two images.
             roi = cv2.bitwise_and(blurred, blurred, mask=in_plate)
-            stages.update(blurred=blurred, hsv=hsv, mask=mask, roi=roi,
-                          gray=cv2.cvtColor(roi, cv2.COLOR_BGR2GRAY))
+            stages.update(
+                blurred=blurred,
+                hsv=hsv,
+                mask=mask,
+                roi=roi,
+                gray=cv2.cvtColor(roi, cv2.COLOR_BGR2GRAY),
+            )
         timer.lap("roi")
         contours, _ = cv2.findContours(
             in_plate, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=(x0, y0)
@@ -404,8 +438,9 @@ class VisionPipeline:
             return self._find_ball(frame, plate.bbox, False, timer, {})
         x0, y0, x1, y1 = plate.bbox
         hh, hw = plate.mask_half.shape
-        small = cv2.resize(frame[y0:y0 + 2 * hh, x0:x0 + 2 * hw], (hw, hh),
-                           interpolation=cv2.INTER_AREA)
+        small = cv2.resize(
+            frame[y0 : y0 + 2 * hh, x0 : x0 + 2 * hw], (hw, hh), interpolation=cv2.INTER_AREA
+        )
         timer.lap("blur")
         hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
         timer.lap("hsv")
@@ -428,8 +463,12 @@ class VisionPipeline:
         best = None
         half = 2 * r_exp + 6
         for _, (cx, cy) in sorted(blobs)[:3]:
-            window = (max(x0, int(cx - half)), max(y0, int(cy - half)),
-                      min(x1, int(cx + half) + 1), min(y1, int(cy + half) + 1))
+            window = (
+                max(x0, int(cx - half)),
+                max(y0, int(cy - half)),
+                min(x1, int(cx + half) + 1),
+                min(y1, int(cy + half) + 1),
+            )
             ball = self._find_ball(frame, window, False, timer, {})
             if ball is not None and not self._inside(ball, window, frame.shape[:2]):
                 ball = self._find_ball(frame, plate.bbox, False, timer, {})  # bigger than thought
@@ -477,7 +516,7 @@ class VisionPipeline:
             return None
         # Algebraic (Kåsa) circle fit: x² + y² + D x + E y + F = 0.
         a = np.column_stack([rim, np.ones(len(rim))])
-        b = -(rim ** 2).sum(axis=1)
+        b = -(rim**2).sum(axis=1)
         (d, e, f), *_ = np.linalg.lstsq(a, b, rcond=None)
         cx, cy = -d / 2, -e / 2
         r2 = cx * cx + cy * cy - f
@@ -493,8 +532,14 @@ class VisionPipeline:
 
     def _draw_contours(self, frame, contours, best: _Ball | None) -> np.ndarray:
         out = frame.copy()
-        cv2.polylines(out, [np.round(self._plate.outline_px).astype(np.int32)], True,
-                      (255, 160, 0), 1, cv2.LINE_AA)
+        cv2.polylines(
+            out,
+            [np.round(self._plate.outline_px).astype(np.int32)],
+            True,
+            (255, 160, 0),
+            1,
+            cv2.LINE_AA,
+        )
         cv2.drawContours(out, contours, -1, (0, 0, 255), 1)
         if best is not None:
             cv2.drawContours(out, [best.contour], -1, (0, 255, 0), 2)
@@ -510,8 +555,12 @@ class VisionPipeline:
         With ``keep_stages`` the whole frame is processed and each stage's image is returned in
         ``Detection.stages`` (names in :data:`STAGES`).
         """
-        if (not isinstance(frame_bgr, np.ndarray) or frame_bgr.ndim != 3
-                or frame_bgr.shape[2] != 3 or frame_bgr.dtype != np.uint8):
+        if (
+            not isinstance(frame_bgr, np.ndarray)
+            or frame_bgr.ndim != 3
+            or frame_bgr.shape[2] != 3
+            or frame_bgr.dtype != np.uint8
+        ):
             raise ValueError("expected an 8-bit BGR frame (height x width x 3)")
         timings: dict[str, float] = {}
         stages: dict[str, np.ndarray] = {}
@@ -556,8 +605,11 @@ class VisionPipeline:
             self._last_step_px = 0.0
         else:
             if self._last_ball is not None:
-                self._last_step_px = float(np.hypot(ball.center[0] - self._last_ball[0],
-                                                    ball.center[1] - self._last_ball[1]))
+                self._last_step_px = float(
+                    np.hypot(
+                        ball.center[0] - self._last_ball[0], ball.center[1] - self._last_ball[1]
+                    )
+                )
             self._last_ball = ball.center
             x_mm, y_mm = apply_homography(plate.homography, [ball.center])[0]
             if plate.camera_mm is not None:
@@ -588,9 +640,14 @@ class VisionPipeline:
         """Stage images when no plate was found: the colour mask still helps to calibrate;
         the ROI (the plate) is empty."""
         blurred, hsv = self.blurred_hsv(frame)
-        stages.update(blurred=blurred, hsv=hsv, mask=self.config.ball.mask(hsv),
-                      roi=np.zeros_like(frame), gray=np.zeros(frame.shape[:2], np.uint8),
-                      contours=frame.copy())
+        stages.update(
+            blurred=blurred,
+            hsv=hsv,
+            mask=self.config.ball.mask(hsv),
+            roi=np.zeros_like(frame),
+            gray=np.zeros(frame.shape[:2], np.uint8),
+            contours=frame.copy(),
+        )
 
     @staticmethod
     def _inside(ball: _Ball, window, shape_hw) -> bool:
@@ -598,5 +655,9 @@ class VisionPipeline:
         x0, y0, x1, y1 = window
         h, w = shape_hw
         bx, by, bw, bh = cv2.boundingRect(ball.contour)
-        return not ((bx <= x0 and x0 > 0) or (by <= y0 and y0 > 0)
-                    or (bx + bw >= x1 and x1 < w) or (by + bh >= y1 and y1 < h))
+        return not (
+            (bx <= x0 and x0 > 0)
+            or (by <= y0 and y0 > 0)
+            or (bx + bw >= x1 and x1 < w)
+            or (by + bh >= y1 and y1 < h)
+        )

@@ -65,8 +65,13 @@ def apply_homography(h: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 
 def _cross(l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
-    return np.array([l1[1] * l2[2] - l1[2] * l2[1], l1[2] * l2[0] - l1[0] * l2[2],
-                     l1[0] * l2[1] - l1[1] * l2[0]])
+    return np.array(
+        [
+            l1[1] * l2[2] - l1[2] * l2[1],
+            l1[2] * l2[0] - l1[0] * l2[2],
+            l1[0] * l2[1] - l1[1] * l2[0],
+        ]
+    )
 
 
 def _support(poly: np.ndarray, pts: np.ndarray, tol_px: float = 2.0) -> int:
@@ -86,8 +91,9 @@ def _collapse(poly: np.ndarray, i: int) -> np.ndarray | None:
     n = len(poly)
     a0, a1 = poly[i - 1], poly[i]
     b0, b1 = poly[(i + 1) % n], poly[(i + 2) % n]
-    p = _cross(_cross(np.append(a0, 1), np.append(a1, 1)),
-               _cross(np.append(b0, 1), np.append(b1, 1)))
+    p = _cross(
+        _cross(np.append(a0, 1), np.append(a1, 1)), _cross(np.append(b0, 1), np.append(b1, 1))
+    )
     if abs(p[2]) < 1e-9:
         return None
     q = p[:2] / p[2]
@@ -196,7 +202,7 @@ def otsu_dark_threshold(gray: np.ndarray, min_contrast: float = 30.0) -> float |
     if below.sum() == 0 or above.sum() == 0:
         return None
     dark_mean = (below * levels[: len(below)]).sum() / below.sum()
-    light_mean = (above * levels[len(below):]).sum() / above.sum()
+    light_mean = (above * levels[len(below) :]).sum() / above.sum()
     # Otsu always splits; a frame without a plate has no clearly darker class.
     return float(thresh) if light_mean - dark_mean >= min_contrast else None
 

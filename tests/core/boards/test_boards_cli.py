@@ -18,8 +18,14 @@ def fake_port(device, vid=None, pid=None, description="n/a"):
 
 
 def test_ports_table_marks_likely_boards(monkeypatch, capsys):
-    monkeypatch.setattr(list_ports, "comports", lambda *a, **k: [
-        fake_port("/dev/ttyS0"), fake_port("/dev/ttyACM0", 0x2341, 0x0043, "Arduino Uno")])
+    monkeypatch.setattr(
+        list_ports,
+        "comports",
+        lambda *a, **k: [
+            fake_port("/dev/ttyS0"),
+            fake_port("/dev/ttyACM0", 0x2341, 0x0043, "Arduino Uno"),
+        ],
+    )
     assert ports_command.run(argparse.Namespace(likely=False, json=False)) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].split()[:3] == ["PORT", "USB", "ID"]

@@ -22,9 +22,11 @@ from stewart_gui.core.boards import (
 
 def maestro_like(errors=b"\x00\x00"):
     """Answers each Get Errors (0xA1) with two bytes; ignores everything else."""
+
     def respond(data: bytes) -> bytes:
         # Only a 0xA1 in command position counts (data bytes of targets are < 0x80).
         return errors * data.count(bytes([maestro.GET_ERRORS]))
+
     return respond
 
 
@@ -93,12 +95,16 @@ def test_ssc32_connects_and_sends_group_moves(pty_device):
     wait_for(lambda: b"#0P1500#4P1600#8P1700#12P1800#16P1900#20P2000T20\r" in dev.received)
     assert board.read_status().board["moves_done"] >= 1
     board.close()  # no failsafe on the SSC-32: ease to neutral over a second
-    wait_for(lambda: dev.received.endswith(
-        b"#0P1500#4P1500#8P1500#12P1500#16P1500#20P1500T1000\r"))
+    wait_for(lambda: dev.received.endswith(b"#0P1500#4P1500#8P1500#12P1500#16P1500#20P1500T1000\r"))
 
 
-@pytest.mark.parametrize("make", [lambda port: MaestroBoard(port, silence_timeout_s=0.2),
-                                  lambda port: Ssc32Board(port, silence_timeout_s=0.2)])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda port: MaestroBoard(port, silence_timeout_s=0.2),
+        lambda port: Ssc32Board(port, silence_timeout_s=0.2),
+    ],
+)
 def test_unplugged_board_raises_disconnected_and_stops_sending(pty_device, make):
     dev = pty_device(maestro_like() if "Maestro" in repr(make(".")) else ssc32_like)
     board = make(dev.port)
@@ -150,7 +156,6 @@ def spy_bytes(dump: str) -> tuple[bytes, bytes]:
     return bytes(out["TX"]), bytes(out["RX"])
 
 
-
 def test_reconnect_keeps_a_silent_port_open_between_attempts(pty_device):
     # Reopening resets an Arduino into its bootloader: a reconnect whose board has not
     # answered yet must not close and reopen the port on the next attempt.
@@ -184,14 +189,16 @@ def test_reconnect_keeps_a_silent_port_open_between_attempts(pty_device):
 
 def test_drivers_satisfy_the_servo_board_protocol():
     from stewart_gui.core.boards import FirmwareBoard, ServoBoard
+
     for cls in (FirmwareBoard, MaestroBoard, Ssc32Board):
         assert isinstance(cls("loop://"), ServoBoard)
 
 
 def test_write_that_cannot_finish_is_a_lost_link(pty_device):
     dev = pty_device(maestro_like())
-    board = MaestroBoard(dev.port, 4_000_000, write_timeout_s=0.2, silence_timeout_s=60,
-                         health_interval_s=60)
+    board = MaestroBoard(
+        dev.port, 4_000_000, write_timeout_s=0.2, silence_timeout_s=60, health_interval_s=60
+    )
     board.connect()
     dev.reading.clear()  # the far end hangs: the tty's buffer fills, then writes block
     with pytest.raises(BoardDisconnected, match="write failed"):
@@ -211,7 +218,8 @@ def test_firmware_of_another_protocol_version_is_refused(pty_device):
         for msg in p.decode_all(data):
             if msg.msg_type == p.MSG_HELLO:
                 payload = struct.pack("<4BH", 2, 2, 0, 6, 250) + struct.pack(
-                    "<18H", *[1000, 1500, 2000] * 6)
+                    "<18H", *[1000, 1500, 2000] * 6
+                )
                 out += p.encode_frame(p.MSG_HELLO_REPLY, msg.seq, payload)
         return out
 

@@ -21,17 +21,20 @@ from stewart_gui.core.boards import (
 
 # -- Pololu Maestro (User's Guide, section 5.e "Serial Servo Commands") -----------------------
 
+
 def test_maestro_set_multiple_targets_matches_the_users_guide_example():
     # "to set channel 3 to 0 (off) and channel 4 to 6000 (neutral): 0x9F, 0x02, 0x03, 0x00,
     # 0x00, 0x70, 0x2E"
     assert maestro.encode_pulses([0, 1500], first_channel=3) == bytes(
-        [0x9F, 0x02, 0x03, 0x00, 0x00, 0x70, 0x2E])
+        [0x9F, 0x02, 0x03, 0x00, 0x00, 0x70, 0x2E]
+    )
 
 
 def test_maestro_set_target_matches_the_users_guide_example():
     # "channel 2 ... 1500 µs (1500×4 = 6000): 0x84, 0x02, 0x70, 0x2E"
     assert maestro.encode_pulses([1500], first_channel=2, set_multiple=False) == bytes(
-        [0x84, 0x02, 0x70, 0x2E])
+        [0x84, 0x02, 0x70, 0x2E]
+    )
 
 
 def test_maestro_six_servos_quarter_microseconds():
@@ -45,8 +48,7 @@ def test_maestro_six_servos_quarter_microseconds():
 
 def test_maestro_get_errors_bits_named_as_the_guide_lists_them():
     assert maestro.decode_errors(bytes([0x20, 0x00])) == ["serial timeout"]
-    assert maestro.decode_errors(bytes([0x01, 0x01])) == ["serial signal",
-                                                          "script program counter"]
+    assert maestro.decode_errors(bytes([0x01, 0x01])) == ["serial signal", "script program counter"]
 
 
 def test_maestro_refuses_unrepresentable_targets():
@@ -58,18 +60,21 @@ def test_maestro_refuses_unrepresentable_targets():
 
 # -- Lynxmotion SSC-32 (manual: "#<ch> P<pw> ... T<time> <cr>") --------------------------------
 
+
 def test_ssc32_group_move_matches_the_manual_example():
     # The manual's group move "#5 P1600 #10 P750 T2500 <cr>", its spaces only for reading.
-    assert ssc32.encode_pulses([1600, 750], channels=[5, 10], time_ms=2500) == \
-        b"#5P1600#10P750T2500\r"
+    assert (
+        ssc32.encode_pulses([1600, 750], channels=[5, 10], time_ms=2500) == b"#5P1600#10P750T2500\r"
+    )
 
 
 def test_ssc32_six_servos_is_46_bytes():
     frame = ssc32.encode_pulses([1500] * 6)
     assert frame == b"#0P1500#1P1500#2P1500#3P1500#4P1500#5P1500T20\r"
     assert len(frame) == 46  # about 250 moves/s at 115200 baud, 21/s at 9600
-    assert ssc32.encode_pulses([1500.4, 1499.6], channels=[0, 1], time_ms=None) == \
-        b"#0P1500#1P1500\r"
+    assert (
+        ssc32.encode_pulses([1500.4, 1499.6], channels=[0, 1], time_ms=None) == b"#0P1500#1P1500\r"
+    )
 
 
 @pytest.mark.parametrize("bad", [[499] * 6, [2501] * 6, [math.nan] * 6])
@@ -79,6 +84,7 @@ def test_ssc32_refuses_pulses_outside_its_range(bad):
 
 
 # -- our firmware (firmware/README.md) ---------------------------------------------------------
+
 
 def crc_ccitt_false(data: bytes) -> int:
     """The CRC written out from its definition, independent of the `crc` package."""
@@ -111,7 +117,7 @@ def test_zero_bytes_are_stuffed():
 def test_encode_decode_round_trip(pulses, seq):
     (msg,) = protocol.decode_all(protocol.encode_pulses(pulses, seq))
     assert (msg.msg_type, msg.seq) == (protocol.MSG_SET_PULSES, seq)
-    assert [int.from_bytes(msg.payload[i:i + 2], "little") for i in range(0, 12, 2)] == pulses
+    assert [int.from_bytes(msg.payload[i : i + 2], "little") for i in range(0, 12, 2)] == pulses
 
 
 @given(st.binary(max_size=200), st.integers(0, 18 * 8 - 1))
@@ -136,6 +142,7 @@ def test_encoder_refuses_bad_input():
 
 # -- limits and the registry ------------------------------------------------------------------
 
+
 def test_limits_clamp_and_count():
     limits = PulseLimits((1100,) * 6, (1450,) * 6, (1900,) * 6)
     out, n = limits.clamp([1000, 1500, 2000, math.nan, 1100, 1900])
@@ -148,8 +155,10 @@ def test_limits_clamp_and_count():
 
 def test_every_driver_encodes_clamped_pulses_without_io():
     limits = PulseLimits.uniform(1000, 1500, 2000)
-    for kind, expected in [("maestro", maestro.encode_pulses([1000, 2000] + [1500] * 4)),
-                           ("ssc32", ssc32.encode_pulses([1000, 2000] + [1500] * 4))]:
+    for kind, expected in [
+        ("maestro", maestro.encode_pulses([1000, 2000] + [1500] * 4)),
+        ("ssc32", ssc32.encode_pulses([1000, 2000] + [1500] * 4)),
+    ]:
         board = open_board(kind, "loop://", limits=limits)
         assert board.encode_pulses([10, 9000] + [1500] * 4) == expected
         assert board.encode_pulses(np.array([10.0, 9000.0] + [1500.0] * 4)) == expected
@@ -165,6 +174,7 @@ def test_registry_is_extendable_and_names_unknown_kinds():
         assert made == [("sim://", 9600, {"seed": 1})]
     finally:
         from stewart_gui.core.boards import _KINDS
+
         _KINDS.pop("test-kind")
     with pytest.raises(ValueError, match="unknown board kind 'nope'"):
         open_board("nope", "loop://")

@@ -55,8 +55,10 @@ def test_same_device_found_under_a_new_name_by_serial_number(system_ports):
     system_ports.clear()  # unplugged
     assert ports.find_device(identity, "/dev/ttyACM0") is None
     # Back, as ttyACM1, next to another Uno with a different serial number.
-    system_ports += [usb_port("/dev/ttyACM0", 0x2341, 0x0043, "11111111", "1-2:1.0"),
-                     usb_port("/dev/ttyACM1", 0x2341, 0x0043, "95530343", "1-1:1.0")]
+    system_ports += [
+        usb_port("/dev/ttyACM0", 0x2341, 0x0043, "11111111", "1-2:1.0"),
+        usb_port("/dev/ttyACM1", 0x2341, 0x0043, "95530343", "1-1:1.0"),
+    ]
     assert ports.find_device(identity, "/dev/ttyACM0") == "/dev/ttyACM1"
 
 
@@ -64,8 +66,10 @@ def test_without_serial_number_the_usb_location_decides(system_ports):
     # CH340 adapters have no serial number: the same USB socket is the same board.
     system_ports.append(usb_port("COM3", 0x1A86, 0x7523, None, "1-1.2"))
     identity = ports.identify("COM3")
-    system_ports[:] = [usb_port("COM4", 0x1A86, 0x7523, None, "1-1.3"),
-                       usb_port("COM5", 0x1A86, 0x7523, None, "1-1.2")]
+    system_ports[:] = [
+        usb_port("COM4", 0x1A86, 0x7523, None, "1-1.3"),
+        usb_port("COM5", 0x1A86, 0x7523, None, "1-1.2"),
+    ]
     assert ports.find_device(identity, "COM3") == "COM5"
 
 
@@ -82,10 +86,23 @@ def test_ports_without_usb_identity_come_back_by_name(system_ports, tmp_path):
 
 def test_maestro_ttl_port_is_not_suggested(system_ports):
     system_ports += [
-        usb_port("/dev/ttyACM0", 0x1FFB, 0x0089, "00123456", "1-1:1.0",
-                 "Pololu Micro Maestro 6-Servo Controller Command Port"),
-        usb_port("/dev/ttyACM1", 0x1FFB, 0x0089, "00123456", "1-1:1.2",
-                 "Pololu Micro Maestro 6-Servo Controller TTL Port")]
+        usb_port(
+            "/dev/ttyACM0",
+            0x1FFB,
+            0x0089,
+            "00123456",
+            "1-1:1.0",
+            "Pololu Micro Maestro 6-Servo Controller Command Port",
+        ),
+        usb_port(
+            "/dev/ttyACM1",
+            0x1FFB,
+            0x0089,
+            "00123456",
+            "1-1:1.2",
+            "Pololu Micro Maestro 6-Servo Controller TTL Port",
+        ),
+    ]
     command, ttl = ports.list_serial_ports()
     assert command.suggested_kind == "maestro"
     assert ttl.suggested_kind == "" and "use its Command Port" in ttl.likely

@@ -41,8 +41,11 @@ def test_unknown_kind_names_the_known_ones():
 
 
 def test_serial_only_use_does_not_import_the_simulator():
-    code = ("import sys; import stewart_gui.core.boards as b; b.board_kinds(); "
-            "print('pymunk' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=REPO_ROOT, check=True)
+    code = (
+        "import sys; import stewart_gui.core.boards as b; b.board_kinds(); "
+        "print('pymunk' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO_ROOT, check=True
+    )
     assert out.stdout.strip() == "False"

@@ -51,8 +51,11 @@ def test_bench_fuzzy_quick_prints_both_sides_as_json():
 
 
 def test_engine_and_controllers_import_without_scikit_fuzzy_or_scipy():
-    code = ("import sys, stewart_gui.core.control, stewart_gui.core.fuzzy; "
-            "print(sorted(m for m in ('skfuzzy', 'scipy', 'networkx') if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], cwd=REPO_ROOT, capture_output=True,
-                         text=True, timeout=60)
+    code = (
+        "import sys, stewart_gui.core.control, stewart_gui.core.fuzzy; "
+        "print(sorted(m for m in ('skfuzzy', 'scipy', 'networkx') if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO_ROOT, capture_output=True, text=True, timeout=60
+    )
     assert out.stdout.strip() == "[]", out.stderr

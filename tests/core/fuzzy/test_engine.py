@@ -49,8 +49,9 @@ def _random_term(rnd: random.Random, name: str, lo: float, hi: float) -> Term:
     pts = sorted(rnd.uniform(lo - 0.1 * span, hi + 0.1 * span) for _ in range(4))
     c = rnd.uniform(lo, hi)
     w = rnd.uniform(0.05, 0.4) * span
-    shape = rnd.choice(["triangle", "trapezoid", "gaussian", "gaussian2", "bell", "sigmoid",
-                        "s", "z", "pi"])
+    shape = rnd.choice(
+        ["triangle", "trapezoid", "gaussian", "gaussian2", "bell", "sigmoid", "s", "z", "pi"]
+    )
     params = {
         "triangle": [pts[0], c if pts[0] <= c <= pts[3] else (pts[0] + pts[3]) / 2, pts[3]],
         "trapezoid": pts,
@@ -67,20 +68,35 @@ def _random_term(rnd: random.Random, name: str, lo: float, hi: float) -> Term:
 
 def _random_ruleset(seed: int) -> RuleSet:
     rnd = random.Random(seed)
+
     def var(name, lo, hi):
         terms = [_random_term(rnd, f"t{k}", lo, hi) for k in range(rnd.randint(2, 5))]
         return Variable(name, (lo, hi), terms)
-    inputs = [var(f"in{i}", rnd.uniform(-50, 0), rnd.uniform(1, 50)) for i in range(rnd.randint(1, 3))]
-    outputs = [var(f"out{i}", rnd.uniform(-10, 0), rnd.uniform(1, 10)) for i in range(rnd.randint(1, 2))]
+
+    inputs = [
+        var(f"in{i}", rnd.uniform(-50, 0), rnd.uniform(1, 50)) for i in range(rnd.randint(1, 3))
+    ]
+    outputs = [
+        var(f"out{i}", rnd.uniform(-10, 0), rnd.uniform(1, 10)) for i in range(rnd.randint(1, 2))
+    ]
     rules = []
     for _ in range(rnd.randint(3, 12)):
-        clauses = [Clause(v.name, rnd.choice(v.term_names()), rnd.random() < 0.2)
-                   for v in rnd.sample(inputs, rnd.randint(1, len(inputs)))]
-        cons = [Consequent(o.name, rnd.choice(o.term_names()))
-                for o in rnd.sample(outputs, rnd.randint(1, len(outputs)))]
-        rules.append(Rule(clauses, cons, rnd.choice(["and", "or"]), rnd.choice([1.0, 1.0, 0.5, 0.8])))
-    settings = InferenceSettings(and_op=rnd.choice(["min", "prod"]), or_op=rnd.choice(["max", "probor"]),
-                                 output_samples=rnd.choice([51, 101, 201, 333]))
+        clauses = [
+            Clause(v.name, rnd.choice(v.term_names()), rnd.random() < 0.2)
+            for v in rnd.sample(inputs, rnd.randint(1, len(inputs)))
+        ]
+        cons = [
+            Consequent(o.name, rnd.choice(o.term_names()))
+            for o in rnd.sample(outputs, rnd.randint(1, len(outputs)))
+        ]
+        rules.append(
+            Rule(clauses, cons, rnd.choice(["and", "or"]), rnd.choice([1.0, 1.0, 0.5, 0.8]))
+        )
+    settings = InferenceSettings(
+        and_op=rnd.choice(["min", "prod"]),
+        or_op=rnd.choice(["max", "probor"]),
+        output_samples=rnd.choice([51, 101, 201, 333]),
+    )
     return RuleSet(f"random {seed}", inputs, outputs, rules, settings)
 
 
@@ -109,12 +125,24 @@ def test_random_rule_sets_match_skfuzzy(seed):
 
 
 def test_no_rule_firing_returns_the_default_and_says_so():
-    x = Variable("x", (0.0, 10.0), [Term("low", "triangle", [0, 1, 2]),
-                                   Term("high", "triangle", [8, 9, 10])])
-    out = Variable("u", (-1.0, 1.0), [Term("neg", "triangle", [-1, -0.5, 0]),
-                                      Term("pos", "triangle", [0, 0.5, 1])], default=0.25)
-    rs = RuleSet("gap", [x], [out], [Rule([Clause("x", "low")], [Consequent("u", "neg")]),
-                                     Rule([Clause("x", "high")], [Consequent("u", "pos")])])
+    x = Variable(
+        "x", (0.0, 10.0), [Term("low", "triangle", [0, 1, 2]), Term("high", "triangle", [8, 9, 10])]
+    )
+    out = Variable(
+        "u",
+        (-1.0, 1.0),
+        [Term("neg", "triangle", [-1, -0.5, 0]), Term("pos", "triangle", [0, 0.5, 1])],
+        default=0.25,
+    )
+    rs = RuleSet(
+        "gap",
+        [x],
+        [out],
+        [
+            Rule([Clause("x", "low")], [Consequent("u", "neg")]),
+            Rule([Clause("x", "high")], [Consequent("u", "pos")]),
+        ],
+    )
     ev = compile_ruleset(rs)
     assert ev.evaluate({"x": 5.0}) == {"u": 0.25}
     result = ev.infer({"x": 5.0})
@@ -130,9 +158,16 @@ def test_a_single_clipped_triangle_has_its_centroid_where_geometry_puts_it():
     # trapezoid, centroid 1; a right triangle (0, 0, 3) fully fired has centroid 1. (With
     # every vertex on an output sample, sampling loses nothing.)
     x = Variable("x", (0.0, 1.0), [Term("a", "triangle", [0, 0.5, 1])])
-    u = Variable("u", (0.0, 3.0), [Term("t", "triangle", [0, 1, 2]), Term("r", "triangle", [0, 0, 3])])
-    rs = RuleSet("g", [x], [u], [Rule([Clause("x", "a")], [Consequent("u", "t")])],
-                 InferenceSettings(output_samples=31))
+    u = Variable(
+        "u", (0.0, 3.0), [Term("t", "triangle", [0, 1, 2]), Term("r", "triangle", [0, 0, 3])]
+    )
+    rs = RuleSet(
+        "g",
+        [x],
+        [u],
+        [Rule([Clause("x", "a")], [Consequent("u", "t")])],
+        InferenceSettings(output_samples=31),
+    )
     assert compile_ruleset(rs).evaluate({"x": 0.25})["u"] == pytest.approx(1.0, abs=1e-12)
     rs.replace_rule(0, Rule([Clause("x", "a")], [Consequent("u", "r")]))
     assert compile_ruleset(rs).evaluate({"x": 0.5})["u"] == pytest.approx(1.0, abs=1e-12)
@@ -154,8 +189,10 @@ def test_inference_exposes_firing_strengths_and_the_aggregated_set():
 
 def test_two_threads_on_two_rule_sets_each_get_their_own_answers():
     a, b = compile_ruleset(load_preset("fuzzy-pd")), compile_ruleset(load_preset("fuzzy3"))
-    points = [{"x": float(x), "dx": float(d)} for x, d in
-              zip(np.linspace(-150, 150, 300), np.linspace(100, -100, 300))]
+    points = [
+        {"x": float(x), "dx": float(d)}
+        for x, d in zip(np.linspace(-150, 150, 300), np.linspace(100, -100, 300))
+    ]
     expected = {"a": [a.evaluate(p) for p in points], "b": [b.evaluate(p) for p in points]}
     got, barrier = {}, threading.Barrier(2)
 
@@ -163,7 +200,10 @@ def test_two_threads_on_two_rule_sets_each_get_their_own_answers():
         barrier.wait()
         got[key] = [ev.evaluate(p) for p in points for _ in range(3)][::3]
 
-    threads = [threading.Thread(target=work, args=("a", a)), threading.Thread(target=work, args=("b", b))]
+    threads = [
+        threading.Thread(target=work, args=("a", a)),
+        threading.Thread(target=work, args=("b", b)),
+    ]
     for t in threads:
         t.start()
     for t in threads:
@@ -202,16 +242,22 @@ def test_lookup_table_reports_its_error_and_keeps_to_it():
     assert table.max_error_fraction["roll"] < 0.01
     # exact at the grid nodes
     assert table.evaluate({"x": -150, "dx": 600})["roll"] == pytest.approx(
-        ev.evaluate({"x": -150, "dx": 600})["roll"], abs=1e-12)
+        ev.evaluate({"x": -150, "dx": 600})["roll"], abs=1e-12
+    )
 
 
-@pytest.mark.parametrize("method, tolerance_deg", [
-    ("bisector", 1e-9),
-    # the maximum-based ones pick points where the set equals its maximum exactly, so a
-    # last-bit difference (skfuzzy fuzzifies by interpolation) can add or drop a point of
-    # the plateau: they agree to within one output sample (0.05 deg)
-    ("mom", 0.05), ("som", 0.05), ("lom", 0.05),
-])
+@pytest.mark.parametrize(
+    "method, tolerance_deg",
+    [
+        ("bisector", 1e-9),
+        # the maximum-based ones pick points where the set equals its maximum exactly, so a
+        # last-bit difference (skfuzzy fuzzifies by interpolation) can add or drop a point of
+        # the plateau: they agree to within one output sample (0.05 deg)
+        ("mom", 0.05),
+        ("som", 0.05),
+        ("lom", 0.05),
+    ],
+)
 def test_other_defuzzifications_match_skfuzzy(method, tolerance_deg):
     rs = load_preset("fuzzy-pd")
     rs.set_setting("defuzzification", method)
@@ -226,13 +272,19 @@ def test_other_defuzzifications_match_skfuzzy(method, tolerance_deg):
 
 def _one_input_two_rules(**settings):
     # x = 0.25 on two triangles: "lo" 0.75, "hi" 0.25; lo -> u is A (peak 2), hi -> u is B (peak 6)
-    x = Variable("x", (0.0, 1.0), [Term("lo", "triangle", [-1, 0, 1]),
-                                   Term("hi", "triangle", [0, 1, 2])])
-    u = Variable("u", (0.0, 8.0), [Term("A", "triangle", [0, 2, 4]),
-                                   Term("B", "triangle", [4, 6, 8])])
-    rules = [Rule([Clause("x", "lo")], [Consequent("u", "A")]),
-             Rule([Clause("x", "hi")], [Consequent("u", "B")], weight=0.8)]
-    return compile_ruleset(RuleSet("m", [x], [u], rules, InferenceSettings(semantics="matlab", **settings)))
+    x = Variable(
+        "x", (0.0, 1.0), [Term("lo", "triangle", [-1, 0, 1]), Term("hi", "triangle", [0, 1, 2])]
+    )
+    u = Variable(
+        "u", (0.0, 8.0), [Term("A", "triangle", [0, 2, 4]), Term("B", "triangle", [4, 6, 8])]
+    )
+    rules = [
+        Rule([Clause("x", "lo")], [Consequent("u", "A")]),
+        Rule([Clause("x", "hi")], [Consequent("u", "B")], weight=0.8),
+    ]
+    return compile_ruleset(
+        RuleSet("m", [x], [u], rules, InferenceSettings(semantics="matlab", **settings))
+    )
 
 
 def _grid_mu(imp, agg):
@@ -242,8 +294,10 @@ def _grid_mu(imp, agg):
     xs = [8 * j / 100 for j in range(101)]
     ia = [min(wa, A(v)) if imp == "min" else wa * A(v) for v in xs]
     ib = [min(wb, B(v)) if imp == "min" else wb * B(v) for v in xs]
-    mu = [max(a, b) if agg == "max" else a + b if agg == "sum" else a + b - a * b
-          for a, b in zip(ia, ib)]
+    mu = [
+        max(a, b) if agg == "max" else a + b if agg == "sum" else a + b - a * b
+        for a, b in zip(ia, ib)
+    ]
     return xs, mu
 
 
@@ -260,9 +314,15 @@ def test_matlab_maximum_based_defuzzifications_by_hand():
     # min implication clips A at 0.75: its plateau spans 1.5..2.5 (samples 1.52..2.48)
     xs, mu = _grid_mu("min", "max")
     top = [x for x, m in zip(xs, mu) if m == max(mu)]
-    assert _one_input_two_rules(defuzzification="mom").evaluate({"x": 0.25})["u"] == pytest.approx(sum(top) / len(top))
-    assert _one_input_two_rules(defuzzification="som").evaluate({"x": 0.25})["u"] == pytest.approx(min(top))
-    assert _one_input_two_rules(defuzzification="lom").evaluate({"x": 0.25})["u"] == pytest.approx(max(top))
+    assert _one_input_two_rules(defuzzification="mom").evaluate({"x": 0.25})["u"] == pytest.approx(
+        sum(top) / len(top)
+    )
+    assert _one_input_two_rules(defuzzification="som").evaluate({"x": 0.25})["u"] == pytest.approx(
+        min(top)
+    )
+    assert _one_input_two_rules(defuzzification="lom").evaluate({"x": 0.25})["u"] == pytest.approx(
+        max(top)
+    )
     half = sum(mu) / 2
     acc, bis = 0.0, None
     for x, m in zip(xs, mu):
@@ -270,4 +330,6 @@ def test_matlab_maximum_based_defuzzifications_by_hand():
         if acc >= half:
             bis = x
             break
-    assert _one_input_two_rules(defuzzification="bisector").evaluate({"x": 0.25})["u"] == pytest.approx(bis)
+    assert _one_input_two_rules(defuzzification="bisector").evaluate({"x": 0.25})[
+        "u"
+    ] == pytest.approx(bis)

@@ -14,15 +14,22 @@ DATA = Path(__file__).parent / "data"
 TIPPER = DATA / "tipper.fis"
 
 
-@pytest.mark.parametrize("service, food, published", [
-    # MATLAB's evalfis documentation (mathworks.com/help/fuzzy/mamfis.evalfis.html)
-    (2, 1, 7.0169), (4, 5, 14.4585), (7, 8, 20.3414),
-    # the older evalfis page's example, also printed by R's FuzzyR port as 5.558586
-    (1, 2, 5.5586),
-])
+@pytest.mark.parametrize(
+    "service, food, published",
+    [
+        # MATLAB's evalfis documentation (mathworks.com/help/fuzzy/mamfis.evalfis.html)
+        (2, 1, 7.0169),
+        (4, 5, 14.4585),
+        (7, 8, 20.3414),
+        # the older evalfis page's example, also printed by R's FuzzyR port as 5.558586
+        (1, 2, 5.5586),
+    ],
+)
 def test_tipper_matches_published_matlab_evalfis_values(service, food, published):
     ev = compile_ruleset(read_fis(TIPPER))
-    assert ev.evaluate({"service": service, "food": food})["tip"] == pytest.approx(published, abs=5e-5)
+    assert ev.evaluate({"service": service, "food": food})["tip"] == pytest.approx(
+        published, abs=5e-5
+    )
 
 
 def _matlab_centroid(lo, hi, mu):
@@ -33,7 +40,9 @@ def _matlab_centroid(lo, hi, mu):
 
 
 def _tri(a, b, c):
-    return lambda x: max(0.0, min((x - a) / (b - a) if b > a else 1.0, (c - x) / (c - b) if c > b else 1.0))
+    return lambda x: max(
+        0.0, min((x - a) / (b - a) if b > a else 1.0, (c - x) / (c - b) if c > b else 1.0)
+    )
 
 
 def test_ovens_fis_by_hand_where_only_the_first_rule_fires():
@@ -89,18 +98,27 @@ def test_not_and_or_and_weights_survive_the_round_trip():
     assert "-2 0, 2 (0.5) : 1" in format_fis(rs)
 
 
-@pytest.mark.parametrize("edit, expected", [
-    (lambda t: t.replace("Type='mamdani'", "Type='sugeno'"), "line 3: only Mamdani"),
-    (lambda t: t.replace("[1.5 5]", "[1.5 five]"), "line 19: expected numbers"),
-    (lambda t: t.replace("'trimf',[10 15 20]", "'trimf',[20 15 10]"), "line 34: MF2 'average'"),
-    (lambda t: t.replace("'trimf',[0 5 10]", "'wavymf',[0 5 10]"), "line 33: membership function 'wavymf'"),
-    (lambda t: t.replace("3 2, 3 (1) : 2", "3 7, 3 (1) : 2"), "line 40: input 'food' has 2 terms"),
-    (lambda t: t.replace("3 2, 3 (1) : 2", "3 2 (1) : 2"), "line 40: cannot read rule"),
-    (lambda t: t.replace("NumRules=3", "NumRules=4"), "line 7: NumRules is 4"),
-    (lambda t: t.replace("AndMethod='min'", "AndMethod='mymin'"), "line 8: AndMethod 'mymin'"),
-    (lambda t: t.replace("2 0, 2 (1) : 1", "2 0, -2 (1) : 1"), "line 39: negated consequents"),
-    (lambda t: t.replace("NumMFs=2", "NumMFs=3"), "line 25: NumMFs=3"),
-])
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        (lambda t: t.replace("Type='mamdani'", "Type='sugeno'"), "line 3: only Mamdani"),
+        (lambda t: t.replace("[1.5 5]", "[1.5 five]"), "line 19: expected numbers"),
+        (lambda t: t.replace("'trimf',[10 15 20]", "'trimf',[20 15 10]"), "line 34: MF2 'average'"),
+        (
+            lambda t: t.replace("'trimf',[0 5 10]", "'wavymf',[0 5 10]"),
+            "line 33: membership function 'wavymf'",
+        ),
+        (
+            lambda t: t.replace("3 2, 3 (1) : 2", "3 7, 3 (1) : 2"),
+            "line 40: input 'food' has 2 terms",
+        ),
+        (lambda t: t.replace("3 2, 3 (1) : 2", "3 2 (1) : 2"), "line 40: cannot read rule"),
+        (lambda t: t.replace("NumRules=3", "NumRules=4"), "line 7: NumRules is 4"),
+        (lambda t: t.replace("AndMethod='min'", "AndMethod='mymin'"), "line 8: AndMethod 'mymin'"),
+        (lambda t: t.replace("2 0, 2 (1) : 1", "2 0, -2 (1) : 1"), "line 39: negated consequents"),
+        (lambda t: t.replace("NumMFs=2", "NumMFs=3"), "line 25: NumMFs=3"),
+    ],
+)
 def test_malformed_fis_is_refused_with_line_and_reason(edit, expected):
     with pytest.raises(FisError, match=expected):
         parse_fis(edit(TIPPER.read_text()))
@@ -109,7 +127,9 @@ def test_malformed_fis_is_refused_with_line_and_reason(edit, expected):
 def test_windows_line_endings_and_a_byte_order_mark_are_read(tmp_path):
     path = tmp_path / "tipper.fis"
     path.write_bytes(b"\xef\xbb\xbf" + TIPPER.read_text().replace("\n", "\r\n").encode())
-    assert compile_ruleset(read_fis(path)).evaluate({"service": 2, "food": 1})["tip"] == pytest.approx(7.0169, abs=5e-5)
+    assert compile_ruleset(read_fis(path)).evaluate({"service": 2, "food": 1})[
+        "tip"
+    ] == pytest.approx(7.0169, abs=5e-5)
 
 
 def test_read_fis_names_the_file(tmp_path):

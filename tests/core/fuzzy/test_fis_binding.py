@@ -14,8 +14,12 @@ from tests.support import run_cli
 
 # the review's case first: 30 mm out, coming back at 60 mm/s
 STATES = [BallState(0.0, 30.0, 0.0, -60.0, 0.0)] + [
-    BallState(0.0, r.uniform(-140, 140), r.uniform(-140, 140), r.uniform(-500, 500),
-              r.uniform(-500, 500)) for r in [random.Random(7)] for _ in range(30)]
+    BallState(
+        0.0, r.uniform(-140, 140), r.uniform(-140, 140), r.uniform(-500, 500), r.uniform(-500, 500)
+    )
+    for r in [random.Random(7)]
+    for _ in range(30)
+]
 SETPOINTS = [(0.0, 0.0), (25.0, -40.0)]
 
 
@@ -77,17 +81,44 @@ def test_a_foreign_pd_fis_pushes_the_ball_back_toward_the_centre():
     assert at_y.roll_deg > 0 and abs(at_y.pitch_deg) < 1e-9
 
 
-@pytest.mark.parametrize("edit, expected", [
-    (lambda t: t.replace('"gain": 3.0}', '"gain": 3.0'), r"line 3: '% stewart-gui binding' is not valid JSON"),
-    (lambda t: t.replace('"dx": {"signal"', '"dz": {"signal"'), r"line 3: binding names unknown input 'dz'"),
-    (lambda t: t.replace('"signal": "rate"', '"signal": 5'), r"line 3: binding.inputs.dx: missing or non-text 'signal'"),
-    (lambda t: t.replace('"skfuzzy"', '"octave"'), r"line 4: semantics must be one of"),
-    (lambda t: t.replace('"output_samples": 201', '"and_op": "prod"'), r"line 4: unknown setting\(s\) and_op"),
-    (lambda t: t.replace('"roll": {"unit"', '"tilt": {"unit"'), r"line 5: no variable named 'tilt'"),
-    (lambda t: t.replace('"default": 0.0', '"default": 9.0'), r"line 5: roll: default 9.0 is outside"),
-    (lambda t: t.replace("% stewart-gui settings", "% stewart-gui binding"), r"line 4: unknown or repeated"),
-    (lambda t: t.replace("% stewart-gui settings", "% stewart-gui colour"), r"line 4: unknown or repeated"),
-])
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        (
+            lambda t: t.replace('"gain": 3.0}', '"gain": 3.0'),
+            r"line 3: '% stewart-gui binding' is not valid JSON",
+        ),
+        (
+            lambda t: t.replace('"dx": {"signal"', '"dz": {"signal"'),
+            r"line 3: binding names unknown input 'dz'",
+        ),
+        (
+            lambda t: t.replace('"signal": "rate"', '"signal": 5'),
+            r"line 3: binding.inputs.dx: missing or non-text 'signal'",
+        ),
+        (lambda t: t.replace('"skfuzzy"', '"octave"'), r"line 4: semantics must be one of"),
+        (
+            lambda t: t.replace('"output_samples": 201', '"and_op": "prod"'),
+            r"line 4: unknown setting\(s\) and_op",
+        ),
+        (
+            lambda t: t.replace('"roll": {"unit"', '"tilt": {"unit"'),
+            r"line 5: no variable named 'tilt'",
+        ),
+        (
+            lambda t: t.replace('"default": 0.0', '"default": 9.0'),
+            r"line 5: roll: default 9.0 is outside",
+        ),
+        (
+            lambda t: t.replace("% stewart-gui settings", "% stewart-gui binding"),
+            r"line 4: unknown or repeated",
+        ),
+        (
+            lambda t: t.replace("% stewart-gui settings", "% stewart-gui colour"),
+            r"line 4: unknown or repeated",
+        ),
+    ],
+)
 def test_malformed_stewart_gui_lines_are_refused_with_line_and_reason(edit, expected):
     text = format_fis(load_preset("fuzzy-pd"))
     assert edit(text) != text

@@ -16,9 +16,14 @@ TIPPER = (Path(__file__).parent / "data" / "tipper.fis").read_text()
 PRESET = load_preset("fuzzy-pd").to_dict()
 
 json_values = st.recursive(
-    st.none() | st.booleans() | st.integers(-10**6, 10**6) | st.floats(allow_nan=False)
+    st.none()
+    | st.booleans()
+    | st.integers(-(10**6), 10**6)
+    | st.floats(allow_nan=False)
     | st.text(max_size=8),
-    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner, max_size=4),
+    lambda inner: (
+        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner, max_size=4)
+    ),
     max_leaves=8,
 )
 
@@ -55,7 +60,7 @@ def test_any_damaged_rule_set_json_is_refused_or_reported_never_crashes(path, va
 @settings(max_examples=150, deadline=None)
 @given(st.integers(0, len(TIPPER) - 1), st.integers(0, 40), st.text(max_size=12))
 def test_any_damaged_fis_is_refused_with_a_fis_error(start, length, replacement):
-    text = TIPPER[:start] + replacement + TIPPER[start + length:]
+    text = TIPPER[:start] + replacement + TIPPER[start + length :]
     try:
         parse_fis(text)
     except FisError as exc:

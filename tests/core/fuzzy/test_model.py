@@ -19,14 +19,30 @@ from stewart_gui.core.fuzzy import (
 )
 
 PAPER = {  # the paper's inputs, ranges and term names (issue 3)
-    "fuzzy1": ({"x": (-200, 200), "y": (-200, 200)}, ["ENG", "ENP", "EC", "EPP", "EPG"],
-               {"roll": (-6, 6), "pitch": (-6, 6)}, ["NG", "NP", "Z", "PP", "PG"]),
-    "fuzzy2": ({"x": (-150, 150), "dx": (-600, 600)}, ["ENG", "ENP", "Z", "EPP", "EPG"],
-               {"roll": (-6, 6)}, ["PNG", "PNM", "PNP", "PC", "PPP", "PPM", "PPG"]),
-    "fuzzy3": ({"x": (-150, 150), "dx": (-150, 150)}, ["NG", "NP", "Z", "PP", "PG"],
-               {"roll": (-4, 4)}, ["NG", "NP", "PC", "PP", "PG"]),
-    "fuzzy-pd": ({"x": (-150, 150), "dx": (-600, 600)}, ["ENG", "ENP", "Z", "EPP", "EPG"],
-                 {"roll": (-5, 5)}, ["PNG", "PNM", "PNP", "PC", "PPP", "PPM", "PPG"]),
+    "fuzzy1": (
+        {"x": (-200, 200), "y": (-200, 200)},
+        ["ENG", "ENP", "EC", "EPP", "EPG"],
+        {"roll": (-6, 6), "pitch": (-6, 6)},
+        ["NG", "NP", "Z", "PP", "PG"],
+    ),
+    "fuzzy2": (
+        {"x": (-150, 150), "dx": (-600, 600)},
+        ["ENG", "ENP", "Z", "EPP", "EPG"],
+        {"roll": (-6, 6)},
+        ["PNG", "PNM", "PNP", "PC", "PPP", "PPM", "PPG"],
+    ),
+    "fuzzy3": (
+        {"x": (-150, 150), "dx": (-150, 150)},
+        ["NG", "NP", "Z", "PP", "PG"],
+        {"roll": (-4, 4)},
+        ["NG", "NP", "PC", "PP", "PG"],
+    ),
+    "fuzzy-pd": (
+        {"x": (-150, 150), "dx": (-600, 600)},
+        ["ENG", "ENP", "Z", "EPP", "EPG"],
+        {"roll": (-5, 5)},
+        ["PNG", "PNM", "PNP", "PC", "PPP", "PPM", "PPG"],
+    ),
 }
 
 
@@ -50,14 +66,17 @@ def test_json_round_trip_is_exact(name):
     assert json.loads(rs.to_json())["schema_version"] == 1
 
 
-@pytest.mark.parametrize("mangle, expected", [
-    (lambda d: d.pop("inputs"), "missing 'inputs'"),
-    (lambda d: d.update(schema_version=99), "schema_version"),
-    (lambda d: d["inputs"][1]["terms"][2].pop("params"), "inputs[1].terms[2]"),
-    (lambda d: d["rules"][3]["if"][0].update(term=7), "rules[3].if[0]"),
-    (lambda d: d["outputs"][0].update(range=[1]), "outputs[0].range"),
-    (lambda d: d["settings"].update(colour="red"), "colour"),
-])
+@pytest.mark.parametrize(
+    "mangle, expected",
+    [
+        (lambda d: d.pop("inputs"), "missing 'inputs'"),
+        (lambda d: d.update(schema_version=99), "schema_version"),
+        (lambda d: d["inputs"][1]["terms"][2].pop("params"), "inputs[1].terms[2]"),
+        (lambda d: d["rules"][3]["if"][0].update(term=7), "rules[3].if[0]"),
+        (lambda d: d["outputs"][0].update(range=[1]), "outputs[0].range"),
+        (lambda d: d["settings"].update(colour="red"), "colour"),
+    ],
+)
 def test_bad_json_names_the_problem(mangle, expected):
     d = load_preset("fuzzy-pd").to_dict()
     mangle(d)
@@ -72,9 +91,9 @@ def test_not_json_at_all_gives_the_line():
 
 def test_validation_reports_each_kind_of_problem():
     rs = load_preset("fuzzy-pd")
-    rs.inputs[0].terms[1].params = [0.0, -60.0, -120.0]          # out of order
+    rs.inputs[0].terms[1].params = [0.0, -60.0, -120.0]  # out of order
     rs.inputs[1].terms[0].params = [700.0, 800.0, 900.0, 950.0]  # beyond the range
-    rs.rules[0].antecedents[0].term = "HUGE"                      # unknown term
+    rs.rules[0].antecedents[0].term = "HUGE"  # unknown term
     messages = [i.message for i in rs.validate() if i.severity == "error"]
     assert any("x.ENP" in m and "out of order" in m for m in messages)
     assert any("dx.ENG" in m and "outside the range" in m for m in messages)

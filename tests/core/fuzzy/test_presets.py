@@ -34,7 +34,11 @@ def test_preset_names_are_the_papers_four_then_every_other_shipped_file():
 def test_every_shipped_preset_loads_valid_and_equals_its_file(name):
     rs = load_preset(name)
     assert rs.errors() == []
-    assert load_ruleset(name).to_dict() == rs.to_dict() == RuleSet.load(FOLDER / f"{name}.json").to_dict()
+    assert (
+        load_ruleset(name).to_dict()
+        == rs.to_dict()
+        == RuleSet.load(FOLDER / f"{name}.json").to_dict()
+    )
 
 
 def test_tuned_preset_is_a_controller_and_an_experiment_spec_by_name():
@@ -68,7 +72,9 @@ def test_a_rule_set_dropped_into_the_presets_folder_is_a_preset(tmp_path, monkey
     assert preset_names() == ("fuzzy1", "fuzzy-pd", "my-own")
     assert load_ruleset("my-own").name == "Fuzzy 2"
     assert make_controller("my-own").name == "Fuzzy 2"
-    with pytest.raises(ValueError, match=r"unknown preset 'fuzzy3' \(known: fuzzy1, fuzzy-pd, my-own\)"):
+    with pytest.raises(
+        ValueError, match=r"unknown preset 'fuzzy3' \(known: fuzzy1, fuzzy-pd, my-own\)"
+    ):
         load_preset("fuzzy3")
     with pytest.raises(ValueError, match="unknown controller 'tuned-pd'.*my-own"):
         make_controller("tuned-pd")

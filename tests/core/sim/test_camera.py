@@ -34,8 +34,14 @@ def test_ball_appears_at_its_position_image_right_is_plus_x_and_up_is_plus_y(x, 
 def test_plate_is_dark_on_lighter_table_and_spans_the_configured_fraction():
     cfg = CameraConfig(noise_sigma=0.0, gradient=0.0)
     cam = VirtualCamera(cfg, 300.0)
-    img = cam.render(rotation_matrix(0, 0, 0), (0, 0, 0), (0, 0), BALL.radius_mm, BALL.colour_bgr,
-                     ball_visible=False)
+    img = cam.render(
+        rotation_matrix(0, 0, 0),
+        (0, 0, 0),
+        (0, 0),
+        BALL.radius_mm,
+        BALL.colour_bgr,
+        ball_visible=False,
+    )
     grey = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
     dark = grey < 100
     rows = np.flatnonzero(dark.any(axis=1))
@@ -46,8 +52,9 @@ def test_plate_is_dark_on_lighter_table_and_spans_the_configured_fraction():
 def test_positive_pitch_lowers_plus_x_edge_so_it_looks_shorter():
     cfg = CameraConfig(noise_sigma=0.0, gradient=0.0, distance_mm=600.0)
     cam = VirtualCamera(cfg, 300.0)
-    img = cam.render(rotation_matrix(0, 6, 0), (0, 0, 0), (0, 0), 20, BALL.colour_bgr,
-                     ball_visible=False)
+    img = cam.render(
+        rotation_matrix(0, 6, 0), (0, 0, 0), (0, 0), 20, BALL.colour_bgr, ball_visible=False
+    )
     dark = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) < 100
     cols = np.flatnonzero(dark.any(axis=0))
     left = dark[:, cols[0] + 2].sum()
@@ -59,10 +66,14 @@ def test_noise_and_gradient_are_deterministic_per_seed():
     cfg = CameraConfig(noise_sigma=4.0, gradient=0.3)
     a = VirtualCamera(cfg, 300.0, seed=3)
     b = VirtualCamera(CameraConfig(noise_sigma=4.0, gradient=0.3), 300.0, seed=3)
-    ra = [a.render(rotation_matrix(1, 2, 0), (0, 0, 0), (10, 5), 20, BALL.colour_bgr).copy()
-          for _ in range(3)]
-    rb = [b.render(rotation_matrix(1, 2, 0), (0, 0, 0), (10, 5), 20, BALL.colour_bgr).copy()
-          for _ in range(3)]
+    ra = [
+        a.render(rotation_matrix(1, 2, 0), (0, 0, 0), (10, 5), 20, BALL.colour_bgr).copy()
+        for _ in range(3)
+    ]
+    rb = [
+        b.render(rotation_matrix(1, 2, 0), (0, 0, 0), (10, 5), 20, BALL.colour_bgr).copy()
+        for _ in range(3)
+    ]
     for x, y in zip(ra, rb):
         np.testing.assert_array_equal(x, y)
     grey = cv2.cvtColor(ra[0], cv2.COLOR_BGR2GRAY).astype(float)

@@ -9,8 +9,15 @@ from stewart_gui.core.experiment import ExperimentConfig, _pipeline_for, build_s
 from stewart_gui.core.loop import LoopState, SimClock
 from stewart_gui.core.sim.rig import SimConfig, SimRig
 
-POINTS = [(0, 0, 0, 0), (100, 0, 0, 0), (0, -100, 0, 0), (-110, 110, 0, 0), (120, -120, 0, 0),
-          (50, 60, 2, -2), (-80, -30, -1.5, 1.0)]
+POINTS = [
+    (0, 0, 0, 0),
+    (100, 0, 0, 0),
+    (0, -100, 0, 0),
+    (-110, 110, 0, 0),
+    (120, -120, 0, 0),
+    (50, 60, 2, -2),
+    (-80, -30, -1.5, 1.0),
+]
 
 
 @pytest.mark.parametrize("ball", ["ping-pong", "rubber"])
@@ -47,8 +54,9 @@ def test_loop_with_virtual_camera_faults_and_levels_when_the_ball_vanishes():
     cfg = ExperimentConfig(camera="virtual", rim=False, duration_s=3.0)
     from stewart_gui.core.control import PIDController, make_estimator
 
-    loop, rig = build_sim_loop(PIDController(kp=0.0, ki=0.0, kd=0.0), cfg,
-                               estimator=make_estimator("lowpass"))
+    loop, rig = build_sim_loop(
+        PIDController(kp=0.0, ki=0.0, kd=0.0), cfg, estimator=make_estimator("lowpass")
+    )
     rig.place_ball(0.0, 0.0)
     assert loop.run(0.5) is LoopState.IDLE  # the ball is seen: running
     rig.push(3000.0, 0.0)

@@ -36,8 +36,9 @@ def test_level_plate_ball_at_rest_stays_at_rest():
     assert plant.position_mm == pytest.approx((37.0, -12.0), abs=1e-9)
 
 
-@pytest.mark.parametrize(("roll", "pitch", "sx", "sy"),
-                         [(0, 2, 1, 0), (0, -2, -1, 0), (2, 0, 0, -1), (-2, 0, 0, 1)])
+@pytest.mark.parametrize(
+    ("roll", "pitch", "sx", "sy"), [(0, 2, 1, 0), (0, -2, -1, 0), (2, 0, 0, -1), (-2, 0, 0, 1)]
+)
 def test_signs_positive_pitch_to_plus_x_positive_roll_to_minus_y(roll, pitch, sx, sy):
     plant = _plant("steel")
     plant.place(0.0, 0.0)

@@ -30,8 +30,17 @@ def recording(tmp_path_factory):
 def test_track_json_with_a_click_on_a_red_ball(recording):
     folder, truths = recording
     u, v = truths[0].balls_px[0]
-    result = run_cli("track", str(folder), "--click", f"{u:.0f},{v:.0f}", "--focal-px", "900",
-                     "--fps", "20", "--json")
+    result = run_cli(
+        "track",
+        str(folder),
+        "--click",
+        f"{u:.0f},{v:.0f}",
+        "--focal-px",
+        "900",
+        "--fps",
+        "20",
+        "--json",
+    )
     assert result.returncode == 0, result.stderr
     out = json.loads(result.stdout)
     ball = out["config"]["ball"]
@@ -52,8 +61,16 @@ def test_track_json_with_a_click_on_a_red_ball(recording):
 def test_track_text_and_csv_with_a_typed_range(recording, tmp_path):
     folder, truths = recording
     out_csv = tmp_path / "track.csv"
-    result = run_cli("track", str(folder), "--hsv", "170,100,80,10,255,255",
-                     "--plate-size", "300x300", "--csv", str(out_csv))
+    result = run_cli(
+        "track",
+        str(folder),
+        "--hsv",
+        "170,100,80,10,255,255",
+        "--plate-size",
+        "300x300",
+        "--csv",
+        str(out_csv),
+    )
     assert result.returncode == 0, result.stderr
     lines = result.stdout.strip().splitlines()
     assert len(lines) == len(PATH)

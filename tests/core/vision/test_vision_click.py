@@ -32,7 +32,7 @@ def test_red_really_straddles_hue_zero_in_noisy_frames():
     # The premise of the wrap-around test: a noisy red ball has hues on both sides of 0/180.
     frame = render(SynthScene(balls=[SynthBall(0, 0, color_bgr=RED_BGR)], noise_sigma=6))
     u, v = (round(c) for c in frame.balls_px[0])
-    hues = cv2.cvtColor(frame.image_bgr, cv2.COLOR_BGR2HSV)[v - 8:v + 9, u - 8:u + 9, 0]
+    hues = cv2.cvtColor(frame.image_bgr, cv2.COLOR_BGR2HSV)[v - 8 : v + 9, u - 8 : u + 9, 0]
     assert (hues < 10).any() and (hues > 170).any()
 
 
@@ -67,9 +67,17 @@ def test_range_learned_on_a_clean_frame_holds_in_hard_frames(colour):
     learned = hsv_range_from_click(calib.image_bgr, *calib.balls_px[0])
     pipeline = VisionPipeline(VisionConfig(ball=learned, camera_focal_px=900.0))
     for i, pos in enumerate([(-120, -110), (120, 100)]):
-        frame = render(SynthScene(
-            balls=[SynthBall(*pos, color_bgr=bgr, vx_mm_s=500)], roll_deg=6, pitch_deg=-3,
-            noise_sigma=8, light_gradient=0.25, exposure_s=0.02, seed=i))
+        frame = render(
+            SynthScene(
+                balls=[SynthBall(*pos, color_bgr=bgr, vx_mm_s=500)],
+                roll_deg=6,
+                pitch_deg=-3,
+                noise_sigma=8,
+                light_gradient=0.25,
+                exposure_s=0.02,
+                seed=i,
+            )
+        )
         det = pipeline.process(frame.image_bgr)
         assert math.hypot(det.ball_mm[0] - pos[0], det.ball_mm[1] - pos[1]) <= 3.0
     empty = render(SynthScene(balls=[], roll_deg=6, noise_sigma=8, light_gradient=0.25))

@@ -71,8 +71,13 @@ HARD = [
 @pytest.mark.parametrize("roll, pitch, pos, vel", HARD)
 def test_noise_gradient_tilt_and_motion_blur_within_3_mm(roll, pitch, pos, vel):
     scene = SynthScene(
-        roll_deg=roll, pitch_deg=pitch, noise_sigma=8, light_gradient=0.25, exposure_s=0.02,
-        balls=[SynthBall(*pos, vx_mm_s=vel[0], vy_mm_s=vel[1])], seed=hash(pos) % 1000,
+        roll_deg=roll,
+        pitch_deg=pitch,
+        noise_sigma=8,
+        light_gradient=0.25,
+        exposure_s=0.02,
+        balls=[SynthBall(*pos, vx_mm_s=vel[0], vy_mm_s=vel[1])],
+        seed=hash(pos) % 1000,
     )
     frame = render(scene)
     det = VisionPipeline(config()).process(frame.image_bgr)
@@ -92,8 +97,12 @@ def test_without_the_focal_length_the_error_is_the_parallax():
 
 @pytest.mark.parametrize("hard", [False, True])
 def test_no_false_ball_without_a_ball(hard):
-    scene = SynthScene(balls=[], roll_deg=6 if hard else 0, noise_sigma=10 if hard else 0,
-                       light_gradient=0.3 if hard else 0)
+    scene = SynthScene(
+        balls=[],
+        roll_deg=6 if hard else 0,
+        noise_sigma=10 if hard else 0,
+        light_gradient=0.3 if hard else 0,
+    )
     det = VisionPipeline(config()).process(render(scene).image_bgr)
     assert det.status == "no ball"
     assert det.ball_px is None and det.ball_mm is None and det.confidence == 0
@@ -116,8 +125,12 @@ def test_no_plate_is_reported_and_no_ball_searched():
 @pytest.mark.parametrize("hard", [False, True])
 def test_ball_at_the_plate_edge_does_not_bend_the_plate(pos, hard):
     # The ball's bright body notches the dark outline and its shaded rim bulges it.
-    scene = SynthScene(balls=[SynthBall(*pos)], roll_deg=6 if hard else 0,
-                       yaw_deg=5 if hard else 0, noise_sigma=8 if hard else 0)
+    scene = SynthScene(
+        balls=[SynthBall(*pos)],
+        roll_deg=6 if hard else 0,
+        yaw_deg=5 if hard else 0,
+        noise_sigma=8 if hard else 0,
+    )
     frame = render(scene)
     det = VisionPipeline(config()).process(frame.image_bgr)
     assert np.abs(det.plate_corners_px - frame.plate_corners_px).max() < 0.8
@@ -128,8 +141,9 @@ def test_ball_at_the_plate_edge_does_not_bend_the_plate(pos, hard):
 def test_bright_ball_cutting_a_corner_does_not_move_it(pos):
     # A white ball stays brighter than the plate to its rim, so it cuts the dark corner off.
     white = HsvRange(0, 0, 130, 179, 50, 255)
-    frame = render(SynthScene(balls=[SynthBall(*pos, color_bgr=WHITE_BGR)], roll_deg=-6,
-                              pitch_deg=4))
+    frame = render(
+        SynthScene(balls=[SynthBall(*pos, color_bgr=WHITE_BGR)], roll_deg=-6, pitch_deg=4)
+    )
     det = VisionPipeline(config(ball=white)).process(frame.image_bgr)
     assert np.abs(det.plate_corners_px - frame.plate_corners_px).max() < 0.8
     # Where the ball's image overhangs the light table, its blend with the table still looks
@@ -215,8 +229,11 @@ def test_new_settings_take_effect_at_once():
 def test_tilted_round_plate_with_a_clicked_outline():
     # An ellipse alone cannot tell which way a round plate tilts; four clicked rim marks can
     # (the corners of the square inscribed in the rim).
-    frame = render(SynthScene(plate_shape="round", roll_deg=6, pitch_deg=-3,
-                              balls=[SynthBall(-80, 60)], noise_sigma=6))
+    frame = render(
+        SynthScene(
+            plate_shape="round", roll_deg=6, pitch_deg=-3, balls=[SynthBall(-80, 60)], noise_sigma=6
+        )
+    )
     cfg = config(plate_shape="round", plate_corners_px=tuple(map(tuple, frame.plate_corners_px)))
     assert error_mm(VisionPipeline(cfg).process(frame.image_bgr), (-80, 60)) <= 1.0
 
@@ -318,8 +335,11 @@ def test_detection_as_plain_data():
 
 def test_config_round_trips_through_json():
     cfg = VisionConfig(
-        ball=HsvRange(170, 80, 60, 8, 255, 255), plate_shape="round", camera_focal_px=812.5,
-        plate_corners_px=((1, 2), (300, 4), (310, 250), (3, 240)), ball_diameter_mm=38.0,
+        ball=HsvRange(170, 80, 60, 8, 255, 255),
+        plate_shape="round",
+        camera_focal_px=812.5,
+        plate_corners_px=((1, 2), (300, 4), (310, 250), (3, 240)),
+        ball_diameter_mm=38.0,
     )
     again = VisionConfig.from_dict(json.loads(json.dumps(cfg.to_dict())))
     assert again == cfg
@@ -327,8 +347,13 @@ def test_config_round_trips_through_json():
 
 @pytest.mark.parametrize(
     "bad",
-    [{"plate_shape": "hexagon"}, {"ball_diameter_mm": -4}, {"blur_kernel_px": 4},
-     {"plate_corners_px": [[0, 0], [1, 1]]}, {"ball": {"h_min": 5}}],
+    [
+        {"plate_shape": "hexagon"},
+        {"ball_diameter_mm": -4},
+        {"blur_kernel_px": 4},
+        {"plate_corners_px": [[0, 0], [1, 1]]},
+        {"ball": {"h_min": 5}},
+    ],
 )
 def test_bad_config_is_a_clear_value_error(bad):
     with pytest.raises(ValueError):

@@ -13,8 +13,12 @@ def test_flat_plate_corners_follow_the_pinhole_model():
     frame = render(SynthScene(balls=[]))
     half = cam.focal_px * 150.0 / cam.height_mm
     cx, cy = cam.width_px / 2 - 0.5, cam.height_px / 2 - 0.5
-    expected = [[cx - half, cy - half], [cx + half, cy - half], [cx + half, cy + half],
-                [cx - half, cy + half]]
+    expected = [
+        [cx - half, cy - half],
+        [cx + half, cy - half],
+        [cx + half, cy + half],
+        [cx - half, cy + half],
+    ]
     assert np.allclose(frame.plate_corners_px, expected)
     # The plate really is drawn there: dark just inside each corner, table just outside.
     img = frame.image_bgr.mean(axis=2)
@@ -24,8 +28,12 @@ def test_flat_plate_corners_follow_the_pinhole_model():
 
 def edge_lengths(corners):
     tl, tr, br, bl = corners
-    return {"top": np.linalg.norm(tr - tl), "right": np.linalg.norm(br - tr),
-            "bottom": np.linalg.norm(bl - br), "left": np.linalg.norm(tl - bl)}
+    return {
+        "top": np.linalg.norm(tr - tl),
+        "right": np.linalg.norm(br - tr),
+        "bottom": np.linalg.norm(bl - br),
+        "left": np.linalg.norm(tl - bl),
+    }
 
 
 def test_tilt_signs_match_the_architecture():
