@@ -42,6 +42,7 @@ import functools
 import math
 import threading
 import time
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -403,7 +404,11 @@ class LoopConfig:
     lost". telemetry_s: seconds of telemetry kept. relative_rate: the controller gets the ball's
     velocity relative to a moving set point (the rate of the error, as a PD on the error
     wants: it tracks a trajectory without lag); for a fixed set point it is the ball's velocity.
-    The telemetry always keeps the ball's own velocity."""
+    The telemetry always keeps the ball's own velocity. ball_limit_mm: a ball reported
+    farther than this from the plate's centre (on either axis) is a sensor fault, not a
+    position to chase. command_limit_deg: a controller's tilt (roll and pitch together) beyond
+    this is a controller fault, not a command to clamp; None means 1.25 times the workspace's
+    largest tilt (controllers are limited to its smallest, so only a broken one gets there)."""
 
     period_s: float = 0.01
     on_fault: str = "level"
@@ -411,12 +416,26 @@ class LoopConfig:
     camera_timeout_s: float = 0.5
     telemetry_s: float = 120.0
     relative_rate: bool = True
+    ball_limit_mm: float = 1000.0
+    command_limit_deg: float | None = None
 
     def __post_init__(self) -> None:
         if self.on_fault not in ("level", "hold"):
             raise ValueError(f"on_fault must be 'level' or 'hold', not {self.on_fault!r}")
-        if not self.period_s > 0:
-            raise ValueError(f"period_s must be positive, not {self.period_s}")
+        for name in ("period_s", "camera_timeout_s", "telemetry_s", "ball_limit_mm"):
+            value = getattr(self, name)
+            if not (_is_number(value) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive finite number, not {value!r}")
+        if self.period_s < 1e-4 or self.telemetry_s / self.period_s > 10_000_000:
+            raise ValueError(
+                f"period_s {self.period_s} s with telemetry_s {self.telemetry_s} s: too many "
+                "ticks to keep (at most 10 kHz and 10 million rows)"
+            )
+        if not (isinstance(self.ball_lost_frames, int) and self.ball_lost_frames >= 1):
+            raise ValueError(f"ball_lost_frames must be 1 or more, not {self.ball_lost_frames!r}")
+        c = self.command_limit_deg
+        if c is not None and not (_is_number(c) and math.isfinite(c) and c > 0):
+            raise ValueError(f"command_limit_deg must be a positive number or None, not {c!r}")
 
 
 class ControlLoop:
@@ -461,6 +480,12 @@ class ControlLoop:
         self.calibration = calibration or ServoCalibrationSet.for_geometry(self.geometry)
         self.solver = PoseSolver(self.geometry)
         self.workspace = _workspace(self.geometry)
+        self._level_angles = self.solver.angles_deg(0.0, 0.0)
+        self._workspace_max_deg = float(self.workspace.max_tilt_deg.max())
+        self._command_limit_deg = self.config.command_limit_deg or 1.25 * self._workspace_max_deg
+        self._heartbeat_timeout_s: float | None = None
+        self._last_heartbeat_s = time.monotonic()
+        self._stage = ""
         self.sensor = sensor
         self.board = board
         self.estimator = estimator
@@ -542,9 +567,14 @@ class ControlLoop:
             self._set_state(LoopState.IDLE, "stopped")
 
     def estop(self, timeout_s: float = 2.0) -> None:
-        """Emergency stop: level the plate at once and stay in E-STOP until reset()."""
+        """Emergency stop: level the plate at once and stay in E-STOP until reset().
+
+        Levels before waiting for the loop's thread to finish its tick (and again after, in
+        case that tick wrote last); safe to call from any thread, any number of times.
+        """
         self._estop.set()
         self._stop.set()
+        self._level()
         self._join(timeout_s)
         self._level()
         self._set_state(LoopState.ESTOP, "emergency stop")
@@ -575,17 +605,20 @@ class ControlLoop:
         self._set_state(LoopState.RUNNING, "running")
         period = self.config.period_s
         clock = self.clock
-        t_next = clock.now()
-        t_end = None if duration_s is None else t_next + duration_s
-        while not self._stop.is_set() and self.state is LoopState.RUNNING:
-            if t_end is not None and t_next >= t_end - 1e-9:
-                break
-            self.tick()
-            t_next += period
-            now = clock.now()
-            if t_next < now - period:  # fell behind (a slow tick): skip, don't burst
-                t_next = now
-            clock.sleep_until(t_next)
+        try:
+            t_next = clock.now()
+            t_end = None if duration_s is None else t_next + duration_s
+            while not self._stop.is_set() and self.state is LoopState.RUNNING:
+                if t_end is not None and t_next >= t_end - 1e-9:
+                    break
+                self.tick()
+                t_next += period
+                now = clock.now()
+                if t_next < now - period:  # fell behind (a slow tick): skip, don't burst
+                    t_next = now
+                clock.sleep_until(t_next)
+        except Exception as exc:  # the clock, or a listener: still a fault, never a dead thread
+            self._fault(f"loop failed: {type(exc).__name__}: {exc}")
         if self.state is LoopState.RUNNING:
             self._set_state(LoopState.IDLE, "finished" if not self._stop.is_set() else "stopped")
         return self.state
@@ -601,70 +634,120 @@ class ControlLoop:
 
     # -- one tick ---------------------------------------------------------------------------------
     def tick(self) -> None:
-        """One pass through the chain (the loop calls this; tests may too)."""
+        """One pass through the chain (the loop calls this; tests may too).
+
+        Nothing escapes: any exception, a None, NaN or infinite value from any stage, a ball
+        reported far off the plate or a command far beyond the workspace is a FAULT naming the
+        stage, with the plate levelled (``on_fault="level"``). A non-finite value never reaches
+        the estimator, the controller or the board.
+        """
+        self._stage = "camera lost"
+        try:
+            self._tick()
+        except _Refused as exc:
+            self._fault(str(exc))
+        except Exception as exc:  # every stage inside the fault handling, never a dead thread
+            self._fault(f"{self._stage}: {type(exc).__name__}: {exc}")
+
+    def _tick(self) -> None:
         row = self._row
         perf = time.perf_counter
+        cfg = self.config
         t0 = perf()
-        try:
-            m = self.sensor.read()
-        except Exception as exc:  # a camera that fails is a fault, never a crash
-            self._fault(f"camera lost: {exc}")
-            return
+        if self._heartbeat_timeout_s is not None:
+            silent = time.monotonic() - self._last_heartbeat_s
+            if silent > self._heartbeat_timeout_s:
+                raise _Refused(f"GUI not responding: no heartbeat for {silent:.2f} s")
+        m = self.sensor.read()
         t1 = perf()
         now = self.clock.now()
         if m is None:
             since = now - (self._last_seen_t if self._last_seen_t is not None else self._started_t)
-            if since > self.config.camera_timeout_s:
-                self._fault(f"camera lost: no frame for {since:.2f} s")
+            if since > cfg.camera_timeout_s:
+                raise _Refused(f"camera lost: no frame for {since:.2f} s")
             return
+        self._stage = "sensor failed"
+        t_s = _finite_float(m.t_s, "sensor failed: the measurement's time")
         self._last_seen_t = now
         self.last_frame = m.frame
         self.last_detection = m.detection
         if m.ball_mm is None:
             self._missed += 1
-            if self._missed >= self.config.ball_lost_frames:
-                self._fault(f"ball lost: not seen in {self._missed} frames")
+            if self._missed >= cfg.ball_lost_frames:
+                raise _Refused(f"ball lost: not seen in {self._missed} frames")
             return
+        x, y = _finite_pair(m.ball_mm, "sensor failed: the ball position")
+        if max(abs(x), abs(y)) > cfg.ball_limit_mm:
+            raise _Refused(
+                f"sensor failed: ball reported at ({x:.4g}, {y:.4g}) mm, more than "
+                f"{cfg.ball_limit_mm:g} mm from the plate's centre"
+            )
         self._missed = 0
-        x, y = m.ball_mm
-        try:
-            state = self.estimator.update(m.t_s, x, y)
-            t2 = perf()
-            last = self._last_control_t
-            dt = self.config.period_s if last is None else m.t_s - last
-            self._last_control_t = m.t_s
-            sx, sy = self._setpoint_fn(m.t_s)
-            seen = state
-            if self.config.relative_rate and self._last_sp is not None and dt > 0:
-                vsx, vsy = (sx - self._last_sp[0]) / dt, (sy - self._last_sp[1]) / dt
-                if vsx or vsy:
-                    seen = dataclasses.replace(
-                        state, vx_mm_s=state.vx_mm_s - vsx, vy_mm_s=state.vy_mm_s - vsy
-                    )
-            self._last_sp = (sx, sy)
-            cmd = self.controller.update(seen, (sx, sy), dt)
-        except Exception as exc:
-            self._fault(f"controller failed: {exc}")
-            return
+        self._stage = "estimator failed"
+        state = self.estimator.update(t_s, x, y)
+        if state is None:
+            raise _Refused("estimator failed: returned None")
+        _finite_pair((state.x_mm, state.y_mm), "estimator failed: the position")
+        _finite_pair((state.vx_mm_s, state.vy_mm_s), "estimator failed: the velocity")
+        t2 = perf()
+        self._stage = "setpoint failed"
+        last = self._last_control_t
+        dt = cfg.period_s if last is None else t_s - last
+        if not (math.isfinite(dt) and dt > 0):
+            dt = cfg.period_s  # a repeated or reordered timestamp: never a zero division
+        sx, sy = _finite_pair(self._setpoint_fn(t_s), "setpoint failed: the set point")
+        seen = state
+        if cfg.relative_rate and self._last_sp is not None:
+            vsx, vsy = (sx - self._last_sp[0]) / dt, (sy - self._last_sp[1]) / dt
+            if vsx or vsy:
+                seen = dataclasses.replace(
+                    state, vx_mm_s=state.vx_mm_s - vsx, vy_mm_s=state.vy_mm_s - vsy
+                )
+        self._stage = "controller failed"
+        cmd = self.controller.update(seen, (sx, sy), dt)
+        if cmd is None:
+            raise _Refused("controller failed: returned None")
+        roll_cmd, pitch_cmd = _finite_pair(
+            (cmd.roll_deg, cmd.pitch_deg), "controller failed: the tilt command"
+        )
+        if math.hypot(roll_cmd, pitch_cmd) > self._command_limit_deg:
+            raise _Refused(
+                f"controller failed: command roll {roll_cmd:.4g}°, pitch {pitch_cmd:.4g}° is far "
+                f"beyond the workspace (at most {self._workspace_max_deg:.1f}°)"
+            )
+        # Only now, with every input checked, does the run's state move on.
+        self._last_control_t = t_s
+        self._last_sp = (sx, sy)
         t3 = perf()
-        roll, pitch, clamped = self.workspace.clamp_fast(cmd.roll_deg, cmd.pitch_deg)
+        self._stage = "kinematics failed"
+        roll, pitch, clamped = self.workspace.clamp_fast(roll_cmd, pitch_cmd)
         solver = self.solver
         angles = solver.angles_list(roll, pitch)
-        while not solver.reachable(angles) and (abs(roll) + abs(pitch)) > 1e-3:
+        for _ in range(_MAX_SHRINK):
+            if solver.reachable(angles) or (abs(roll) + abs(pitch)) <= 1e-3:
+                break
             roll, pitch, clamped = 0.9 * roll, 0.9 * pitch, True
             angles = solver.angles_list(roll, pitch)
+        if not solver.reachable(angles):
+            raise _Refused(
+                f"kinematics failed: no reachable pose toward roll {roll_cmd:.3g}°, "
+                f"pitch {pitch_cmd:.3g}°"
+            )
+        self._stage = "calibration failed"
         # servo by servo in plain floats: for six values, cheaper than the vectorised set
         pulses = np.array([s.angle_to_pulse(a)[0] for s, a in zip(self.calibration.servos, angles)])
+        if len(pulses) != len(angles) or not np.all(np.isfinite(pulses)):
+            raise _Refused(f"calibration failed: pulses {pulses.tolist()} µs")
         t4 = perf()
-        try:
-            self.board.write_pulses(pulses)
-        except Exception as exc:
-            self._fault(f"board lost: {exc}")
-            return
+        self._stage = "board lost"
+        if self._estop.is_set():
+            return  # E-STOP pressed during this tick: only the level pose goes out now
+        self.board.write_pulses(pulses)
         t5 = perf()
+        self._stage = "telemetry failed"
         # One slice assignment per block, in TELEMETRY_FIELDS order (checked at import).
         row[:_SERVOS] = (
-            m.t_s,
+            t_s,
             dt,
             1.0,
             state.x_mm,
@@ -675,15 +758,16 @@ class ControlLoop:
             sy,
             sx - x,
             sy - y,
-            cmd.roll_deg,
-            cmd.pitch_deg,
+            roll_cmd,
+            pitch_cmd,
             roll,
             pitch,
             clamped,
         )
         row[_SERVOS:_PULSES] = angles
         row[_PULSES:_TIMINGS] = pulses
-        vision = m.detection.timings_ms.get("total", 0.0) if m.detection else 0.0
+        timings = getattr(m.detection, "timings_ms", None) if m.detection is not None else None
+        vision = float(timings.get("total", 0.0)) if isinstance(timings, dict) else 0.0
         row[_TIMINGS:] = (
             (t1 - t0) * 1e3,
             vision,
@@ -695,7 +779,7 @@ class ControlLoop:
         )
         self.telemetry.append(row)
         if self.recorder is not None:
-            frame = m.frame.image_bgr if m.frame is not None else None
+            frame = getattr(m.frame, "image_bgr", None) if m.frame is not None else None
             try:
                 self.recorder.write(row, frame)
             except Exception as exc:  # a full disk stops the recording, never the control
@@ -703,19 +787,43 @@ class ControlLoop:
                 self.recorder_error = f"recording stopped: {exc}"
         self.ticks += 1
         if len(self.tick_done):  # emitting costs microseconds even with no one listening
+            self._stage = "tick_done handler failed"
             self.tick_done.emit(self.ticks)
+
+    # -- GUI heartbeat ----------------------------------------------------------------------------
+    def watch_heartbeat(self, timeout_s: float | None) -> None:
+        """Fault (level and hold) when :meth:`heartbeat` is not called for ``timeout_s`` of
+        real time while the loop runs; None stops watching.
+
+        The GUI feeds it from a QTimer when the loop drives hardware: a frozen GUI thread can
+        then neither show the plate nor stop it, so the loop levels it on its own.
+        """
+        if timeout_s is not None and not (math.isfinite(timeout_s) and timeout_s > 0):
+            raise ValueError(f"heartbeat timeout must be a positive number of s, not {timeout_s}")
+        self._last_heartbeat_s = time.monotonic()
+        self._heartbeat_timeout_s = timeout_s
+
+    def heartbeat(self) -> None:
+        """The GUI is alive (call it from the GUI thread, e.g. every 100 ms)."""
+        self._last_heartbeat_s = time.monotonic()
 
     # -- faults -----------------------------------------------------------------------------------
     def _fault(self, reason: str) -> None:
-        if self.config.on_fault == "level":
+        """Level (or hold), FAULT with the reason, tell the listeners; never raises."""
+        if self.config.on_fault == "level" or self._estop.is_set():
             self._level()
+        if self._estop.is_set():
+            return  # an E-STOP came in meanwhile: it has the last word
         self._set_state(LoopState.FAULT, reason)
-        self.fault_raised.emit(reason)
+        try:
+            self.fault_raised.emit(reason)
+        except Exception:  # a listener that fails must not undo the fault
+            traceback.print_exc()
 
     def _level(self) -> None:
-        """Best effort: the level pose's pulses, or the board's own neutral."""
-        pulses = self.calibration.angles_to_pulses(self.solver.angles_deg(0.0, 0.0)).pulses_us
+        """Best effort, never raises: the level pose's pulses, or the board's own neutral."""
         try:
+            pulses = self.calibration.angles_to_pulses(self._level_angles).pulses_us
             self.board.write_pulses(pulses)
         except Exception:
             try:
@@ -728,7 +836,40 @@ class ControlLoop:
             changed = state is not self.state or reason != self.reason
             self.state, self.reason = state, reason
         if changed:
-            self.state_changed.emit(state.value, reason)
+            try:
+                self.state_changed.emit(state.value, reason)
+            except Exception:  # a listener that fails must not stop the loop changing state
+                traceback.print_exc()
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+class _Refused(Exception):
+    """A tick stopped by a check; the message is the fault's whole reason."""
+
+
+_MAX_SHRINK = 200  # 0.9**200 of any clamped tilt is below 1e-3 degrees
+
+
+def _finite_float(value: Any, what: str) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise _Refused(f"{what} is {value!r}, not a number") from None
+    if not math.isfinite(out):
+        raise _Refused(f"{what} is {out}")
+    return out
+
+
+def _finite_pair(value: Any, what: str) -> tuple[float, float]:
+    """Two finite floats from ``value`` (a pair), else _Refused saying what it was."""
+    try:
+        a, b = value
+    except (TypeError, ValueError):
+        raise _Refused(f"{what} is {value!r}, not two numbers") from None
+    return _finite_float(a, what), _finite_float(b, what)
 
 
 @functools.lru_cache(maxsize=8)

@@ -178,10 +178,16 @@ class SimRig:
 
     def _track_pose(self, angles: np.ndarray, iterations: int) -> None:
         pose = self.pose
+        if not np.all(np.isfinite(angles)):
+            return  # no servo angles to follow (nothing moves the plate)
         for _ in range(iterations):
             guess = self.solver.angles_deg(pose[3], pose[4], pose[5], pose[:3])
-            if not np.all(np.isfinite(guess)):
-                return
+            if not (np.all(np.isfinite(guess)) and np.all(np.isfinite(pose))):
+                # The estimate left the workspace (servo angles no pose matches): start again
+                # from home, always reachable, instead of staying jammed at the last tilt.
+                pose[:] = 0.0
+                self._pose_error_deg = math.inf
+                continue
             residual = angles - guess
             self._pose_error_deg = float(np.abs(residual).max())
             pose += self._jinv @ residual
