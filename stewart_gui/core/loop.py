@@ -490,7 +490,7 @@ class ControlLoop:
         self.board = board
         self.estimator = estimator
         self.clock = clock or WallClock()
-        self.controller = None
+        self.controller: Any = None
         self.set_controller(controller)
         self.set_setpoint(setpoint)
         capacity = max(16, int(math.ceil(self.config.telemetry_s / self.config.period_s)))

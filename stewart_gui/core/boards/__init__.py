@@ -30,13 +30,15 @@ from stewart_gui.core.boards.base import (
     BoardInfo,
     BoardStatus,
     LinkCounters,
+    PulseError,
     PulseLimits,
     SerialBoard,
     ServoBoard,
+    check_pulses,
 )
 from stewart_gui.core.boards.firmware import FirmwareBoard
 from stewart_gui.core.boards.maestro import MaestroBoard
-from stewart_gui.core.boards.ports import PortInfo, list_serial_ports
+from stewart_gui.core.boards.ports import PortInfo, check_port, list_serial_ports
 from stewart_gui.core.boards.ssc32 import Ssc32Board
 
 # kind -> factory(port_or_url, baud, **options) returning an unconnected ServoBoard.
@@ -90,11 +92,14 @@ __all__ = [
     "LinkCounters",
     "MaestroBoard",
     "PortInfo",
+    "PulseError",
     "PulseLimits",
     "SerialBoard",
     "ServoBoard",
     "Ssc32Board",
     "board_kinds",
+    "check_port",
+    "check_pulses",
     "list_serial_ports",
     "open_board",
     "register_board",

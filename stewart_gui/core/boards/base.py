@@ -9,13 +9,16 @@ the same device (re-enumerated: it may come back under another name), and counti
 
 from __future__ import annotations
 
+import itertools
 import math
+import numbers
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Protocol, runtime_checkable
 
+import numpy as np
 import serial
 from psygnal import Signal
 
@@ -27,6 +30,39 @@ _POLL_S = 0.02  # longest a single read blocks while waiting for a reply
 
 class BoardError(Exception):
     """The board did something unexpected (no reply, wrong protocol, refused a setting)."""
+
+
+class PulseError(BoardError, ValueError):
+    """Pulses that are not six numbers (a dict, a string, five values, inf...): refused before
+    anything is encoded or sent. Also a ValueError, as it always was."""
+
+
+def check_pulses(pulses_us: Iterable[float], count: int = CHANNELS) -> list[float]:
+    """``pulses_us`` as ``count`` floats, or :class:`PulseError` saying what is wrong.
+
+    Accepts a list, tuple or numpy array of real numbers; NaN is kept (the limits turn it into
+    neutral); refuses strings, mappings, sets, booleans, infinities and the wrong length.
+    """
+    if isinstance(pulses_us, (str, bytes, bytearray, Mapping, set, frozenset)):
+        raise PulseError(f"pulses must be {count} numbers, not a {type(pulses_us).__name__}")
+    try:
+        values = list(itertools.islice(iter(pulses_us), count + 1))
+    except TypeError:
+        raise PulseError(
+            f"pulses must be {count} numbers, not a {type(pulses_us).__name__}"
+        ) from None
+    if len(values) != count:
+        got = f"more than {count}" if len(values) > count else str(len(values))
+        raise PulseError(f"expected {count} pulse widths, got {got}")
+    out = []
+    for ch, v in enumerate(values):
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+            raise PulseError(f"pulse {ch} is {v!r}, not a number of µs")
+        f = float(v)
+        if math.isinf(f):
+            raise PulseError(f"pulse {ch} is {f} µs")
+        out.append(f)
+    return out
 
 
 class BoardDisconnected(BoardError):
@@ -44,9 +80,10 @@ class PulseLimits:
 
     def __post_init__(self) -> None:
         for name in ("min_us", "neutral_us", "max_us"):
-            values = tuple(float(v) for v in getattr(self, name))
-            if len(values) != CHANNELS:
-                raise ValueError(f"{name}: expected {CHANNELS} values, got {len(values)}")
+            try:
+                values = tuple(check_pulses(getattr(self, name)))
+            except PulseError as exc:
+                raise ValueError(f"{name}: {exc}") from None
             object.__setattr__(self, name, values)
         for ch, (lo, mid, hi) in enumerate(zip(self.min_us, self.neutral_us, self.max_us)):
             if not (lo <= mid <= hi) or any(math.isnan(v) for v in (lo, mid, hi)):
@@ -74,14 +111,12 @@ class PulseLimits:
     def clamp(self, pulses_us: Sequence[float]) -> tuple[list[float], int]:
         """``(pulses within the limits, how many had to be clamped)``; NaN goes to neutral.
 
-        Raises ValueError unless there are exactly six values.
+        Raises :class:`PulseError` (a BoardError and a ValueError) unless there are exactly
+        six numbers (see :func:`check_pulses`).
         """
-        values = list(pulses_us)
-        if len(values) != CHANNELS:
-            raise ValueError(f"expected {CHANNELS} pulse widths, got {len(values)}")
+        values = check_pulses(pulses_us)
         out, clamped = [], 0
         for v, lo, mid, hi in zip(values, self.min_us, self.neutral_us, self.max_us):
-            v = float(v)
             if math.isnan(v):
                 v, clamped = mid, clamped + 1
             elif v < lo or v > hi:
@@ -255,11 +290,13 @@ class SerialBoard:
         """Send six pulse widths (µs), clamped to the limits first.
 
         Blocks at most one frame's wire time when called faster than the link carries.
-        Raises BoardDisconnected if the link is gone, ValueError for anything but six numbers.
+        Raises BoardDisconnected if the link is gone, :class:`PulseError` (a BoardError) for
+        anything but six numbers, before anything is sent.
         """
+        values = check_pulses(pulses_us)  # refused before anything, even a re-handshake
         with self._lock:
             self._require_link()
-            self._send_pulses(pulses_us)
+            self._send_pulses(values)
 
     def neutral(self) -> None:
         """Every servo to its neutral pulse."""

@@ -138,3 +138,30 @@ def find_device(identity: PortIdentity | None, last_name: str) -> str | None:
         if identity.location and p.location == identity.location:
             return p.device
     return candidates[0].device if len(candidates) == 1 else None
+
+
+#: pyserial URL schemes a port setting may use: the loopback and network links. Not ``spy://``
+#: (it writes a log to any file named in the URL), ``alt://``, ``hwgrep://`` or ``cp2110://``.
+ALLOWED_URL_SCHEMES = ("loop", "socket", "rfc2217")
+MAX_PORT_LENGTH = 256
+
+
+def check_port(port: str) -> str:
+    """``port`` if it is a device name (``/dev/ttyACM0``, ``COM3``) or a URL with one of
+    :data:`ALLOWED_URL_SCHEMES`; ValueError saying why otherwise.
+
+    For ports that come from settings or a user: they go to pyserial's URL handlers, some of
+    which open or write files.
+    """
+    if not isinstance(port, str) or not port.strip():
+        raise ValueError(f"a port must be a device name or a URL, not {port!r}")
+    if len(port) > MAX_PORT_LENGTH or any(ord(c) < 32 or ord(c) == 127 for c in port):
+        raise ValueError(f"port {port[:40]!r}... is not a device name")
+    if "://" in port:
+        scheme = port.split("://", 1)[0].lower()
+        if scheme not in ALLOWED_URL_SCHEMES:
+            allowed = ", ".join(f"{s}://" for s in ALLOWED_URL_SCHEMES)
+            raise ValueError(f"port URL scheme {scheme}:// is not allowed (allowed: {allowed})")
+    elif "?" in port or "&" in port:
+        raise ValueError(f"port {port!r} is not a device name")
+    return port

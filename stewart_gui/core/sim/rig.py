@@ -39,6 +39,7 @@ from stewart_gui.core.boards import (
     BoardStatus,
     LinkCounters,
     PulseLimits,
+    check_pulses,
     register_board,
 )
 from stewart_gui.core.geometry import PlatformGeometry, Pose
@@ -269,7 +270,9 @@ class SimRig:
 
     @_locked
     def write_pulses(self, pulses_us) -> None:
-        """Command the servos (µs); in ideal mode the plate is there at once."""
+        """Command the servos (µs); in ideal mode the plate is there at once. Anything but six
+        numbers is a PulseError (a BoardError), as on every board."""
+        pulses_us = check_pulses(pulses_us)
         if self._fail_board:
             self._connected = False
             self._counters.errors += 1
@@ -282,7 +285,7 @@ class SimRig:
                 s.pulse_to_angle(p)
                 for s, p in zip(
                     self.calibration.servos,
-                    pulses_us.tolist() if isinstance(pulses_us, np.ndarray) else pulses_us,
+                    pulses_us,
                 )
             ]
         )
