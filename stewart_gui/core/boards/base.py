@@ -54,7 +54,7 @@ def check_pulses(pulses_us: Iterable[float], count: int = CHANNELS) -> list[floa
     if len(values) != count:
         got = f"more than {count}" if len(values) > count else str(len(values))
         raise PulseError(f"expected {count} pulse widths, got {got}")
-    out = []
+    out: list[float] = []
     for ch, v in enumerate(values):
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
             raise PulseError(f"pulse {ch} is {v!r}, not a number of µs")
