@@ -17,6 +17,10 @@ import numpy as np
 
 N_LEGS = 6
 T = TypeVar("T")
+#: no geometry or calibration file is bigger than this (the shipped one is 1 kB)
+MAX_TOML_BYTES = 1_000_000
+#: lengths beyond this (mm) are typing errors, not platforms
+MAX_LENGTH_MM = 10_000.0
 
 
 class GeometryError(ValueError):
@@ -86,8 +90,11 @@ class PlatformGeometry:
             ("servos.horn_length_mm", self.horn_length),
             ("servos.rod_length_mm", self.rod_length),
         ):
-            if not (math.isfinite(value) and value > 0):
-                raise GeometryError(f"{label} must be a positive length in mm, got {value!r}")
+            if not (_finite(value) and 0 < value <= MAX_LENGTH_MM):
+                raise GeometryError(
+                    f"{label} must be a positive length in mm (at most {MAX_LENGTH_MM:g}), "
+                    f"got {value!r}"
+                )
         for label, values in (
             ("base.joint_angles_deg", self.base_angles_deg),
             ("platform.joint_angles_deg", self.platform_angles_deg),
@@ -95,8 +102,10 @@ class PlatformGeometry:
             ("servos.min_angle_deg", self.servo_min_deg_values),
             ("servos.max_angle_deg", self.servo_max_deg_values),
         ):
-            if len(values) != N_LEGS or not all(math.isfinite(v) for v in values):
-                raise GeometryError(f"{label} needs {N_LEGS} finite numbers, got {list(values)!r}")
+            if len(values) != N_LEGS or not all(_finite(v) and abs(v) <= 360.0 for v in values):
+                raise GeometryError(
+                    f"{label} needs {N_LEGS} finite angles (within ±360°), got {list(values)!r}"
+                )
         for leg, (lo, hi) in enumerate(zip(self.servo_min_deg_values, self.servo_max_deg_values)):
             if not lo < 0.0 < hi:
                 raise GeometryError(
@@ -173,7 +182,15 @@ class PlatformGeometry:
         return parse_toml_file(path, cls.from_dict, GeometryError)
 
     @classmethod
+    def from_toml_text(cls, text: str, source: str = "geometry") -> PlatformGeometry:
+        """Read a geometry from TOML text (e.g. kept in the settings); errors name ``source``."""
+        return parse_toml_text(text, cls.from_dict, GeometryError, source)
+
+    @classmethod
     def from_dict(cls, data: dict) -> PlatformGeometry:
+        if not isinstance(data, dict):
+            raise GeometryError(f"a geometry must be a table, got {type(data).__name__}")
+
         def get(section: str, key: str) -> Any:
             table = data.get(section)
             if not isinstance(table, dict):
@@ -184,19 +201,27 @@ class PlatformGeometry:
 
         def number(section: str, key: str) -> float:
             value = get(section, key)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise GeometryError(f"{section}.{key} must be a number, got {value!r}")
+            if not _finite(value):
+                raise GeometryError(f"{section}.{key} must be a finite number, got {_short(value)}")
             return float(value)
 
         def numbers(section: str, key: str, default: Any = None) -> tuple[float, ...]:
-            if default is not None and key not in data.get(section, {}):
+            table = data.get(section)
+            if default is not None and (not isinstance(table, dict) or key not in table):
                 return default
             value = get(section, key)
-            if not isinstance(value, list) or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
-            ):
-                raise GeometryError(f"{section}.{key} must be a list of numbers, got {value!r}")
+            if not isinstance(value, list) or len(value) != N_LEGS or not all(map(_finite, value)):
+                raise GeometryError(
+                    f"{section}.{key} must be a list of {N_LEGS} finite numbers, got {_short(value)}"
+                )
             return tuple(float(v) for v in value)
+
+        name = data.get("name", "custom")
+        if not isinstance(name, str) or len(name) > 200:
+            raise GeometryError(f"name must be a short text, got {_short(name)}")
+        calibration = data.get("calibration", {})
+        if not isinstance(calibration, dict):
+            raise GeometryError(f"[calibration] must be a table, got {_short(calibration)}")
 
         return cls(
             base_radius=number("base", "radius_mm"),
@@ -208,8 +233,8 @@ class PlatformGeometry:
             servo_beta_deg_values=numbers("servos", "beta_deg"),
             servo_min_deg_values=numbers("servos", "min_angle_deg", (-70.0,) * N_LEGS),
             servo_max_deg_values=numbers("servos", "max_angle_deg", (70.0,) * N_LEGS),
-            name=str(data.get("name", "custom")),
-            calibration=dict(data.get("calibration", {})),
+            name=name,
+            calibration=dict(calibration),
         )
 
     def to_dict(self) -> dict:
@@ -244,16 +269,58 @@ class PlatformGeometry:
 
 def parse_toml_file(path: str | Path, build: Callable[[dict], T], error: type[ValueError]) -> T:
     """Parse a TOML file and ``build`` an object from it; any problem raises ``error`` naming
-    the file (a missing file stays an OSError, with its own message)."""
+    the file, and the line for a syntax error (a missing file stays an OSError, with its own
+    message). Files over :data:`MAX_TOML_BYTES` are refused unread."""
     path = Path(path)
+    with path.open("rb") as fh:
+        raw = fh.read(MAX_TOML_BYTES + 1)
+    if len(raw) > MAX_TOML_BYTES:
+        raise error(f"{path}: larger than {MAX_TOML_BYTES // 1000} kB, not a geometry file")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise error(f"{path}: not valid TOML: {exc}") from None
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    return parse_toml_text(text, build, error, str(path))
+
+
+def parse_toml_text(
+    text: str, build: Callable[[dict], T], error: type[ValueError], source: str
+) -> T:
+    """:func:`parse_toml_file` for text: only ``error`` ever comes out, its message starting
+    with ``source``."""
+    if len(text) > MAX_TOML_BYTES:
+        raise error(f"{source}: larger than {MAX_TOML_BYTES // 1000} kB")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:  # its message says the line and column
+        raise error(f"{source}: not valid TOML: {exc}") from None
+    except (RecursionError, MemoryError, ValueError) as exc:  # nesting too deep, and the like
+        raise error(f"{source}: not usable TOML ({type(exc).__name__})") from None
     try:
         return build(data)
     except error as exc:
-        raise error(f"{path}: {exc}") from None
+        raise error(f"{source}: {exc}") from None
+    except (TypeError, ValueError, OverflowError, KeyError, AttributeError, RecursionError) as exc:
+        raise error(f"{source}: {type(exc).__name__}: {exc}") from None
+
+
+def _finite(value: Any) -> bool:
+    """A real, finite number (not a bool; an int too big for a float is not finite)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
+def _short(value: Any, limit: int = 80) -> str:
+    """``repr(value)``, cut to ``limit`` characters (a message, not a dump of the file)."""
+    try:
+        text = repr(value)
+    except (ValueError, RecursionError):  # an int over 4300 digits, deep nesting
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def rotation_matrix(roll_deg: float, pitch_deg: float, yaw_deg: float) -> np.ndarray:

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from stewart_gui.core.geometry import N_LEGS, PlatformGeometry, parse_toml_file
+from stewart_gui.core.geometry import N_LEGS, PlatformGeometry, _finite, _short, parse_toml_file
 
 
 class CalibrationError(ValueError):
@@ -36,7 +36,7 @@ MAX_TRIM_DEG = 90.0
 
 
 def _number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    return _finite(value)
 
 
 @dataclass(frozen=True)
@@ -214,11 +214,14 @@ class ServoCalibrationSet:
                 else:
                     if not isinstance(values, list) or len(values) != N_LEGS:
                         raise CalibrationError(
-                            f"calibration.{name} needs a list of {N_LEGS} numbers, got {values!r}"
+                            f"calibration.{name} needs a list of {N_LEGS} numbers, got "
+                            f"{_short(values)}"
                         )
                     value = values[i]
-                if isinstance(value, bool) or not isinstance(value, (int, float)):
-                    raise CalibrationError(f"calibration.{name}[{i}] must be a number: {value!r}")
+                if not _number(value):
+                    raise CalibrationError(
+                        f"calibration.{name}[{i}] must be a finite number: {_short(value)}"
+                    )
                 kwargs[name] = int(value) if name == "direction" else float(value)
             try:
                 servos.append(ServoCalibration(**kwargs, range_us=per_servo[i]))

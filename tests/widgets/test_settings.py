@@ -11,7 +11,9 @@ from stewart_gui import settings as s
 
 def test_round_trip_keeps_every_field(tmp_path):
     original = s.Settings(
-        controller="fuzzy2", hsv_range={"lo": [1, 2, 3], "hi": [4, 5, 6]}, setpoint_mm=[12.5, -3.0]
+        controller="fuzzy2",
+        hsv_range={"h_min": 1, "s_min": 2, "v_min": 3, "h_max": 4, "s_max": 5, "v_max": 6},
+        setpoint_mm=[12.5, -3.0],
     )
     original.board.kind, original.board.port, original.board.baud = "maestro", "COM3", 9600
     original.sim.ball = "steel"
