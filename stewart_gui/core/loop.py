@@ -602,6 +602,7 @@ class ControlLoop:
         self._stop.clear()
         if not resume:
             self._reset_run()
+        self._last_heartbeat_s = time.monotonic()  # a run starts with the GUI's benefit of doubt
         self._set_state(LoopState.RUNNING, "running")
         period = self.config.period_s
         clock = self.clock

@@ -15,7 +15,6 @@ from PySide6.QtGui import QUndoCommand
 from PySide6.QtWidgets import (
     QComboBox,
     QDoubleSpinBox,
-    QFileDialog,
     QFormLayout,
     QHBoxLayout,
     QLabel,
@@ -25,6 +24,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from stewart_gui.widgets import dialogs
 from stewart_gui.widgets.style import on_screen
 
 PRESET_LABELS = {
@@ -199,7 +199,7 @@ class ControllerPane(QWidget):
         self._sync()
 
     def _on_open_clicked(self) -> None:
-        path, _ = QFileDialog.getOpenFileName(
+        path, _ = dialogs.get_open_file_name(
             self, "Open controller", "", "Rule sets (*.json *.fis);;All files (*)"
         )
         if path:
@@ -208,7 +208,7 @@ class ControllerPane(QWidget):
     def _on_save_clicked(self) -> None:
         if self.session.ruleset is None:
             return
-        path, _ = QFileDialog.getSaveFileName(
+        path, _ = dialogs.get_save_file_name(
             self, "Save rule set", "controller.json", "Rule sets (*.json)"
         )
         if path:
@@ -224,7 +224,7 @@ class ControllerPane(QWidget):
         return True
 
     def _on_export_clicked(self) -> None:
-        path, _ = QFileDialog.getSaveFileName(
+        path, _ = dialogs.get_save_file_name(
             self, "Export MATLAB .fis", "controller.fis", "FIS (*.fis)"
         )
         if path:

@@ -25,7 +25,6 @@ from PySide6.QtWidgets import (
     QGroupBox,
     QHBoxLayout,
     QHeaderView,
-    QInputDialog,
     QLabel,
     QPushButton,
     QScrollArea,
@@ -37,6 +36,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from stewart_gui.widgets import dialogs
 from stewart_gui.widgets.membership_plot import MembershipPlot
 from stewart_gui.widgets.style import on_screen
 
@@ -179,7 +179,7 @@ class VariableEditor(QGroupBox):
         )
 
     def _on_add_clicked(self) -> None:
-        name, ok = QInputDialog.getText(self, "Add term", f"New term of {self.name}:")
+        name, ok = dialogs.get_text(self, "Add term", f"New term of {self.name}:")
         if ok and name.strip():
             self.add_term(name.strip(), self.shape_combo.currentText())
 
@@ -201,7 +201,7 @@ class VariableEditor(QGroupBox):
         term = self.term_combo.currentText()
         if not term:
             return
-        new, ok = QInputDialog.getText(self, "Rename term", f"New name for {term}:", text=term)
+        new, ok = dialogs.get_text(self, "Rename term", f"New name for {term}:", text=term)
         if ok and new.strip() and new.strip() != term:
             self.editor.edit(
                 f"rename {self.name}.{term}", "rename_term", self.name, term, new.strip()

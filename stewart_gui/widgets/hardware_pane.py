@@ -14,7 +14,6 @@ from PySide6.QtCore import Qt, QTimer
 from PySide6.QtWidgets import (
     QComboBox,
     QDoubleSpinBox,
-    QFileDialog,
     QGridLayout,
     QGroupBox,
     QHBoxLayout,
@@ -29,6 +28,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from stewart_gui.widgets import dialogs
 from stewart_gui.widgets.main_window import BOARDS, SOURCES
 from stewart_gui.widgets.style import on_screen
 
@@ -298,7 +298,7 @@ class HardwarePane(QWidget):
         )
 
     def _on_browse(self) -> None:
-        path, _ = QFileDialog.getOpenFileName(
+        path, _ = dialogs.get_open_file_name(
             self, "Video file", "", "Videos (*.mp4 *.avi *.mov *.mkv);;All files (*)"
         )
         if path:

@@ -16,7 +16,6 @@ from PySide6.QtWidgets import (
     QComboBox,
     QFormLayout,
     QHBoxLayout,
-    QInputDialog,
     QLabel,
     QPushButton,
     QVBoxLayout,
@@ -24,6 +23,7 @@ from PySide6.QtWidgets import (
 )
 from superqt import QLabeledRangeSlider
 
+from stewart_gui.widgets import dialogs
 from stewart_gui.widgets.style import on_screen
 
 HUE_MAX = 179
@@ -250,7 +250,7 @@ class HsvPane(QWidget):
             self.load_profile(name)
 
     def _on_save_clicked(self) -> None:
-        name, ok = QInputDialog.getText(
+        name, ok = dialogs.get_text(
             self, "Save colour profile", "Name (ball colour, lighting):"
         )
         if ok and name.strip():

@@ -28,6 +28,7 @@ from PySide6.QtWidgets import (
 )
 
 from stewart_gui import settings as settings_io
+from stewart_gui.widgets.estop import HEARTBEAT_TIMEOUT_S, EstopGuard
 from stewart_gui.widgets.session import Session
 from stewart_gui.widgets.style import ESTOP_STYLE, STATE_COLOURS
 
@@ -94,6 +95,14 @@ class MainWindow(QMainWindow):
         self._build_docks(pane_factories)
         self._build_menus()
         self._fit_to_screen()
+        # Esc in any dialog or popup, the E-STOP button under a popup, modal windows, heartbeat.
+        self.estop_guard = EstopGuard(
+            self,
+            estop=self.session.estop,
+            is_running=lambda: self.session.running,
+            button=lambda: self.findChild(QWidget, "button_estop"),
+            heartbeat=self._on_heartbeat,
+        )
 
         session.state_changed.connect(self._on_state_changed)
         self._on_state_changed(session.state, session.reason)
@@ -288,7 +297,9 @@ class MainWindow(QMainWindow):
     # ------------------------------------------------------------------ layout
     def restore_layout(self) -> bool:
         """Put docks and window where the last session left them; False if nothing was saved."""
-        saved = settings_io.load_layout(self.session.config_dir)
+        saved, problem = settings_io.load_layout_checked(self.session.config_dir)
+        if problem:
+            self.session.message_posted.emit(problem, 15000)
         if saved is None:
             return False
         geometry, state = saved
@@ -339,6 +350,10 @@ class MainWindow(QMainWindow):
         self.reason_label.setText(f"  {reason}" if state in ("FAULT", "E-STOP") else "")
         self.reason_label.setStyleSheet(f"color: {colour}; font-weight: bold;")
         running = state == "RUNNING"
+        loop = self.session.loop
+        if running and loop is not None:  # on hardware, a frozen GUI must not leave it alone
+            on_hardware = self.session.board is not self.session.rig
+            loop.watch_heartbeat(HEARTBEAT_TIMEOUT_S if on_hardware else None)
         self.action_start.setEnabled(self.session.available and not running)
         self.action_stop.setEnabled(running)
         if reason and state in ("FAULT", "E-STOP"):
@@ -355,6 +370,10 @@ class MainWindow(QMainWindow):
             menu.addAction(line)
         self.messages_button.setText(f"Messages ({len(self.messages)})")
 
+    def _on_heartbeat(self) -> None:
+        if self.session.loop is not None:
+            self.session.loop.heartbeat()
+
     def _on_status_tick(self) -> None:
         rates = self.session.rates()
         self.fps_label.setText(_fmt("camera", rates.get("fps"), "fps"))
@@ -366,6 +385,7 @@ class MainWindow(QMainWindow):
         if not self._closing:
             self._closing = True
             self._status_timer.stop()
+            self.estop_guard.remove()
             try:
                 self.save_all()
             except OSError as exc:  # a read-only folder must not keep the window open

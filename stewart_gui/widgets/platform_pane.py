@@ -12,7 +12,6 @@ from pathlib import Path
 from PySide6.QtCore import Qt, QTimer
 from PySide6.QtWidgets import (
     QDoubleSpinBox,
-    QFileDialog,
     QGridLayout,
     QHBoxLayout,
     QLabel,
@@ -24,6 +23,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from stewart_gui.widgets import dialogs
 from stewart_gui.widgets.platform_view import PlatformView
 from stewart_gui.widgets.style import on_screen
 
@@ -167,7 +167,7 @@ class PlatformPane(QWidget):
             self.view.set_pose(pose)
 
     def _on_load_clicked(self) -> None:
-        path, _ = QFileDialog.getOpenFileName(self, "Load geometry", "", "TOML (*.toml)")
+        path, _ = dialogs.get_open_file_name(self, "Load geometry", "", "TOML (*.toml)")
         if path:
             self.load_geometry(Path(path))
 
@@ -185,7 +185,7 @@ class PlatformPane(QWidget):
         return True
 
     def _on_save_clicked(self) -> None:
-        path, _ = QFileDialog.getSaveFileName(
+        path, _ = dialogs.get_save_file_name(
             self, "Save geometry", "geometry.toml", "TOML (*.toml)"
         )
         if path:

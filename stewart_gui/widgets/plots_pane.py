@@ -16,7 +16,6 @@ import pyqtgraph as pg
 from PySide6.QtCore import QTimer
 from PySide6.QtWidgets import (
     QDoubleSpinBox,
-    QFileDialog,
     QHBoxLayout,
     QLabel,
     QPushButton,
@@ -24,6 +23,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from stewart_gui.widgets import dialogs
 from stewart_gui.widgets.style import AXIS_X, AXIS_Y, SERVO_COLOURS, SETPOINT, TRAIL, on_screen
 
 REFRESH_MS = 30  # a little over 30 Hz, so that jitter does not take it under
@@ -249,7 +249,7 @@ class PlotsPane(QWidget):
 
     # ----------------------------------------------------------------- export
     def _on_csv_clicked(self) -> None:
-        path, _ = QFileDialog.getSaveFileName(self, "Export run as CSV", "run.csv", "CSV (*.csv)")
+        path, _ = dialogs.get_save_file_name(self, "Export run as CSV", "run.csv", "CSV (*.csv)")
         if path:
             self.export_csv(Path(path))
 
@@ -273,7 +273,7 @@ class PlotsPane(QWidget):
         return len(rows)
 
     def _on_png_clicked(self) -> None:
-        path, _ = QFileDialog.getSaveFileName(self, "Export plots as PNG", "run.png", "PNG (*.png)")
+        path, _ = dialogs.get_save_file_name(self, "Export plots as PNG", "run.png", "PNG (*.png)")
         if path:
             self.export_png(Path(path))
 

@@ -131,8 +131,9 @@ def test_damaged_parts_of_the_settings_fall_back_with_messages(qtbot, config_dir
     qtbot.addWidget(win)
     text = "\n".join(win.messages)
     assert "Controller 'fuzzy2' not loaded" in text
-    assert "Saved geometry not used" in text
-    assert "Saved ball colour not used" in text
+    # Caught when the settings are read: reset to their defaults, with a message.
+    assert "geometry_toml" in text and "is not usable" in text
+    assert "hsv_range {'h_min': 900} is not usable" in text
     assert win.session.ruleset.name == "Fuzzy PD"
     assert win.session.geometry.base_radius > 0
     assert win.messages_button.menu().actions()
