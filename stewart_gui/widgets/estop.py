@@ -36,7 +36,7 @@ from stewart_gui.widgets.style import ESTOP_STYLE
 HEARTBEAT_MS = 100
 #: the loop levels and holds when the GUI is silent this long (while it drives hardware)
 HEARTBEAT_TIMEOUT_S = 0.5
-_DEBOUNCE_S = 0.25  # one key press arrives as ShortcutOverride and KeyPress: one E-STOP
+_DEBOUNCE_S = 0.15  # one key press arrives as ShortcutOverride and KeyPress: one E-STOP
 
 _current: EstopGuard | None = None
 
@@ -83,6 +83,8 @@ class EstopGuard(QObject):
         self._last_s = -1.0
         self.triggered_count = 0
         self.last_reason = ""
+        self.last_trigger_perf_s = 0.0  # when the last E-STOP began (perf_counter)
+        self.last_done_perf_s = 0.0  # ... and when the loop was stopped and the plate levelled
         app = QApplication.instance()
         if app is not None:
             app.installEventFilter(self)
@@ -96,11 +98,12 @@ class EstopGuard(QObject):
 
     # -- the one way in --------------------------------------------------------------------------
     def trigger(self, reason: str = "E-STOP") -> None:
-        """E-STOP now (a second call within a quarter second is the same gesture)."""
+        """E-STOP now (a second call within 0.15 s is the same gesture)."""
         now = time.monotonic()
         if now - self._last_s < _DEBOUNCE_S:
             return
         self._last_s = now
+        self.last_trigger_perf_s = time.perf_counter()
         self.triggered_count += 1
         self.last_reason = reason
         try:
@@ -109,6 +112,7 @@ class EstopGuard(QObject):
             import traceback
 
             traceback.print_exc()
+        self.last_done_perf_s = time.perf_counter()
 
     def remove(self) -> None:
         """Stop filtering (the window is closing)."""
@@ -150,7 +154,8 @@ class EstopGuard(QObject):
         if self._safe_running():
             self.trigger("Esc")
         if event.type() == QEvent.Type.ShortcutOverride:
-            # Esc stays the dialog's or popup's own key (it closes it), not a shortcut.
+            # Esc stays the dialog's or popup's own key (it closes it), not the main window's
+            # E-STOP shortcut: with the loop stopped, Esc in a dialog only closes the dialog.
             event.accept()
             return True
         return False

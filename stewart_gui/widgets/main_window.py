@@ -146,7 +146,8 @@ class MainWindow(QMainWindow):
         # Esc must work whichever pane has the focus.
         self.action_estop.setShortcutContext(Qt.ShortcutContext.ApplicationShortcut)
         self.action_estop.setToolTip("Emergency stop: level the platform and stop the loop (Esc)")
-        self.action_estop.triggered.connect(self.session.estop)
+        # Through the E-STOP guard (one path for every E-STOP gesture), made below.
+        self.action_estop.triggered.connect(lambda: self.estop_guard.trigger("E-STOP button"))
         bar.addAction(self.action_estop)
         estop_button = bar.widgetForAction(self.action_estop)
         estop_button.setObjectName("button_estop")

@@ -1,0 +1,202 @@
+"""E-STOP never blocked: with a file or text dialog, a popup, a menu or a message box open while
+the loop runs, Esc and the E-STOP button stop the loop and level the platform at once.
+
+"At once" is checked as: the loop is in E-STOP when the key or click event returns (the E-STOP
+runs inside the event's handler, no queue in between); the time that took is printed."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from PySide6.QtCore import QPoint, Qt, QTimer
+from PySide6.QtWidgets import QApplication, QMessageBox, QWidget
+
+from stewart_gui.core.loop import LoopState
+from stewart_gui.widgets import dialogs
+
+
+def _level_angles(session):
+    from stewart_gui.core.geometry import Pose
+    from stewart_gui.core.kinematics import inverse_kinematics
+
+    angles = inverse_kinematics(session.geometry, Pose()).servo_angles_deg
+    cal = session.calibration
+    return cal.pulses_to_angles(cal.angles_to_pulses(angles).pulses_us)
+
+
+@pytest.fixture
+def running(window, qtbot):
+    session = window.session
+    session.rig.place_ball(90.0, -70.0)
+    window.action_start.trigger()
+    qtbot.waitUntil(lambda: session.running, timeout=3000)
+    qtbot.waitUntil(lambda: len(session.telemetry().get("t_s", [])) >= 5, timeout=5000)
+    return window
+
+
+def _assert_estopped_and_level(session):
+    assert session.loop.state is LoopState.ESTOP
+    assert not session.loop._thread.is_alive()
+    np.testing.assert_allclose(session.rig.servos.command_deg, _level_angles(session), atol=1e-6)
+
+
+def _while_open(find, action, qtbot, results):
+    """Once ``find()`` gives the open widget, ``action(widget)``; its outcome into ``results``."""
+
+    def step():
+        widget = find()
+        if widget is None or not widget.isVisible():
+            QTimer.singleShot(20, step)
+            return
+        try:
+            results.append(action(widget))
+        except BaseException as exc:  # noqa: BLE001 (reported by the test, not lost in Qt)
+            results.append(exc)
+        finally:
+            still = find()
+            if still is not None and still.isVisible():
+                still.close()  # never leave the dialog (and its local event loop) open
+
+    QTimer.singleShot(0, step)
+
+
+def _timed(session, gesture):
+    t0 = time.perf_counter()
+    gesture()
+    state = session.loop.state  # read right after the event returned
+    return state, (time.perf_counter() - t0) * 1e3
+
+
+@pytest.mark.parametrize(
+    ("dock", "handler"),
+    [
+        ("dock_plots", "_on_csv_clicked"),
+        ("dock_controller", "_on_open_clicked"),
+        ("dock_controller", "_on_export_clicked"),
+        ("dock_platform", "_on_save_clicked"),
+    ],
+)
+def test_escape_in_a_file_dialog_estops_the_running_loop(running, qtbot, dock, handler):
+    session = running.session
+    results = []
+
+    def press_escape(dialog):
+        focus = dialog.focusWidget() or dialog
+        assert focus.window() is dialog
+        return _timed(session, lambda: qtbot.keyClick(focus, Qt.Key.Key_Escape))
+
+    _while_open(dialogs.current_dialog, press_escape, qtbot, results)
+    getattr(running.panes[dock], handler)()  # returns when the dialog is closed
+    state, ms = results[0]
+    print(f"\nEsc in the {handler} dialog: E-STOP in {ms:.1f} ms")
+    assert state is LoopState.ESTOP and ms < 100.0
+    assert dialogs.current_dialog() is None  # Esc also closed the dialog, as users expect
+    _assert_estopped_and_level(session)
+
+
+def test_the_estop_buttons_work_with_a_file_dialog_open(running, qtbot):
+    session = running.session
+    results = []
+
+    def click_main_estop(dialog):
+        estop = running.findChild(QWidget, "button_estop")
+        return _timed(session, lambda: qtbot.mouseClick(estop, Qt.MouseButton.LeftButton))
+
+    _while_open(dialogs.current_dialog, click_main_estop, qtbot, results)
+    running.panes["dock_plots"]._on_png_clicked()
+    state, ms = results[0]
+    print(f"\nmain E-STOP button with a dialog open: {ms:.1f} ms")
+    assert state is LoopState.ESTOP and ms < 100.0
+    _assert_estopped_and_level(session)
+
+    # Again, with the dialog's own E-STOP button (for a dialog that covers the main one).
+    running.action_start.trigger()
+    qtbot.waitUntil(lambda: session.running, timeout=3000)
+    results.clear()
+
+    def click_dialog_estop(dialog):
+        own = dialog.findChild(QWidget, "dialog_estop")
+        return _timed(session, lambda: qtbot.mouseClick(own, Qt.MouseButton.LeftButton))
+
+    _while_open(dialogs.current_dialog, click_dialog_estop, qtbot, results)
+    running.panes["dock_plots"]._on_csv_clicked()
+    state, ms = results[0]
+    assert state is LoopState.ESTOP and ms < 100.0
+    _assert_estopped_and_level(session)
+
+
+def test_escape_in_a_text_dialog_estops(running, qtbot):
+    results = []
+    hsv = running.panes["dock_hsv"]
+
+    def press_escape(dialog):
+        focus = dialog.focusWidget() or dialog
+        return _timed(running.session, lambda: qtbot.keyClick(focus, Qt.Key.Key_Escape))
+
+    _while_open(dialogs.current_dialog, press_escape, qtbot, results)
+    hsv._on_save_clicked()
+    assert results[0][0] is LoopState.ESTOP
+    _assert_estopped_and_level(running.session)
+
+
+def test_one_escape_with_a_combo_popup_open_estops(running, qtbot):
+    combo = running.source_combo
+    combo.showPopup()
+    qtbot.waitUntil(lambda: QApplication.activePopupWidget() is not None, timeout=2000)
+    popup = QApplication.activePopupWidget()
+    state, ms = _timed(running.session, lambda: qtbot.keyClick(popup, Qt.Key.Key_Escape))
+    print(f"\nEsc with a combo popup open: {ms:.1f} ms")
+    assert state is LoopState.ESTOP
+    _assert_estopped_and_level(running.session)
+    qtbot.waitUntil(lambda: QApplication.activePopupWidget() is None, timeout=2000)
+
+
+def test_the_estop_button_under_an_open_menu_estops(running, qtbot):
+    menu = running.menuBar().actions()[0].menu()
+    menu.popup(running.mapToGlobal(QPoint(300, 300)))
+    qtbot.waitUntil(lambda: QApplication.activePopupWidget() is menu, timeout=2000)
+    button = running.findChild(QWidget, "button_estop")
+    # The click lands on the menu (it has the mouse grab), over the E-STOP button.
+    where = menu.mapFromGlobal(button.mapToGlobal(button.rect().center()))
+    state, _ms = _timed(
+        running.session, lambda: qtbot.mouseClick(menu, Qt.MouseButton.LeftButton, pos=where)
+    )
+    assert state is LoopState.ESTOP
+    _assert_estopped_and_level(running.session)
+    menu.close()
+
+
+def test_a_modal_message_box_never_hides_a_running_loop(running, qtbot):
+    results = []
+    box = QMessageBox(QMessageBox.Icon.Information, "Hello", "A modal box", parent=running)
+
+    def look(widget):
+        return running.session.loop.state
+
+    _while_open(lambda: box if box.isVisible() else None, look, qtbot, results)
+    box.exec()  # modal: the main window is blocked, so the guard E-STOPs the loop first
+    assert results[0] is LoopState.ESTOP
+    _assert_estopped_and_level(running.session)
+    box.deleteLater()
+
+
+def test_escape_in_a_dialog_with_the_loop_stopped_only_closes_it(window, qtbot):
+    results = []
+
+    def press_escape(dialog):
+        focus = dialog.focusWidget() or dialog
+        qtbot.keyClick(focus, Qt.Key.Key_Escape)
+        return window.session.loop.state
+
+    _while_open(dialogs.current_dialog, press_escape, qtbot, results)
+    assert window.panes["dock_plots"]._on_csv_clicked() is None
+    assert results[0] is LoopState.IDLE and dialogs.current_dialog() is None
+
+
+def test_the_gui_feeds_the_loop_heartbeat(running, qtbot):
+    loop = running.session.loop
+    before = loop._last_heartbeat_s
+    qtbot.waitUntil(lambda: loop._last_heartbeat_s > before + 0.15, timeout=2000)
+    assert loop._heartbeat_timeout_s is None  # on the simulator: nothing to guard
