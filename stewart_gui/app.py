@@ -77,6 +77,18 @@ def run_app(args: argparse.Namespace) -> int:
     app.setOrganizationName("stewart-gui")
     window = show_window(getattr(args, "config", None))
     _report_errors_in(window)
+    from stewart_gui.widgets.estop import install_signal_handlers
+
+    # Ctrl-C / SIGTERM: level the platform, stop the loop, save, exit 0 (no traceback).
+    relay = install_signal_handlers(window, estop=window.session.estop)
+    print(
+        f"stewart-gui: window open; settings in {window.session.config_dir} "
+        "(Ctrl-C quits: platform levelled, settings saved)",
+        file=sys.stderr,
+        flush=True,
+    )
     status = app.exec()
+    if relay is not None:
+        relay.restore()
     dispose(window)
     return status

@@ -6,6 +6,8 @@ runs inside the event's handler, no queue in between); the time that took is pri
 
 from __future__ import annotations
 
+import os
+import signal
 import time
 
 import numpy as np
@@ -200,3 +202,20 @@ def test_the_gui_feeds_the_loop_heartbeat(running, qtbot):
     before = loop._last_heartbeat_s
     qtbot.waitUntil(lambda: loop._last_heartbeat_s > before + 0.15, timeout=2000)
     assert loop._heartbeat_timeout_s is None  # on the simulator: nothing to guard
+
+
+@pytest.mark.skipif(os.name == "nt", reason="POSIX signals")
+def test_sigterm_while_running_levels_the_platform_saves_and_closes(running, qtbot, config_dir):
+    from stewart_gui.widgets.estop import install_signal_handlers
+
+    loop, rig = running.session.loop, running.session.rig
+    level = _level_angles(running.session)
+    relay = install_signal_handlers(running, estop=running.estop_guard.trigger)
+    try:
+        os.kill(os.getpid(), signal.SIGTERM)
+        qtbot.waitUntil(lambda: not running.isVisible(), timeout=5000)
+    finally:
+        relay.restore()
+    assert loop.state is LoopState.ESTOP
+    np.testing.assert_allclose(rig.servos.command_deg, level, atol=1e-6)
+    assert (config_dir / "settings.json").exists() and (config_dir / "layout.json").exists()
