@@ -76,7 +76,7 @@ def _spin(app, seconds: float) -> None:
 
 
 def _loop_rate(session, app, seconds: float) -> float:
-    session.rig.place_ball(100.0, 80.0)
+    session.place_ball(100.0, 80.0)
     session.start()
     _spin(app, 1.0)  # warm up: the first frames search the whole image for the plate
     ticks0, t0 = session.loop.ticks, time.perf_counter()

@@ -264,59 +264,57 @@ def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, cloc
     simulation (the GUI: ``loop.start()``). With ``camera="virtual"`` the real vision pipeline
     sees the virtual camera's frames and the loop ticks once per frame.
     """
-    from stewart_gui.core.loop import ControlLoop, IdealSensor, LoopConfig, SimClock, VisionSensor
-    from stewart_gui.core.sim import ball_spec
-    from stewart_gui.core.sim.camera import CameraConfig
-    from stewart_gui.core.sim.plant import PlantConfig
-    from stewart_gui.core.sim.rig import SimConfig, SimRig
-    from stewart_gui.core.sim.servos import ServoSpec
+    from stewart_gui.core.loop import SimClock
+    from stewart_gui.core.rig import SimulatedRig, build_loop, sim_config
+    from stewart_gui.core.sim.rig import SimRig
 
-    ball = ball_spec(config.ball)
-    sim = SimConfig(
-        plant=PlantConfig(ball=ball, rim=config.rim),
-        servo=ServoSpec(speed_s_per_60deg=config.servo_speed_s_per_60deg),
-        camera=CameraConfig(
-            fps=config.fps, latency_frames=config.latency_frames, noise_sigma=config.noise_sigma
+    sim = SimRig(
+        sim_config(
+            ball=config.ball,
+            rim=config.rim,
+            servo_s_per_60deg=config.servo_speed_s_per_60deg,
+            fps=config.fps,
+            latency_frames=config.latency_frames,
+            noise_sigma=config.noise_sigma,
+            seed=config.seed,
         ),
-        seed=config.seed,
+        clock=clock or SimClock(),
     )
-    clock = clock or SimClock()
-    rig = SimRig(sim, clock=clock)
-    rig.connect()
-    if config.camera == "virtual":
-        rig.open()
-        sensor = VisionSensor(rig, _pipeline_for(rig))
-        period = 1.0 / config.fps
-    else:
-        sensor = IdealSensor(rig)
-        period = config.control_period_s
-    loop = ControlLoop(
-        sensor=sensor,
-        board=rig,
-        controller=controller,
+    sim.connect()
+    virtual = config.camera == "virtual"
+    if virtual:
+        sim.open()
+    loop = build_loop(
+        SimulatedRig(sim),
+        controller,
         estimator=estimator or _estimator(config.estimator),
-        geometry=rig.geometry,
-        calibration=rig.calibration,
-        clock=clock,
-        config=LoopConfig(period_s=period, telemetry_s=config.duration_s + 1.0),
+        vision_config=_vision_config_for(sim) if virtual else None,
+        ideal_sensor=not virtual,
+        period_s=None if virtual else config.control_period_s,
+        telemetry_s=config.duration_s + 1.0,
     )
-    return loop, rig
+    return loop, sim
+
+
+def _vision_config_for(rig):
+    """The vision settings a user would make: the ball's colour learned by clicking on it in a
+    frame of the virtual camera, the plate's size and the camera's focal length given."""
+    from stewart_gui.core.vision import VisionConfig, hsv_range_from_click
+
+    return VisionConfig(
+        ball=hsv_range_from_click(*calibration_click(rig)),
+        ball_diameter_mm=2 * rig.plant.config.ball.radius_mm,
+        plate_width_mm=rig.plant.config.plate_size_mm,
+        plate_height_mm=rig.plant.config.plate_size_mm,
+        camera_focal_px=rig.camera.focal_px,
+    )
 
 
 def _pipeline_for(rig):
-    """The vision pipeline set up as a user would: the ball's colour learned by clicking on it in
-    a frame of the virtual camera, the plate's size and the camera's focal length given."""
-    from stewart_gui.core.vision import VisionConfig, VisionPipeline, hsv_range_from_click
+    """A vision pipeline set up as :func:`_vision_config_for` says."""
+    from stewart_gui.core.vision import VisionPipeline
 
-    return VisionPipeline(
-        VisionConfig(
-            ball=hsv_range_from_click(*calibration_click(rig)),
-            ball_diameter_mm=2 * rig.plant.config.ball.radius_mm,
-            plate_width_mm=rig.plant.config.plate_size_mm,
-            plate_height_mm=rig.plant.config.plate_size_mm,
-            camera_focal_px=rig.camera.focal_px,
-        )
-    )
+    return VisionPipeline(_vision_config_for(rig))
 
 
 def calibration_click(rig) -> tuple[np.ndarray, int, int]:

@@ -201,8 +201,9 @@ class HardwarePane(QWidget):
     def _sync(self) -> None:
         s = self.session.settings
         for what, combo in (("source", self.source_kind), ("board", self.board_kind)):
-            # What is in use (the simulator when the chosen device is missing), and why.
-            combo.setCurrentIndex(max(0, combo.findData(self.session.device_kind(what))))
+            # The user's choice stays (to try again); the tooltip says when the simulator stands
+            # in for it, and why (the toolbar shows what is in use).
+            combo.setCurrentIndex(max(0, combo.findData(getattr(s, what).kind)))
             combo.setToolTip(self.session.fallbacks.get(what, ""))
         if self.session.fallbacks:
             self.message.setText("Simulator in use: " + "; ".join(self.session.fallbacks.values()))
@@ -317,7 +318,13 @@ class HardwarePane(QWidget):
         baud = int(self.baud_combo.currentData())
         s = self.session.settings.board
         if (kind, port, baud) != (s.kind, s.port, s.baud) or "board" in self.session.fallbacks:
-            self.session.configure_board(kind, port=port, baud=baud)
+            if not self.session.configure_board(kind, port=port, baud=baud):
+                self.message.setText(
+                    "Stop the loop before changing the board"
+                    if self.session.running
+                    else "The devices could not be set up (see the messages)"
+                )
+                return
         why = self.session.fallbacks.get("board")
         if why:  # the simulator stands in: nothing was connected
             self.message.setText(why[0].upper() + why[1:])

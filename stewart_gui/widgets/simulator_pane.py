@@ -259,42 +259,34 @@ class SimulatorPane(QWidget):
         return spin
 
     # ------------------------------------------------------------------ live rig
-    def _rig(self):
-        rig = self.session.rig
-        if rig is None:
+    def _no_simulator(self) -> bool:
+        if self.session.simulator is None:
             self.message.setText("The simulator is not in use (a real camera and board are)")
-        return rig
+            return True
+        return False
 
     def place_ball(self, x_mm: float, y_mm: float) -> None:
-        if self._rig() is not None and self.session.place_ball(x_mm, y_mm):
+        if not self._no_simulator() and self.session.place_ball(x_mm, y_mm):
             self.clicker.ball.setData([x_mm], [y_mm])
 
     def push(self, dx: float, dy: float) -> None:
-        rig = self._rig()
-        if rig is not None:
+        if not self._no_simulator():
             speed = self.push_speed.value()
-            rig.push(dx * speed, dy * speed)
+            self.session.push_ball(dx * speed, dy * speed)
 
     def _on_rig_edited(self) -> None:
-        sim = self.session.settings.sim
-        sim.noise_sigma = float(self.noise.value())
-        sim.latency_frames = int(self.latency.value())
-        sim.servo_s_per_60deg = float(self.servo_speed.value())
-        sim.ball = self.ball_combo.currentText()
-        sim.rim = self.rim_box.isChecked()
-        rig = self.session.rig
-        if rig is None:
-            return
-        rig.set_noise(sim.noise_sigma)
-        rig.set_latency(sim.latency_frames)
-        rig.set_servo_speed(sim.servo_s_per_60deg)
-        rig.set_ball(sim.ball)
-        rig.set_rim(sim.rim)
+        self.session.set_sim(
+            noise_sigma=float(self.noise.value()),
+            latency_frames=int(self.latency.value()),
+            servo_s_per_60deg=float(self.servo_speed.value()),
+            ball=self.ball_combo.currentText(),
+            rim=self.rim_box.isChecked(),
+        )
 
     def _on_refresh(self) -> None:
-        rig = self.session.rig
-        if on_screen(self) and rig is not None:
-            x, y = rig.ball_mm
+        sim = self.session.simulator
+        if on_screen(self) and sim is not None:
+            x, y = sim.ball_mm
             self.clicker.ball.setData([x], [y])
         if self._worker is not None:
             done = len(self._results) + min(self._run_fraction, 1.0)
@@ -338,7 +330,7 @@ class SimulatorPane(QWidget):
             self._run_fraction = t_s / duration_s
 
         def make():
-            return _WatchedController(self.session._make_controller(), self._cancel, on_time)
+            return _WatchedController(self.session.make_controller(), self._cancel, on_time)
 
         self._results, self._planned, self._error = [], len(starts), ""
         self._run_fraction = 0.0

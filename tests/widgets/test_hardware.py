@@ -11,11 +11,12 @@ def test_a_missing_camera_falls_back_to_the_simulator_and_says_so(window):
     # The user's choice is kept (and saved); the simulator stands in, and the combos say so.
     assert window.session.settings.source.kind == "camera"
     assert "camera not available" in window.session.fallbacks["source"]
-    assert window.session.source is window.session.rig
+    assert window.session.source is window.session.simulator
     assert "camera not available" in window.statusBar().currentMessage()
     assert window.source_combo.currentData() == "sim"
     assert "camera not available" in window.source_combo.toolTip()
-    assert hardware.source_kind.currentData() == "sim"
+    assert hardware.source_kind.currentData() == "camera"  # the choice is kept, to try again
+    assert "camera not available" in hardware.source_kind.toolTip()
     assert "camera not available" in hardware.message.text()
     window.session.save()
     from stewart_gui import settings as settings_io
@@ -27,7 +28,7 @@ def test_a_missing_camera_falls_back_to_the_simulator_and_says_so(window):
 def test_a_missing_video_file_is_refused_with_a_message(window, tmp_path):
     window.session.configure_source("video", video_path=str(tmp_path / "nothing.mp4"))
     assert window.session.settings.source.kind == "video"
-    assert window.session.source is window.session.rig
+    assert window.session.source is window.session.simulator
     assert "camera not available" in window.statusBar().currentMessage()
 
 
@@ -38,7 +39,7 @@ def test_maestro_driver_over_a_loop_url_connects_and_counts(window, qtbot):
     hardware.connect_button.click()
     session = window.session
     assert session.settings.board.kind == "maestro"
-    assert session.board is not session.rig and session.board.connected
+    assert session.board is not session.simulator and session.board.connected
     assert "maestro on loop://" in hardware.link_label.text()
     sent = session.board.read_status().counters.sent
     assert session.level_platform()
@@ -55,12 +56,13 @@ def test_a_firmware_board_on_a_missing_port_is_not_connected_and_says_why(window
     hardware.port_combo.setCurrentText(missing)
     hardware.connect_button.click()
     assert session.settings.board.kind == "firmware" and session.settings.board.port == missing
-    assert session.board is session.rig
+    assert session.board is session.simulator
     assert "board not connected" in session.fallbacks["board"]
     assert "Board not connected" in hardware.message.text()
     assert "Board connected" not in hardware.message.text()
     assert "board not connected" in window.statusBar().currentMessage()
-    assert window.board_combo.currentData() == "sim"
+    assert window.board_combo.currentData() == "sim"  # what is in use
+    assert hardware.board_kind.currentData() == "firmware"  # what was chosen, to try again
     # Picking the simulator again clears the fallback.
     session.choose_board("sim")
     assert not session.fallbacks and session.settings.board.kind == "sim"
@@ -100,7 +102,9 @@ def test_plate_size_sets_the_millimetre_scale(window, qtbot):
 
     session = window.session
     frames = []
-    qtbot.waitUntil(lambda: bool(frames.append(session.rig.read()) or frames[-1]), timeout=3000)
+    qtbot.waitUntil(
+        lambda: bool(frames.append(session.simulator.read()) or frames[-1]), timeout=3000
+    )
     window.panes["dock_hardware"].plate_size.setValue(400.0)
     assert session.settings.plate_size_mm == 400.0
     det = session.pipeline.process(frames[-1].image_bgr)

@@ -20,9 +20,9 @@ def _level_pulses(session):
 @pytest.fixture
 def running(window, qtbot):
     session = window.session
-    assert session.rig is not None, "with no hardware the window starts on the simulator"
+    assert session.simulator is not None, "with no hardware the window starts on the simulator"
     assert "Simulator" in window.statusBar().currentMessage() or session.state == "IDLE"
-    session.rig.place_ball(90.0, -70.0)
+    session.simulator.place_ball(90.0, -70.0)
     window.action_start.trigger()
     qtbot.waitUntil(lambda: session.running, timeout=3000)
     return window
@@ -31,7 +31,7 @@ def running(window, qtbot):
 def test_window_balances_the_ball_on_the_simulator(running, qtbot):
     session = running.session
     # A few seconds of loop time later the ball rests near the set point (the centre).
-    qtbot.waitUntil(lambda: np.hypot(*session.rig.ball_mm) < 10.0, timeout=15000)
+    qtbot.waitUntil(lambda: np.hypot(*session.simulator.ball_mm) < 10.0, timeout=15000)
     assert session.state == "RUNNING"
     rates = session.rates()
     assert rates["loop_hz"] and rates["loop_hz"] > 20
@@ -48,21 +48,21 @@ def test_window_balances_the_ball_on_the_simulator(running, qtbot):
 def test_escape_levels_the_platform_and_stops_the_loop(running, qtbot):
     session = running.session
     qtbot.waitUntil(lambda: len(session.telemetry().get("t_s", [])) >= 5, timeout=5000)
-    assert max(map(abs, session.rig.tilt_deg)) > 0.2  # tilting toward the far-off ball
+    assert max(map(abs, session.simulator.tilt_deg)) > 0.2  # tilting toward the far-off ball
     qtbot.keyClick(running.panes["dock_controller"], Qt.Key.Key_Escape)
     qtbot.waitUntil(lambda: session.state == "E-STOP", timeout=3000)
     assert not session.loop._thread.is_alive()
     # The last pulses sent are the level pose's, and the plate gets there.
     np.testing.assert_allclose(
-        session.rig.servos.command_deg,
-        session.rig.calibration.pulses_to_angles(_level_pulses(session)),
+        session.simulator.servos.command_deg,
+        session.simulator.calibration.pulses_to_angles(_level_pulses(session)),
         atol=1e-6,
     )
     # The servos stop within their dead band of the level pose.
-    dead_band = session.rig.config.servo.dead_band_deg
+    dead_band = session.simulator.config.servo.dead_band_deg
     qtbot.waitUntil(
         lambda: (
-            np.abs(session.rig.servos.angles_deg - session.rig.servos.command_deg).max()
+            np.abs(session.simulator.servos.angles_deg - session.simulator.servos.command_deg).max()
             <= dead_band + 0.05
         ),
         timeout=5000,
@@ -73,7 +73,7 @@ def test_escape_levels_the_platform_and_stops_the_loop(running, qtbot):
 
 def test_a_lost_board_faults_with_a_message_and_reconnecting_recovers(running, qtbot):
     session = running.session
-    session.rig.fail_board(True)  # the board is unplugged
+    session.simulator.fail_board(True)  # the board is unplugged
     qtbot.waitUntil(lambda: session.state == "FAULT", timeout=3000)
     assert "board lost" in session.reason
     assert "FAULT" in running.statusBar().currentMessage()
@@ -83,7 +83,7 @@ def test_a_lost_board_faults_with_a_message_and_reconnecting_recovers(running, q
     assert "connected" in hardware.link_label.text()
     running.action_start.trigger()
     qtbot.waitUntil(lambda: session.running, timeout=3000)
-    qtbot.waitUntil(lambda: np.hypot(*session.rig.ball_mm) < 15.0, timeout=15000)
+    qtbot.waitUntil(lambda: np.hypot(*session.simulator.ball_mm) < 15.0, timeout=15000)
 
 
 def test_closing_the_window_stops_the_loop(running, qtbot):
@@ -131,12 +131,12 @@ def test_the_editor_follows_the_live_operating_point(running, qtbot):
 def test_simulator_pane_places_the_ball_and_applies_rig_settings(window):
     pane = window.panes["dock_simulator"]
     pane.place_ball(-50.0, 60.0)
-    assert window.session.rig.ball_mm == pytest.approx((-50.0, 60.0), abs=0.5)
+    assert window.session.simulator.ball_mm == pytest.approx((-50.0, 60.0), abs=0.5)
     pane.latency.setValue(3)
     pane.ball_combo.setCurrentText("steel")
     pane.ball_combo.activated.emit(pane.ball_combo.currentIndex())
-    assert window.session.rig.config.camera.latency_frames == 3
-    assert window.session.rig.plant.config.ball.name == "steel"
+    assert window.session.simulator.config.camera.latency_frames == 3
+    assert window.session.simulator.plant.config.ball.name == "steel"
     assert window.session.settings.sim.ball == "steel"
 
 
@@ -196,24 +196,24 @@ def test_calibration_edits_apply_or_are_refused(window):
 def test_jogging_a_servo_moves_only_that_one(window):
     session = window.session
     hardware = window.panes["dock_hardware"]
-    level = session.rig.calibration.pulses_to_angles(_level_pulses(session))
+    level = session.simulator.calibration.pulses_to_angles(_level_pulses(session))
     hardware.jog_servo.setValue(4)
     hardware.jog_slider.setValue(50)  # +5 degrees on servo 4
-    commanded = session.rig.servos.command_deg
+    commanded = session.simulator.servos.command_deg
     expected = level.copy()
     expected[3] += 5.0
     np.testing.assert_allclose(commanded, expected, atol=1e-6)
     hardware.findChild(type(hardware.connect_button), "button_level").click()
-    np.testing.assert_allclose(session.rig.servos.command_deg, level, atol=1e-6)
+    np.testing.assert_allclose(session.simulator.servos.command_deg, level, atol=1e-6)
 
 
 def test_a_lost_camera_faults_with_a_message(running, qtbot):
     session = running.session
-    session.rig.fail_camera(True)  # the camera is unplugged
+    session.simulator.fail_camera(True)  # the camera is unplugged
     qtbot.waitUntil(lambda: session.state == "FAULT", timeout=3000)
     assert "camera lost" in session.reason
     assert "camera lost" in running.reason_label.text()
-    session.rig.fail_camera(False)
+    session.simulator.fail_camera(False)
     running.action_start.trigger()
     qtbot.waitUntil(lambda: session.running, timeout=3000)
 

@@ -117,7 +117,7 @@ def test_the_window_opens_on_settings_with_bad_names(qtbot, config_dir):
     )
     win = build_window(str(config_dir))
     qtbot.addWidget(win)
-    assert win.session.rig is not None
+    assert win.session.simulator is not None
     assert win.session.settings.sim.ball == s.Settings().sim.ball
     qtbot.waitUntil(lambda: "sim.ball" in win.statusBar().currentMessage(), timeout=2000)
     win.close()
