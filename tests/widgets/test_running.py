@@ -47,8 +47,8 @@ def test_window_balances_the_ball_on_the_simulator(running, qtbot):
 
 def test_escape_levels_the_platform_and_stops_the_loop(running, qtbot):
     session = running.session
-    qtbot.waitUntil(lambda: len(session.telemetry().get("t_s", [])) >= 5, timeout=5000)
-    assert max(map(abs, session.simulator.tilt_deg)) > 0.2  # tilting toward the far-off ball
+    # Wait until the plate is tilting toward the far-off ball (servos take wall time to get there).
+    qtbot.waitUntil(lambda: max(map(abs, session.simulator.tilt_deg)) > 0.2, timeout=5000)
     qtbot.keyClick(running.panes["dock_controller"], Qt.Key.Key_Escape)
     qtbot.waitUntil(lambda: session.state == "E-STOP", timeout=3000)
     assert not session.loop._thread.is_alive()
