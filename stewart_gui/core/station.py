@@ -560,11 +560,12 @@ class Station:
         return source
 
     def _open_board(self):
-        from stewart_gui.core.boards import open_board
+        from stewart_gui.core.boards import check_port, open_board
 
         b = self.settings.board
         if not b.port:
             raise ValueError(f"no port chosen for the {b.kind} board")
+        check_port(b.port)  # a device or loop/socket/rfc2217: no file-writing pyserial URL
         board = open_board(b.kind, b.port, b.baud)
         if "://" not in b.port:  # a device: it must be there now (ptys are not listed)
             from stewart_gui.core.boards import list_serial_ports

@@ -353,7 +353,7 @@ class MainWindow(QMainWindow):
         running = state == "RUNNING"
         loop = self.session.loop
         if running and loop is not None:  # on hardware, a frozen GUI must not leave it alone
-            on_hardware = self.session.board is not self.session.rig
+            on_hardware = self.session.board is not self.session.simulator
             loop.watch_heartbeat(HEARTBEAT_TIMEOUT_S if on_hardware else None)
         self.action_start.setEnabled(self.session.available and not running)
         self.action_stop.setEnabled(running)

@@ -31,7 +31,7 @@ def _level_angles(session):
 @pytest.fixture
 def running(window, qtbot):
     session = window.session
-    session.rig.place_ball(90.0, -70.0)
+    session.place_ball(90.0, -70.0)
     window.action_start.trigger()
     qtbot.waitUntil(lambda: session.running, timeout=3000)
     qtbot.waitUntil(lambda: len(session.telemetry().get("t_s", [])) >= 5, timeout=5000)
@@ -41,7 +41,9 @@ def running(window, qtbot):
 def _assert_estopped_and_level(session):
     assert session.loop.state is LoopState.ESTOP
     assert not session.loop._thread.is_alive()
-    np.testing.assert_allclose(session.rig.servos.command_deg, _level_angles(session), atol=1e-6)
+    np.testing.assert_allclose(
+        session.simulator.servos.command_deg, _level_angles(session), atol=1e-6
+    )
 
 
 def _while_open(find, action, qtbot, results):
@@ -208,7 +210,7 @@ def test_the_gui_feeds_the_loop_heartbeat(running, qtbot):
 def test_sigterm_while_running_levels_the_platform_saves_and_closes(running, qtbot, config_dir):
     from stewart_gui.widgets.estop import install_signal_handlers
 
-    loop, rig = running.session.loop, running.session.rig
+    loop, rig = running.session.loop, running.session.simulator
     level = _level_angles(running.session)
     relay = install_signal_handlers(running, estop=running.estop_guard.trigger)
     try:
@@ -219,3 +221,17 @@ def test_sigterm_while_running_levels_the_platform_saves_and_closes(running, qtb
     assert loop.state is LoopState.ESTOP
     np.testing.assert_allclose(rig.servos.command_deg, level, atol=1e-6)
     assert (config_dir / "settings.json").exists() and (config_dir / "layout.json").exists()
+
+
+def test_a_frozen_gui_thread_makes_the_loop_level_and_hold(running, qtbot):
+    loop = running.session.loop
+    loop.watch_heartbeat(0.5)  # as on hardware
+    qtbot.wait(300)
+    assert loop.state is LoopState.RUNNING  # the GUI's heartbeat keeps it going
+    time.sleep(0.8)  # the GUI thread hangs: no heartbeat
+    assert loop.state is LoopState.FAULT and loop.reason.startswith("GUI not responding")
+    np.testing.assert_allclose(
+        running.session.simulator.servos.command_deg,
+        _level_angles(running.session),
+        atol=1e-6,
+    )

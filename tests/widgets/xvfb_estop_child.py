@@ -92,7 +92,7 @@ def main() -> int:
     def start_running() -> bool:
         # The session hears of the loop's state through queued signals: let them arrive.
         wait(lambda: session.state == session.loop.state.value.upper())
-        session.rig.place_ball(90.0, -70.0)
+        session.place_ball(90.0, -70.0)
         win.action_start.trigger()
         return wait(lambda: session.running) and wait(
             lambda: len(session.telemetry(0.5).get("t_s", [])) > 5
