@@ -354,7 +354,7 @@ class Recorder:
             self._csv.writerow(fields)
         self.video_path = Path(video_path) if video_path else None
         self._fps = fps
-        self._video = None
+        self._video: Any = None
         self.rows = 0
         self.frames = 0
 
