@@ -11,7 +11,6 @@ from __future__ import annotations
 import collections
 import json
 import random
-import resource
 import sys
 import time
 from collections.abc import Callable
@@ -140,22 +139,32 @@ class Campaign:
     examples: dict = field(default_factory=dict)
     slowest_s: float = 0.0
     growth_mb: float = 0.0
+    traced: int = 0  # reads whose allocations were traced (tracemalloc)
+    largest_read_mb: float = 0.0  # the most memory one traced read allocated at its peak
 
     def line(self) -> str:
         return (
             f"{self.name}: {self.files} files, {self.accepted} accepted, {self.refused} refused "
             f"with the reader's own error, {sum(self.unexpected.values())} unexpected "
-            f"{dict(self.unexpected) or ''}; slowest read {self.slowest_s * 1e3:.1f} ms, "
-            f"peak memory growth {self.growth_mb:.0f} MB"
+            f"{dict(self.unexpected) or ''}; slowest read {self.slowest_s * 1e3:.1f} ms; "
+            f"largest read {self.largest_read_mb:.1f} MB (of {self.traced} traced); "
+            f"peak RSS growth {self.growth_mb:.0f} MB"
         )
 
     def check(self) -> None:
         assert not self.unexpected, f"{self.line()}\n{self.examples}"
         assert self.slowest_s <= MAX_READ_S, self.line()
         assert self.growth_mb <= MAX_GROWTH_MB, self.line()
+        assert self.largest_read_mb <= MAX_GROWTH_MB, self.line()
 
 
 def _peak_mb() -> float:
+    """The process's peak resident memory (MB); 0 where the resource module is missing
+    (Windows: the memory bound is then not checked)."""
+    try:
+        import resource
+    except ImportError:
+        return 0.0
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return peak / 1024.0 / (1024.0 if sys.platform == "darwin" else 1.0)  # bytes on macOS
 
@@ -168,17 +177,24 @@ def run_campaign(
     *,
     count: int,
     seed: int,
+    trace_every: int = 1,
 ) -> Campaign:
     """``count`` documents from ``documents(rnd)`` through ``read(bytes)``; the counts.
 
     ``read`` returning means accepted; raising ``own_error`` means refused; anything else is
-    unexpected (its type is counted, the first file of each kept for the message).
+    unexpected (its type is counted, the first file of each kept for the message). Every
+    ``trace_every``-th read runs under tracemalloc (slower), which measures its peak allocation.
     """
+    import tracemalloc
+
     rnd = random.Random(seed)
     campaign = Campaign(name)
     start_mb = _peak_mb()
     for _ in range(count):
         data = documents(rnd)
+        traced = campaign.files % trace_every == 0
+        if traced:
+            tracemalloc.start()
         t0 = time.perf_counter()
         try:
             read(data)
@@ -189,7 +205,15 @@ def run_campaign(
             kind = type(exc).__name__
             campaign.unexpected[kind] += 1
             campaign.examples.setdefault(kind, (repr(exc)[:300], data[:300]))
-        campaign.slowest_s = max(campaign.slowest_s, time.perf_counter() - t0)
+        finally:
+            elapsed = time.perf_counter() - t0
+            if traced:
+                _now, peak = tracemalloc.get_traced_memory()
+                tracemalloc.stop()
+                campaign.traced += 1
+                campaign.largest_read_mb = max(campaign.largest_read_mb, peak / 1e6)
+        if not traced or trace_every == 1:  # tracemalloc slows a read: time the others
+            campaign.slowest_s = max(campaign.slowest_s, elapsed)
         campaign.files += 1
     campaign.growth_mb = max(0.0, _peak_mb() - start_mb)
     return campaign
@@ -214,7 +238,7 @@ def mixed(seed_bytes: bytes, parse, dump):
 # -- the campaigns ----------------------------------------------------------------------------
 
 
-def campaigns(folder: Path, count: int, seed: int = 0) -> list[Campaign]:
+def campaigns(folder: Path, count: int, seed: int = 0, trace_every: int = 1) -> list[Campaign]:
     """Every reader of the safety lane, ``count`` mutated files each."""
     import tomllib
 
@@ -227,6 +251,7 @@ def campaigns(folder: Path, count: int, seed: int = 0) -> list[Campaign]:
     from stewart_gui.data_files import resource_path
 
     folder.mkdir(parents=True, exist_ok=True)
+    s.Settings().validate()  # imports what validation needs (once, not inside a timed read)
     geometry_seed = resource_path("geometry", "default.toml").read_bytes()
     toml_docs = mixed(
         geometry_seed, lambda b: tomllib.loads(b.decode()), lambda d: tomli_w.dumps(d).encode()
@@ -318,7 +343,13 @@ def campaigns(folder: Path, count: int, seed: int = 0) -> list[Campaign]:
 
     return [
         run_campaign(
-            "geometry TOML", toml_docs, read_geometry, GeometryError, count=count, seed=seed
+            "geometry TOML",
+            toml_docs,
+            read_geometry,
+            GeometryError,
+            count=count,
+            seed=seed,
+            trace_every=trace_every,
         ),
         run_campaign(
             "calibration TOML",
@@ -327,6 +358,7 @@ def campaigns(folder: Path, count: int, seed: int = 0) -> list[Campaign]:
             CalibrationError,
             count=count,
             seed=seed + 1,
+            trace_every=trace_every,
         ),
         run_campaign(
             "settings (read_settings)",
@@ -335,6 +367,7 @@ def campaigns(folder: Path, count: int, seed: int = 0) -> list[Campaign]:
             s.SettingsError,
             count=count,
             seed=seed + 2,
+            trace_every=trace_every,
         ),
         run_campaign(
             "settings start-up (load_settings)",
@@ -343,6 +376,7 @@ def campaigns(folder: Path, count: int, seed: int = 0) -> list[Campaign]:
             _NeverRaised,
             count=count,
             seed=seed + 3,
+            trace_every=trace_every,
         ),
         run_campaign(
             "HSV profiles (start-up)",
@@ -351,6 +385,7 @@ def campaigns(folder: Path, count: int, seed: int = 0) -> list[Campaign]:
             _NeverRaised,
             count=count,
             seed=seed + 4,
+            trace_every=trace_every,
         ),
         run_campaign(
             "layout (read_layout)",
@@ -359,6 +394,7 @@ def campaigns(folder: Path, count: int, seed: int = 0) -> list[Campaign]:
             s.SettingsError,
             count=count,
             seed=seed + 5,
+            trace_every=trace_every,
         ),
         run_campaign(
             "layout start-up (load_layout_checked)",
@@ -367,6 +403,7 @@ def campaigns(folder: Path, count: int, seed: int = 0) -> list[Campaign]:
             _NeverRaised,
             count=count,
             seed=seed + 6,
+            trace_every=trace_every,
         ),
     ]
 
@@ -377,6 +414,6 @@ if __name__ == "__main__":
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 8000
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        for c in campaigns(Path(tmp), n):
+        for c in campaigns(Path(tmp), n, trace_every=10):
             print(c.line())
         print(f"total {time.perf_counter() - t0:.1f} s")

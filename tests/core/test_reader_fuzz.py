@@ -14,14 +14,14 @@ from tests.core.fuzz_support import campaigns
 
 
 def test_every_reader_survives_a_short_campaign(tmp_path):
-    for campaign in campaigns(tmp_path, count=150, seed=11):
+    for campaign in campaigns(tmp_path, count=150, seed=11, trace_every=3):
         campaign.check()
         assert campaign.accepted + campaign.refused == campaign.files == 150
 
 
 @pytest.mark.slow
 def test_every_reader_survives_8000_mutated_files(tmp_path):
-    results = campaigns(tmp_path, count=8000, seed=0)
+    results = campaigns(tmp_path, count=8000, seed=0, trace_every=10)
     print()
     for campaign in results:
         print(campaign.line())
