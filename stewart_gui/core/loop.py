@@ -724,12 +724,14 @@ class ControlLoop:
         roll, pitch, clamped = self.workspace.clamp_fast(roll_cmd, pitch_cmd)
         solver = self.solver
         angles = solver.angles_list(roll, pitch)
-        for _ in range(_MAX_SHRINK):
-            if solver.reachable(angles) or (abs(roll) + abs(pitch)) <= 1e-3:
-                break
+        reachable = solver.reachable(angles)
+        shrinks = 0
+        while not reachable and (abs(roll) + abs(pitch)) > 1e-3 and shrinks < _MAX_SHRINK:
             roll, pitch, clamped = 0.9 * roll, 0.9 * pitch, True
             angles = solver.angles_list(roll, pitch)
-        if not solver.reachable(angles):
+            reachable = solver.reachable(angles)
+            shrinks += 1
+        if not reachable:
             raise _Refused(
                 f"kinematics failed: no reachable pose toward roll {roll_cmd:.3g}°, "
                 f"pitch {pitch_cmd:.3g}°"
