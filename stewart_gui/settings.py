@@ -268,12 +268,9 @@ def _number(v: Any) -> bool:
 
 
 def _finite(v: Any) -> bool:
-    if not _number(v):
-        return False
-    try:
-        return math.isfinite(v)
-    except OverflowError:  # an int too large for a float
-        return False
+    from stewart_gui.core.geometry import finite_number
+
+    return finite_number(v)
 
 
 def _within(v: Any, lo: float, hi: float) -> bool:
@@ -295,12 +292,10 @@ def _points(v: Any, count: int, limit: float) -> bool:
     )
 
 
-def _short(value: Any, limit: int = 80) -> str:
-    try:
-        text = repr(value)
-    except (ValueError, RecursionError):
-        text = f"<{type(value).__name__}>"
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+def _short(value: Any) -> str:
+    from stewart_gui.core.geometry import short_repr
+
+    return short_repr(value)
 
 
 _HSV_KEYS = ("h_min", "s_min", "v_min", "h_max", "s_max", "v_max")

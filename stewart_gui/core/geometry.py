@@ -90,7 +90,7 @@ class PlatformGeometry:
             ("servos.horn_length_mm", self.horn_length),
             ("servos.rod_length_mm", self.rod_length),
         ):
-            if not (_finite(value) and 0 < value <= MAX_LENGTH_MM):
+            if not (finite_number(value) and 0 < value <= MAX_LENGTH_MM):
                 raise GeometryError(
                     f"{label} must be a positive length in mm (at most {MAX_LENGTH_MM:g}), "
                     f"got {value!r}"
@@ -102,7 +102,9 @@ class PlatformGeometry:
             ("servos.min_angle_deg", self.servo_min_deg_values),
             ("servos.max_angle_deg", self.servo_max_deg_values),
         ):
-            if len(values) != N_LEGS or not all(_finite(v) and abs(v) <= 360.0 for v in values):
+            if len(values) != N_LEGS or not all(
+                finite_number(v) and abs(v) <= 360.0 for v in values
+            ):
                 raise GeometryError(
                     f"{label} needs {N_LEGS} finite angles (within ±360°), got {list(values)!r}"
                 )
@@ -201,8 +203,10 @@ class PlatformGeometry:
 
         def number(section: str, key: str) -> float:
             value = get(section, key)
-            if not _finite(value):
-                raise GeometryError(f"{section}.{key} must be a finite number, got {_short(value)}")
+            if not finite_number(value):
+                raise GeometryError(
+                    f"{section}.{key} must be a finite number, got {short_repr(value)}"
+                )
             return float(value)
 
         def numbers(section: str, key: str, default: Any = None) -> tuple[float, ...]:
@@ -210,18 +214,22 @@ class PlatformGeometry:
             if default is not None and (not isinstance(table, dict) or key not in table):
                 return default
             value = get(section, key)
-            if not isinstance(value, list) or len(value) != N_LEGS or not all(map(_finite, value)):
+            if (
+                not isinstance(value, list)
+                or len(value) != N_LEGS
+                or not all(map(finite_number, value))
+            ):
                 raise GeometryError(
-                    f"{section}.{key} must be a list of {N_LEGS} finite numbers, got {_short(value)}"
+                    f"{section}.{key} must be a list of {N_LEGS} finite numbers, got {short_repr(value)}"
                 )
             return tuple(float(v) for v in value)
 
         name = data.get("name", "custom")
         if not isinstance(name, str) or len(name) > 200:
-            raise GeometryError(f"name must be a short text, got {_short(name)}")
+            raise GeometryError(f"name must be a short text, got {short_repr(name)}")
         calibration = data.get("calibration", {})
         if not isinstance(calibration, dict):
-            raise GeometryError(f"[calibration] must be a table, got {_short(calibration)}")
+            raise GeometryError(f"[calibration] must be a table, got {short_repr(calibration)}")
 
         return cls(
             base_radius=number("base", "radius_mm"),
@@ -304,7 +312,7 @@ def parse_toml_text(
         raise error(f"{source}: {type(exc).__name__}: {exc}") from None
 
 
-def _finite(value: Any) -> bool:
+def finite_number(value: Any) -> bool:
     """A real, finite number (not a bool; an int too big for a float is not finite)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return False
@@ -314,7 +322,7 @@ def _finite(value: Any) -> bool:
         return False
 
 
-def _short(value: Any, limit: int = 80) -> str:
+def short_repr(value: Any, limit: int = 80) -> str:
     """``repr(value)``, cut to ``limit`` characters (a message, not a dump of the file)."""
     try:
         text = repr(value)

@@ -20,7 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from stewart_gui.core.geometry import N_LEGS, PlatformGeometry, _finite, _short, parse_toml_file
+from stewart_gui.core.geometry import (
+    N_LEGS,
+    PlatformGeometry,
+    finite_number,
+    parse_toml_file,
+    short_repr,
+)
 
 
 class CalibrationError(ValueError):
@@ -35,8 +41,7 @@ MAX_US_PER_DEG = 100.0
 MAX_TRIM_DEG = 90.0
 
 
-def _number(value: Any) -> bool:
-    return _finite(value)
+_number = finite_number
 
 
 @dataclass(frozen=True)
@@ -215,12 +220,12 @@ class ServoCalibrationSet:
                     if not isinstance(values, list) or len(values) != N_LEGS:
                         raise CalibrationError(
                             f"calibration.{name} needs a list of {N_LEGS} numbers, got "
-                            f"{_short(values)}"
+                            f"{short_repr(values)}"
                         )
                     value = values[i]
                 if not _number(value):
                     raise CalibrationError(
-                        f"calibration.{name}[{i}] must be a finite number: {_short(value)}"
+                        f"calibration.{name}[{i}] must be a finite number: {short_repr(value)}"
                     )
                 kwargs[name] = int(value) if name == "direction" else float(value)
             try:
