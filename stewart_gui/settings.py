@@ -456,7 +456,8 @@ def _read_json(path: Path, limit: int) -> Any:
     here can overflow later.
     """
     with path.open("rb") as fh:
-        raw = fh.read(limit + 1)
+        # Never more than the limit, and no limit-sized buffer for a small file.
+        raw = fh.read(min(os.fstat(fh.fileno()).st_size, limit) + 1)
     if len(raw) > limit:
         raise SettingsError(f"{path}: larger than {limit // 1000} kB")
     try:

@@ -8,6 +8,7 @@ A servo angle of 0 is a level horn; a positive angle lifts the horn's tip.
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -281,7 +282,8 @@ def parse_toml_file(path: str | Path, build: Callable[[dict], T], error: type[Va
     message). Files over :data:`MAX_TOML_BYTES` are refused unread."""
     path = Path(path)
     with path.open("rb") as fh:
-        raw = fh.read(MAX_TOML_BYTES + 1)
+        # Never more than the limit, and no limit-sized buffer for a small file.
+        raw = fh.read(min(os.fstat(fh.fileno()).st_size, MAX_TOML_BYTES) + 1)
     if len(raw) > MAX_TOML_BYTES:
         raise error(f"{path}: larger than {MAX_TOML_BYTES // 1000} kB, not a geometry file")
     try:

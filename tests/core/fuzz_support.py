@@ -147,7 +147,7 @@ class Campaign:
             f"{self.name}: {self.files} files, {self.accepted} accepted, {self.refused} refused "
             f"with the reader's own error, {sum(self.unexpected.values())} unexpected "
             f"{dict(self.unexpected) or ''}; slowest read {self.slowest_s * 1e3:.1f} ms; "
-            f"largest read {self.largest_read_mb:.1f} MB (of {self.traced} traced); "
+            f"largest read {self.largest_read_mb:.2f} MB (of {self.traced} traced); "
             f"peak RSS growth {self.growth_mb:.0f} MB"
         )
 
@@ -298,11 +298,18 @@ def campaigns(folder: Path, count: int, seed: int = 0, trace_every: int = 1) -> 
     settings_folder = folder / "settings"
     settings_folder.mkdir(exist_ok=True)
 
-    def start_up(data: bytes) -> None:
-        """What start-up does: never raises, and what it gives is usable and saves."""
+    def read_settings(data: bytes) -> None:
+        """The reader (only SettingsError), then what start-up does with the same file: never
+        raises, and what it keeps is usable and saves."""
         for old in settings_folder.iterdir():
             old.unlink()
-        (settings_folder / s.SETTINGS_FILE).write_bytes(data)
+        path = settings_folder / s.SETTINGS_FILE
+        path.write_bytes(data)
+        refused = None
+        try:
+            s.read_settings(path)
+        except s.SettingsError as exc:
+            refused = exc
         settings, _message = s.load_settings(settings_folder)
         assert settings.validate() == [], "load_settings kept an unusable value"
         s.save_settings(settings_folder, settings)
@@ -314,97 +321,41 @@ def campaigns(folder: Path, count: int, seed: int = 0, trace_every: int = 1) -> 
             ServoCalibrationSet.from_dict(settings.servo_calibration)
         if settings.geometry_toml:
             PlatformGeometry.from_toml_text(settings.geometry_toml)
-
-    class _NeverRaised(Exception):
-        pass
-
-    settings_file = as_file("settings-read.json")
-
-    def read_settings(data: bytes) -> None:
-        s.read_settings(settings_file(data))
+        if refused is not None:
+            raise refused
 
     layout_seed = json.dumps(
         {"schema_version": 1, "geometry": "AdnQywADAAAAAAAA", "state": "AAAA/wAAAAD9AAAA"}
     ).encode()
     layout_docs = mixed(layout_seed, json.loads, lambda d: json.dumps(d).encode())
-    layout_file = as_file("layout.json")
-
-    def read_layout(data: bytes) -> None:
-        s.read_layout(layout_file(data))
-
     layout_folder = folder / "layout"
     layout_folder.mkdir(exist_ok=True)
 
-    def layout_start_up(data: bytes) -> None:
+    def read_layout(data: bytes) -> None:
+        """The reader (only SettingsError), then start-up's use of it (never raises)."""
         for old in layout_folder.iterdir():
             old.unlink()
-        (layout_folder / s.LAYOUT_FILE).write_bytes(data)
+        path = layout_folder / s.LAYOUT_FILE
+        path.write_bytes(data)
+        refused = None
+        try:
+            s.read_layout(path)
+        except s.SettingsError as exc:
+            refused = exc
         s.load_layout_checked(layout_folder)
+        if refused is not None:
+            raise refused
 
+    plan = [
+        ("geometry TOML", toml_docs, read_geometry, GeometryError),
+        ("calibration TOML", toml_docs, read_calibration, CalibrationError),
+        ("settings", json_docs, read_settings, s.SettingsError),
+        ("HSV profiles (in the settings)", profile_docs, read_settings, s.SettingsError),
+        ("window layout", layout_docs, read_layout, s.SettingsError),
+    ]
     return [
-        run_campaign(
-            "geometry TOML",
-            toml_docs,
-            read_geometry,
-            GeometryError,
-            count=count,
-            seed=seed,
-            trace_every=trace_every,
-        ),
-        run_campaign(
-            "calibration TOML",
-            toml_docs,
-            read_calibration,
-            CalibrationError,
-            count=count,
-            seed=seed + 1,
-            trace_every=trace_every,
-        ),
-        run_campaign(
-            "settings (read_settings)",
-            json_docs,
-            read_settings,
-            s.SettingsError,
-            count=count,
-            seed=seed + 2,
-            trace_every=trace_every,
-        ),
-        run_campaign(
-            "settings start-up (load_settings)",
-            json_docs,
-            start_up,
-            _NeverRaised,
-            count=count,
-            seed=seed + 3,
-            trace_every=trace_every,
-        ),
-        run_campaign(
-            "HSV profiles (start-up)",
-            profile_docs,
-            start_up,
-            _NeverRaised,
-            count=count,
-            seed=seed + 4,
-            trace_every=trace_every,
-        ),
-        run_campaign(
-            "layout (read_layout)",
-            layout_docs,
-            read_layout,
-            s.SettingsError,
-            count=count,
-            seed=seed + 5,
-            trace_every=trace_every,
-        ),
-        run_campaign(
-            "layout start-up (load_layout_checked)",
-            layout_docs,
-            layout_start_up,
-            _NeverRaised,
-            count=count,
-            seed=seed + 6,
-            trace_every=trace_every,
-        ),
+        run_campaign(name, docs, read, error, count=count, seed=seed + i, trace_every=trace_every)
+        for i, (name, docs, read, error) in enumerate(plan)
     ]
 
 
