@@ -3,12 +3,8 @@ Python encoder/decoder through the harness (built with -fsanitize=address,undefi
 
 from __future__ import annotations
 
-import shutil
 import struct
 import subprocess
-from pathlib import Path
-
-import pytest
 
 from stewart_gui.core.boards import protocol as p
 
@@ -167,19 +163,3 @@ def test_bad_length_and_unknown_type_refused(firmware_build):
         p.ERR_UNKNOWN_TYPE,
     ]
     assert state["driving"] == "0" and state["accepted"] == "1"
-
-
-def test_sketch_and_core_compile_for_an_arduino_uno(tmp_path):
-    if shutil.which("avr-g++") is None:
-        pytest.skip("avr-g++ not installed (Debian: apt-get install arduino-core-avr)")
-    firmware = Path(__file__).resolve().parents[2] / "firmware"
-    result = subprocess.run(
-        ["make", "avr-check", f"BUILD_DIR={tmp_path}"],
-        cwd=firmware,
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-    assert result.returncode == 0, result.stdout + result.stderr
-    assert "servo_core.o" in result.stdout

@@ -33,7 +33,7 @@ def test_handshake_updates_every_one_acknowledged(start_virtual_board):
     vb = start_virtual_board()
     board = open_board("firmware", str(vb.link), 115200)
     info = board.connect()
-    assert info.firmware == "stewart-servo 1.0" and info.protocol == p.PROTOCOL_VERSION
+    assert info.firmware == "stewart-servo 2.0" and info.protocol == p.PROTOCOL_VERSION
     assert info.channels == 6 and info.watchdog_ms == 250
     assert board.limits == PulseLimits.uniform(1000, 1500, 2000)  # what the board reported
     for i in range(300):

@@ -33,7 +33,7 @@ uint16_t pca9685_ticks(uint16_t pulse_us, uint32_t osc_hz, uint8_t prescale) {
 ServoCore::ServoCore(WriteFn write, void* ctx)
     : write_(write), ctx_(ctx), watchdog_ms_(kDefaultWatchdogMs), last_cmd_ms_(0),
       last_tick_ms_(0), start_ms_(0), started_(false), armed_(false), driving_(false),
-      tripped_(false), accepted_(0) {
+      tripped_(false), faults_(0), accepted_(0) {
   for (uint8_t i = 0; i < kChannels; ++i) {
     limits_[i].min_us = kDefaultMinUs;
     limits_[i].neutral_us = kDefaultNeutralUs;
@@ -121,7 +121,7 @@ void ServoCore::handle(const uint8_t* f, size_t len, uint32_t now_ms) {
       driving_ = true;
       tripped_ = false;
       last_cmd_ms_ = now_ms;
-      ack(seq, type, mask ? ERR_CLAMPED : 0, mask);
+      ack(seq, type, (uint8_t)((mask ? ERR_CLAMPED : 0) | (faults_ ? ERR_DRIVER : 0)), mask);
       return;
     }
     case MSG_SET_LIMITS: {
@@ -183,6 +183,11 @@ void ServoCore::ack(uint8_t seq, uint8_t type, uint8_t errors, uint8_t clamped_m
   reply(MSG_ACK, seq, p, sizeof p);
 }
 
+uint8_t ServoCore::flags() const {
+  return (uint8_t)((armed_ ? FLAG_ARMED : 0) | (driving_ ? FLAG_DRIVING : 0) |
+                   (tripped_ ? FLAG_WATCHDOG : 0) | faults_);
+}
+
 void ServoCore::announce() { send_hello(0); }
 
 void ServoCore::send_hello(uint8_t seq) {
@@ -197,6 +202,7 @@ void ServoCore::send_hello(uint8_t seq) {
     put_u16(p + 8 + 6 * i, limits_[i].neutral_us);
     put_u16(p + 10 + 6 * i, limits_[i].max_us);
   }
+  p[6 + 6 * kChannels] = flags();
   reply(MSG_HELLO_REPLY, seq, p, sizeof p);
 }
 
@@ -208,8 +214,7 @@ void ServoCore::send_status(uint8_t seq, uint32_t now_ms) {
   put_u32(p + 12, counters_.clamped);
   put_u32(p + 16, counters_.watchdog_trips);
   put_u32(p + 20, now_ms - start_ms_);
-  p[24] = (uint8_t)((armed_ ? FLAG_ARMED : 0) | (driving_ ? FLAG_DRIVING : 0) |
-                    (tripped_ ? FLAG_WATCHDOG : 0));
+  p[24] = flags();
   put_u16(p + 25, watchdog_ms_);
   for (uint8_t i = 0; i < kChannels; ++i) put_u16(p + 27 + 2 * i, outputs_[i]);
   reply(MSG_STATUS, seq, p, sizeof p);

@@ -8,7 +8,7 @@
 
 namespace sp {
 
-const uint8_t kFirmwareMajor = 1;
+const uint8_t kFirmwareMajor = 2;
 const uint8_t kFirmwareMinor = 0;
 // Pulses are never outside this band whatever the limits say.
 const uint16_t kAbsMinUs = 500;
@@ -47,6 +47,11 @@ class ServoCore {
   // Send an unsolicited HELLO_REPLY (seq 0), e.g. at boot, so a waiting host learns we are up.
   void announce();
 
+  // What the sketch knows about its servo driver (FLAG_DRIVER_MISSING, FLAG_BUS_TIMEOUT; 0 when
+  // all is well): reported in HELLO REPLY and STATUS, and as ERR_DRIVER in SET PULSES' ACK.
+  void set_faults(uint8_t flags) { faults_ = flags & kFaultFlags; }
+  uint8_t faults() const { return faults_; }
+
   bool armed() const { return armed_; }
   bool driving() const { return driving_; }
   bool watchdog_tripped() const { return tripped_; }
@@ -64,6 +69,7 @@ class ServoCore {
   void ack(uint8_t seq, uint8_t type, uint8_t errors, uint8_t clamped_mask);
   void send_hello(uint8_t seq);
   void send_status(uint8_t seq, uint32_t now_ms);
+  uint8_t flags() const;
 
   WriteFn write_;
   void* ctx_;
@@ -79,6 +85,7 @@ class ServoCore {
   bool armed_;
   bool driving_;
   bool tripped_;
+  uint8_t faults_;
   uint32_t accepted_;
 };
 

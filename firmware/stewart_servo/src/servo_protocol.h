@@ -9,10 +9,11 @@
 
 namespace sp {
 
-const uint8_t kProtocolVersion = 1;
+// 2: HELLO REPLY carries the flags byte (servo driver faults are reported from the start).
+const uint8_t kProtocolVersion = 2;
 const uint8_t kChannels = 6;
 
-// Decoded frame: [type][seq][payload...][crc lo][crc hi]; the largest is HELLO_REPLY (46 bytes).
+// Decoded frame: [type][seq][payload...][crc lo][crc hi]; the largest is HELLO_REPLY (47 bytes).
 const size_t kMaxDecoded = 64;
 // COBS adds one byte per 254 (one for us); the delimiters are not stored.
 const size_t kMaxEncoded = kMaxDecoded + 2;
@@ -35,6 +36,7 @@ enum AckError : uint8_t {
   ERR_NOT_ARMED = 0x04,     // SET PULSES before a HELLO of the right protocol version: ignored
   ERR_BAD_VALUE = 0x08,     // limits or watchdog out of range: nothing changed
   ERR_CLAMPED = 0x10,       // at least one pulse was clamped to its limits (applied clamped)
+  ERR_DRIVER = 0x20,        // taken, but the servo driver is missing or its bus is stuck
 };
 
 // Bits of STATUS flags.
@@ -42,10 +44,14 @@ enum StatusFlag : uint8_t {
   FLAG_ARMED = 0x01,     // a HELLO with our protocol version has arrived
   FLAG_DRIVING = 0x02,   // outputs are on (a SET PULSES has been applied)
   FLAG_WATCHDOG = 0x04,  // the watchdog has tripped and the outputs ease to / hold neutral
+  FLAG_DRIVER_MISSING = 0x08,  // the PCA9685 did not answer on I2C (not found, not powered)
+  FLAG_BUS_TIMEOUT = 0x10,     // an I2C transfer stalled (a stuck bus) and was abandoned
 };
+// The flags the sketch reports about its servo driver (ServoCore::set_faults).
+const uint8_t kFaultFlags = FLAG_DRIVER_MISSING | FLAG_BUS_TIMEOUT;
 
 const size_t kHelloPayload = 1;
-const size_t kHelloReplyPayload = 4 + 2 + 6 * kChannels;
+const size_t kHelloReplyPayload = 4 + 2 + 6 * kChannels + 1;
 const size_t kPulsesPayload = 2 * kChannels;
 const size_t kLimitsPayload = 6 * kChannels;
 const size_t kWatchdogPayload = 2;

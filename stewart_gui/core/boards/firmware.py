@@ -59,12 +59,14 @@ class FirmwareBoard(SerialBoard):
             "board_resets": 0,
             "bad_crc_in": 0,
             "bad_in": 0,
+            "driver_faults": 0,
         }
         self._decoder = p.FrameDecoder()
         self._seq = 0
         self._pending: OrderedDict[int, float] = OrderedDict()  # seq -> time sent
         self._rearm = False
         self._in_handshake = False
+        self._driver_fault = False  # an ACK said the servo driver did not take the pulses
 
     # -- encoding ---------------------------------------------------------------------------
 
@@ -106,12 +108,11 @@ class FirmwareBoard(SerialBoard):
             self._write(p.encode_hello(seq))
             msg = self._wait_reply(p.MSG_HELLO_REPLY, seq, min(remaining, 0.25))
             if msg is not None:
-                reply = p.parse_hello_reply(msg.payload)
-        if reply.protocol != p.PROTOCOL_VERSION:
-            raise BoardError(
-                f"{self.port}: firmware speaks protocol {reply.protocol}, "
-                f"this program {p.PROTOCOL_VERSION}: reflash the firmware"
-            )
+                reply = self._parse_hello(msg.payload)
+        faults = p.describe_faults(reply.flags)
+        if faults:
+            raise BoardError(f"{self.port}: {faults}: check its wiring and power")
+        self._driver_fault = False
         if self._user_limits:
             try:
                 frame = p.encode_set_limits(
@@ -137,6 +138,17 @@ class FirmwareBoard(SerialBoard):
             watchdog_ms,
         )
 
+    def _parse_hello(self, payload: bytes) -> p.HelloReply:
+        if payload and payload[0] != p.PROTOCOL_VERSION:
+            raise BoardError(
+                f"{self.port}: firmware speaks protocol {payload[0]}, "
+                f"this program {p.PROTOCOL_VERSION}: reflash the firmware (stewart-gui flash)"
+            )
+        try:
+            return p.parse_hello_reply(payload)
+        except p.MalformedReply as exc:
+            raise BoardError(f"{self.port}: malformed reply from the board: {exc}") from None
+
     def _command(self, frame: bytes, what: str) -> None:
         """Send a setting and insist on a clean ACK."""
         seq = frame_seq(frame)
@@ -144,7 +156,10 @@ class FirmwareBoard(SerialBoard):
         msg = self._wait_reply(p.MSG_ACK, seq, self.ack_timeout_s * 5)
         if msg is None:
             raise BoardError(f"{self.port}: no ACK for the {what} setting")
-        ack = p.parse_ack(msg.payload)
+        try:
+            ack = p.parse_ack(msg.payload)
+        except p.MalformedReply as exc:
+            raise BoardError(f"{self.port}: malformed reply from the board: {exc}") from None
         if ack.errors & ~p.ERR_CLAMPED:
             self.board_errors["refused"] += 1
             raise BoardError(
@@ -164,7 +179,7 @@ class FirmwareBoard(SerialBoard):
         )
         others = []
         for msg in msgs:
-            if msg.msg_type == p.MSG_ACK and len(msg.payload) == 3:
+            if msg.msg_type == p.MSG_ACK and len(msg.payload) == p.ACK_LEN:
                 ack = p.parse_ack(msg.payload)
                 if ack.acked_type == p.MSG_SET_PULSES and msg.seq in self._pending:
                     del self._pending[msg.seq]
@@ -177,15 +192,17 @@ class FirmwareBoard(SerialBoard):
                         self.counters.acknowledged += 1
                     if ack.errors & p.ERR_CLAMPED:
                         self.board_errors["clamped"] += ack.clamped_mask.bit_count()
+                    if ack.errors & p.ERR_DRIVER:
+                        self.board_errors["driver_faults"] += 1
+                        self._driver_fault = True
                     continue
-            elif msg.msg_type == p.MSG_HELLO_REPLY and msg.seq == 0:
+            elif msg.msg_type == p.MSG_HELLO_REPLY and msg.seq == 0 and not self._in_handshake:
                 # Its boot announcement: expected while we handshake (opening the port resets
                 # an Arduino: the handshake then says HELLO at once), a reset (brown-out?)
                 # if it comes later.
-                if not self._in_handshake:
-                    self.board_errors["board_resets"] += 1
-                    self._rearm = True
-                    continue
+                self.board_errors["board_resets"] += 1
+                self._rearm = True
+                continue
             others.append(msg)
         return others
 
@@ -217,6 +234,14 @@ class FirmwareBoard(SerialBoard):
     # -- sending ----------------------------------------------------------------------------
 
     def _send_pulses(self, pulses_us: Sequence[float]) -> None:
+        if self._driver_fault:
+            # The board itself is fine, but nothing reaches the servos: as good as no link.
+            # reconnect() succeeds once the board reports the driver healthy again.
+            self._driver_fault = False
+            raise self._lost(
+                f"the servo driver stopped taking pulses (not found on I2C at "
+                f"0x{p.PCA9685_ADDRESS:02x}, or its bus is stuck): check its wiring and power"
+            )
         if self._rearm:
             try:
                 self.info = self._handshake(self.ack_timeout_s * 5)
@@ -256,7 +281,10 @@ class FirmwareBoard(SerialBoard):
         msg = self._wait_reply(p.MSG_STATUS, seq, self.ack_timeout_s * 2)
         if msg is None:
             raise BoardError(f"{self.port}: no STATUS reply")
-        s = p.parse_status(msg.payload)
+        try:
+            s = p.parse_status(msg.payload)
+        except p.MalformedReply as exc:
+            raise BoardError(f"{self.port}: malformed reply from the board: {exc}") from None
         board = {
             "frames_good": s.frames_good,
             "frames_bad_crc": s.frames_bad_crc,
@@ -268,6 +296,9 @@ class FirmwareBoard(SerialBoard):
             "armed": bool(s.flags & p.FLAG_ARMED),
             "driving": bool(s.flags & p.FLAG_DRIVING),
             "watchdog_tripped": bool(s.flags & p.FLAG_WATCHDOG),
+            "driver_missing": bool(s.flags & p.FLAG_DRIVER_MISSING),
+            "bus_timeout": bool(s.flags & p.FLAG_BUS_TIMEOUT),
+            "faults": p.describe_faults(s.flags),
             **{f"host_{k}": v for k, v in self.board_errors.items()},
         }
         return board, tuple(s.outputs_us)

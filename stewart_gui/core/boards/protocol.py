@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from cobs import cobs
 from crc import Calculator, Crc16
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2  # 2: HELLO REPLY ends with the flags byte (servo driver faults)
 CHANNELS = 6
 
 MSG_HELLO = 0x01
@@ -34,11 +34,20 @@ ERR_UNKNOWN_TYPE = 0x02
 ERR_NOT_ARMED = 0x04
 ERR_BAD_VALUE = 0x08
 ERR_CLAMPED = 0x10
+ERR_DRIVER = 0x20  # taken, but the servo driver is missing or its I2C bus is stuck
 
 # STATUS flag bits.
 FLAG_ARMED = 0x01
 FLAG_DRIVING = 0x02
 FLAG_WATCHDOG = 0x04
+FLAG_DRIVER_MISSING = 0x08  # the PCA9685 did not answer on I2C
+FLAG_BUS_TIMEOUT = 0x10  # an I2C transfer stalled (a stuck bus) and was abandoned
+FAULT_FLAGS = FLAG_DRIVER_MISSING | FLAG_BUS_TIMEOUT
+PCA9685_ADDRESS = 0x40  # the firmware's default (stewart_servo.ino)
+
+HELLO_REPLY_LEN = 6 + 6 * CHANNELS + 1
+STATUS_LEN = 27 + 2 * CHANNELS
+ACK_LEN = 3
 
 # The firmware's absolute pulse band and watchdog floor (servo_core.h).
 ABS_MIN_US = 500
@@ -111,6 +120,10 @@ def encode_set_limits(
     return encode_frame(MSG_SET_LIMITS, seq, struct.pack("<18H", *fields))
 
 
+class MalformedReply(ValueError):
+    """A CRC-valid reply whose payload does not have the layout its type promises."""
+
+
 @dataclass(frozen=True)
 class Message:
     """One decoded frame: its type, sequence number and payload (CRC already checked)."""
@@ -129,6 +142,7 @@ class HelloReply:
     min_us: tuple[int, ...]
     neutral_us: tuple[int, ...]
     max_us: tuple[int, ...]
+    flags: int = 0
 
 
 @dataclass(frozen=True)
@@ -152,26 +166,45 @@ class Status:
 
 
 def parse_hello_reply(payload: bytes) -> HelloReply:
-    if len(payload) != 6 + 6 * CHANNELS:
-        raise ValueError(f"HELLO reply of {len(payload)} bytes, expected {6 + 6 * CHANNELS}")
+    """HELLO REPLY of this protocol version. Raises MalformedReply for any other length (a
+    board of another version: check ``payload[0]`` against PROTOCOL_VERSION first)."""
+    if len(payload) != HELLO_REPLY_LEN:
+        raise MalformedReply(f"HELLO reply of {len(payload)} bytes, expected {HELLO_REPLY_LEN}")
     proto, major, minor, channels, watchdog_ms = struct.unpack_from("<4BH", payload)
     lim = struct.unpack_from("<18H", payload, 6)
     return HelloReply(
-        proto, f"{major}.{minor}", channels, watchdog_ms, lim[0::3], lim[1::3], lim[2::3]
+        proto,
+        f"{major}.{minor}",
+        channels,
+        watchdog_ms,
+        lim[0::3],
+        lim[1::3],
+        lim[2::3],
+        payload[HELLO_REPLY_LEN - 1],
     )
 
 
 def parse_ack(payload: bytes) -> Ack:
-    if len(payload) != 3:
-        raise ValueError(f"ACK of {len(payload)} bytes, expected 3")
+    if len(payload) != ACK_LEN:
+        raise MalformedReply(f"ACK of {len(payload)} bytes, expected {ACK_LEN}")
     return Ack(*payload)
 
 
 def parse_status(payload: bytes) -> Status:
-    if len(payload) != 27 + 2 * CHANNELS:
-        raise ValueError(f"STATUS of {len(payload)} bytes, expected {27 + 2 * CHANNELS}")
+    if len(payload) != STATUS_LEN:
+        raise MalformedReply(f"STATUS of {len(payload)} bytes, expected {STATUS_LEN}")
     head = struct.unpack_from("<6IBH", payload)
     return Status(*head, outputs_us=struct.unpack_from("<6H", payload, 27))
+
+
+def describe_faults(flags: int, address: int = PCA9685_ADDRESS) -> str:
+    """What the board's fault flags mean, for a person ("" when there are none)."""
+    parts = []
+    if flags & FLAG_DRIVER_MISSING:
+        parts.append(f"servo driver not found on I2C at 0x{address:02x}")
+    if flags & FLAG_BUS_TIMEOUT:
+        parts.append(f"I2C bus to the servo driver at 0x{address:02x} timed out (stuck bus?)")
+    return "; ".join(parts)
 
 
 class FrameDecoder:
