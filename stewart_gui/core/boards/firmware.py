@@ -267,6 +267,22 @@ class FirmwareBoard(SerialBoard):
         self._pending[seq] = time.monotonic()
         self._pending.move_to_end(seq)
 
+    def _pace(self, frame_len: int) -> None:
+        """Keep to the wire's rate on average, but catch up after a late wake-up (a loaded
+        host oversleeps): up to a window of frames may go at once, since the ACK window, not
+        the pacing, is what bounds the frames the board has not yet answered. With
+        ``max_rate_hz`` set, the plain cap applies."""
+        if self.max_rate_hz:
+            super()._pace(frame_len)
+            return
+        interval = frame_len * 10 / self.baud
+        now = time.monotonic()
+        self._next_send_s = max(self._next_send_s, now - self.window * interval)
+        wait = self._next_send_s - now
+        if wait > 0:
+            time.sleep(wait)
+        self._next_send_s += interval
+
     def flush(self, timeout_s: float = 0.5) -> bool:
         """Wait until every command sent so far is acknowledged; True if they all were."""
         with self._lock:
