@@ -85,10 +85,8 @@ def stewart_sim(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def firmware_build(tmp_path_factory) -> Path:
     """Directory holding core_test, harness, fuzz and virtual_board, built for this session."""
-    if shutil.which("g++") is None or shutil.which("make") is None:
-        pytest.skip("g++ and make are needed to build the firmware's host programs")
-    if not sys.platform.startswith("linux"):
-        pytest.skip("the host build (ptys, sanitizers) is set up for Linux")
+    need(sys.platform.startswith("linux"), "a Linux host (ptys, sanitizers)")
+    need(shutil.which("g++") is not None and shutil.which("make") is not None, "g++ and make")
     out = tmp_path_factory.mktemp("firmware-build")
     result = subprocess.run(
         ["make", "-j2", f"BUILD_DIR={out}"],

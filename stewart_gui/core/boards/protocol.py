@@ -55,7 +55,7 @@ ABS_MAX_US = 2500
 MIN_WATCHDOG_MS = 20
 MAX_DECODED = 64
 
-_CRC = Calculator(Crc16.IBM_3740, optimized=True)  # IBM-3740 is CCITT-FALSE's catalogue name
+_CRC = Calculator(Crc16.IBM_3740.value, optimized=True)  # IBM-3740 is CCITT-FALSE's catalogue name
 
 
 def crc16(data: bytes) -> int:
@@ -193,8 +193,11 @@ def parse_ack(payload: bytes) -> Ack:
 def parse_status(payload: bytes) -> Status:
     if len(payload) != STATUS_LEN:
         raise MalformedReply(f"STATUS of {len(payload)} bytes, expected {STATUS_LEN}")
-    head = struct.unpack_from("<6IBH", payload)
-    return Status(*head, outputs_us=struct.unpack_from("<6H", payload, 27))
+    good, bad_crc, bad, clamped, trips, uptime, flags, watchdog = struct.unpack_from(
+        "<6IBH", payload
+    )
+    outputs = struct.unpack_from("<6H", payload, 27)
+    return Status(good, bad_crc, bad, clamped, trips, uptime, flags, watchdog, outputs)
 
 
 def describe_faults(flags: int, address: int = PCA9685_ADDRESS) -> str:
