@@ -67,25 +67,29 @@ inline void start(const uint8_t* pins) {
 
 ISR(TIMER1_COMPA_vect) {
   using namespace pulse_train;
+  // Everything this edge does is worked out first; after the wait only two port writes remain,
+  // in the same order for every slot, so every pulse is shortened by the same few cycles.
+  static uint8_t nowhere;  // the "pin" of the gap slot
+  const uint8_t slot = slot_;
+  const uint8_t next = slot == kGap ? 0 : (uint8_t)(slot + 1);
+  volatile uint8_t* fall_port = slot < kGap ? port_[slot] : &nowhere;
+  const uint8_t fall_keep = slot < kGap ? (uint8_t)~mask_[slot] : 0xFF;
+  volatile uint8_t* rise_port = next < kGap ? port_[next] : &nowhere;
+  const uint8_t rise_mask = next < kGap ? mask_[next] : 0;
   const uint16_t edge = edge_;
   while ((int16_t)(TCNT1 - edge) < 0) {
   }
-  // The edge is now: end this slot's pulse and start the next one back to back.
-  uint8_t slot = slot_;
-  if (slot < kGap) *port_[slot] &= (uint8_t)~mask_[slot];
-  slot = slot == kGap ? 0 : (uint8_t)(slot + 1);
-  if (slot == 0) {
-    *port_[0] |= mask_[0];
+  *fall_port &= fall_keep;  // the edge is now: end this slot's pulse,
+  *rise_port |= rise_mask;  // start the next one
+  if (next == 0) {
     frame_start_ = edge;
     if (fresh_) {
       for (uint8_t i = 0; i < sp::kChannels; ++i) ticks_[i] = next_ticks_[i];
       fresh_ = false;
     }
-  } else if (slot < kGap) {
-    *port_[slot] |= mask_[slot];
   }
-  slot_ = slot;
-  edge_ = slot < kGap ? (uint16_t)(edge + ticks_[slot]) : (uint16_t)(frame_start_ + kFrameTicks);
+  slot_ = next;
+  edge_ = next < kGap ? (uint16_t)(edge + ticks_[next]) : (uint16_t)(frame_start_ + kFrameTicks);
   OCR1A = edge_ - kLeadTicks;
 }
 

@@ -217,7 +217,7 @@ def test_firmware_of_another_protocol_version_is_refused(pty_device):
         out = b""
         for msg in p.decode_all(data):
             if msg.msg_type == p.MSG_HELLO:
-                payload = struct.pack("<4BH", 2, 2, 0, 6, 250) + struct.pack(
+                payload = struct.pack("<4BH", 3, 3, 0, 6, 250) + struct.pack(
                     "<18H", *[1000, 1500, 2000] * 6
                 )
                 out += p.encode_frame(p.MSG_HELLO_REPLY, msg.seq, payload)
@@ -225,6 +225,6 @@ def test_firmware_of_another_protocol_version_is_refused(pty_device):
 
     dev = pty_device(newer_firmware)
     board = FirmwareBoard(dev.port, hello_timeout_s=1.0)
-    with pytest.raises(BoardError, match="protocol 2.*reflash"):
+    with pytest.raises(BoardError, match="protocol 3.*reflash"):
         board.connect()
     assert not board.connected
