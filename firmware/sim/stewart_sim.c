@@ -14,6 +14,10 @@
  *   TWINT never sets), SIGUSR2 releases it. SIGTERM writes the log and exits.
  * - The emulation is held to real time (it may run slower, never faster), so the host's
  *   timeouts mean what they say.
+ * - A host that has written bytes finds them on the emulated line back to back, as a USB serial
+ *   adapter sends what it holds: while the chip's receive FIFO is empty and bytes wait in the
+ *   pty or in uart_pty's FIFO (its thread not scheduled yet on a busy machine), the emulation
+ *   waits for them instead of letting the line idle.
  * - simavr 1.6 times every UART byte as 11 bits (it always counts a parity bit); the harness
  *   sets the byte time from the chip's own registers (UBRR0, U2X0, UCSZ0, UPM0, USBS0), so
  *   115200 baud 8N1 is 10 bits of 8 or 16 × (UBRR0 + 1) cycles, as on the real chip.
@@ -22,6 +26,7 @@
  * "H cycle 1|0" (bus held / released), "END cycle".
  */
 #include <signal.h>
+#include <sys/ioctl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -180,6 +185,21 @@ static void set_hold(int on) {
   }
 }
 
+/* Bytes the host wrote that have not reached the chip's receive FIFO yet. */
+static int host_bytes_waiting(uart_pty_t* pty) {
+  int queued = 0;
+  if (ioctl(pty->port[0].s, FIONREAD, &queued) != 0) queued = 0;
+  return queued > 0 || pty->pty.out.read != pty->pty.out.write;
+}
+
+static void wait_for_host_bytes(uart_pty_t* pty) {
+  if (!uart0 || uart0->input.read != uart0->input.write) return;
+  for (int i = 0; i < 400 && host_bytes_waiting(pty) && uart0->input.read == uart0->input.write; ++i) {
+    struct timespec ts = {0, 25000};
+    nanosleep(&ts, NULL);
+  }
+}
+
 /* ---- main ----------------------------------------------------------------------------- */
 static void on_signal(int sig) {
   if (sig == SIGUSR1)
@@ -280,6 +300,7 @@ int main(int argc, char** argv) {
     state = avr_run(avr);
     if (++n % 4096) continue;
     fix_uart_timing();
+    wait_for_host_bytes(&pty);
     if (hold_request >= 0) {
       set_hold(hold_request);
       hold_request = -1;

@@ -67,11 +67,14 @@ def periods(log: SimLog) -> list[tuple[int, list[float]]]:
 
 def match_periods(log: SimLog):
     """Each output frame against the command it shows: the newest one complete before the
-    frame started, or the one before it (a command still being handled at that instant).
-    Returns the per-channel errors in µs."""
+    frame started, or the one before it (a command still being handled at that instant),
+    until the watchdog would ease them. Returns the per-channel errors in µs."""
     sent = sent_pulses(log)
+    watchdog_trip = sent[-1][0] + 250 * 1000 * CYCLES_PER_US  # then the easing begins
     errors = []
     for rise, widths in periods(log):
+        if rise >= watchdog_trip:
+            break
         before = [values for cycle, values in sent if cycle < rise]
         assert before, "a pulse before any SET PULSES"
         candidates = before[-2:]
@@ -128,7 +131,9 @@ def test_streaming_at_full_rate_every_pulse_on_every_pin_is_what_was_sent(start_
 
 def test_600_frames_back_to_back_all_acknowledged_at_line_rate(start_uno):
     uno = start_uno("pins")
-    with FirmwareBoard(uno.pts, limits=WIDE) as board:
+    # 32 frames may await their ACK (the default is 8): the host keeps the emulated line busy
+    # through its own scheduling stalls on a loaded machine, so the firmware's rate is measured.
+    with FirmwareBoard(uno.pts, limits=WIDE, window=32) as board:
         errors_at_connect = board.counters.errors  # e.g. half a boot announcement drained
         stream(board, [[1000 + (k % 50) * 20] * 6 for k in range(600)])
         assert board.counters.acknowledged == 600
