@@ -118,8 +118,10 @@ def test_streaming_at_full_rate_every_pulse_on_every_pin_is_what_was_sent(start_
     log = uno.stop()
 
     hello_done = next(c for c, m in log.frames_in() if m.msg_type == p.MSG_HELLO)
-    first_pulses = sent_pulses(log)[0][0]  # the refused one is not in the window below
-    assert log.first_edge() is not None and log.first_edge() > max(hello_done, first_pulses)
+    refused_at = sent_pulses(log)[0][0]
+    first_accepted = next(c for c, _ in sent_pulses(log) if c > hello_done)
+    assert refused_at < hello_done  # the SET PULSES before HELLO moved nothing:
+    assert log.first_edge() is not None and log.first_edge() > first_accepted
     errors = match_periods(log)
     assert len(errors) >= 40  # 600 frames at line rate: about a second, 50 servo frames
     worst = max(abs(e) for row in errors for e in row)
@@ -245,6 +247,11 @@ def pca_ticks(pulse_us: float) -> int:
     return round(pulse_us * PCA_OSC_HZ / (1e6 * (PCA_PRESCALE + 1)))
 
 
+def settled(log: SimLog) -> int:
+    """A cycle well after the last SET PULSES reached the chip, before the watchdog eases."""
+    return sent_pulses(log)[-1][0] + 50 * 1000 * CYCLES_PER_US
+
+
 def channel_regs(regs: dict[int, int], ch: int) -> tuple[int, int]:
     base = 0x06 + 4 * ch
     return regs[base] | regs[base + 1] << 8, regs[base + 2] | regs[base + 3] << 8
@@ -263,7 +270,7 @@ def test_pca9685_registers_get_the_datasheet_counts(start_uno):
     before = log.registers(until=first)
     for ch in range(6):  # before the first SET PULSES: every channel fully off
         assert channel_regs(before, ch)[1] & 0x1000
-    regs = log.registers()
+    regs = log.registers(until=settled(log))
     assert regs[0xFE] == PCA_PRESCALE == 121
     assert regs[0x00] & 0x20 and not regs[0x00] & 0x10  # auto-increment on, awake
     assert regs[0x01] & 0x04  # totem-pole outputs
@@ -322,5 +329,5 @@ def test_stuck_i2c_bus_times_out_is_reported_and_recovers(start_uno):
     log = uno.stop()
     held_at = next(c for c, on in log.holds if on)
     assert any(c > held_at for c, _ in log.tx)  # it kept answering while the bus was held
-    regs = log.registers()
+    regs = log.registers(until=settled(log))
     assert all(channel_regs(regs, ch) == (0, pca_ticks(1700)) for ch in range(6))
