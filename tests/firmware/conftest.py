@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.firmware.emulated import BACKENDS, BOARDS
+from tests.firmware.emulated import BACKENDS, BOARDS, FIGURES
 
 FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"
 # The .hex files are build products kept in the (git-ignored) firmware/build/avr, where
@@ -28,6 +28,13 @@ APT_HINT = (
     "apt-get install gcc-avr avr-libc binutils-avr arduino-core-avr simavr libsimavr-dev "
     "libsimavrparts1"
 )
+
+
+def pytest_terminal_summary(terminalreporter):
+    if FIGURES:
+        terminalreporter.section("firmware figures (AVR builds, emulated ATmega328P)")
+        for line in FIGURES:
+            terminalreporter.write_line(line)
 
 
 def in_ci() -> bool:

@@ -11,6 +11,9 @@ from pathlib import Path
 
 from stewart_gui.core.boards import protocol as p
 
+# Figures the firmware tests measured (sizes, pulse errors, easing times, frame rates), printed
+# at the end of the run by conftest's pytest_terminal_summary.
+FIGURES: list[str] = []
 BOARDS = ("uno", "mega")
 BACKENDS = ("pins", "pca9685")
 F_CPU_HZ = 16_000_000

@@ -7,7 +7,7 @@ import subprocess
 
 import pytest
 
-from tests.firmware.emulated import BACKENDS, BOARDS
+from tests.firmware.emulated import BACKENDS, BOARDS, FIGURES
 
 # The boards' memories (datasheets; boards.txt: flash less the bootloader).
 FLASH_BYTES = {"uno": 32256, "mega": 253952}
@@ -39,7 +39,7 @@ def test_firmware_builds_fits_and_leaves_ram_for_the_stack(avr_builds, board, ba
     ram = s.get(".data", 0) + s.get(".bss", 0) + s.get(".noinit", 0)
     flash_pct = 100 * flash / FLASH_BYTES[board]
     ram_pct = 100 * ram / RAM_BYTES[board]
-    print(
+    FIGURES.append(
         f"{board}-{backend}: flash {flash} B ({flash_pct:.1f}% of {FLASH_BYTES[board]}), "
         f"RAM {ram} B ({ram_pct:.1f}% of {RAM_BYTES[board]})"
     )

@@ -14,7 +14,7 @@ import serial
 
 from stewart_gui.core.boards import BoardDisconnected, BoardError, FirmwareBoard, PulseLimits
 from stewart_gui.core.boards import protocol as p
-from tests.firmware.emulated import CYCLES_PER_US, F_CPU_HZ, EmulatedUno, SimLog
+from tests.firmware.emulated import CYCLES_PER_US, F_CPU_HZ, FIGURES, EmulatedUno, SimLog
 
 WIDE = PulseLimits.uniform(500, 1500, 2500)  # the firmware's whole band
 TOLERANCE_US = 8.0
@@ -68,16 +68,16 @@ def periods(log: SimLog) -> list[tuple[int, list[float]]]:
 def match_periods(log: SimLog):
     """Each output frame against the command it shows: the newest one complete before the
     frame started, or the one before it (a command still being handled at that instant),
-    until the watchdog would ease them. Returns the per-channel errors in µs."""
+    unless the watchdog is easing them. Returns the per-channel errors in µs."""
     sent = sent_pulses(log)
-    watchdog_trip = sent[-1][0] + 250 * 1000 * CYCLES_PER_US  # then the easing begins
+    watchdog_cycles = 250 * 1000 * CYCLES_PER_US
     errors = []
     for rise, widths in periods(log):
-        if rise >= watchdog_trip:
-            break
-        before = [values for cycle, values in sent if cycle < rise]
+        before = [(cycle, values) for cycle, values in sent if cycle < rise]
         assert before, "a pulse before any SET PULSES"
-        candidates = before[-2:]
+        if rise - before[-1][0] > watchdog_cycles:
+            continue  # the host went quiet (after the stream, or a stall): easing, rightly
+        candidates = [values for _, values in before[-2:]]
         best = min(candidates, key=lambda v: max(abs(w - x) for w, x in zip(widths, v)))
         errors.append([w - x for w, x in zip(widths, best)])
     return errors
@@ -126,7 +126,7 @@ def test_streaming_at_full_rate_every_pulse_on_every_pin_is_what_was_sent(start_
     assert len(errors) >= 40  # 600 frames at line rate: about a second, 50 servo frames
     worst = max(abs(e) for row in errors for e in row)
     widths = {round(w) for _, row in periods(log) for w in row}
-    print(f"\npins: {len(errors)} servo frames, worst pulse error {worst:.2f} µs")
+    FIGURES.append(f"pins: {len(errors)} servo frames, worst pulse error {worst:.2f} µs")
     assert worst <= TOLERANCE_US
     assert {500, 2500} <= {round(w / 10) * 10 for w in widths}  # both ends of the band shown
 
@@ -152,7 +152,7 @@ def test_600_frames_back_to_back_all_acknowledged_at_line_rate(start_uno):
     seconds = (acks[-1][0] - first_byte) / F_CPU_HZ
     rate = 600 / seconds
     line_rate = 16e6 / (8 * 17 * 10) / 19  # UBRR 16, U2X: 117 647 baud, 10 bits, 19 bytes
-    print(f"\n600 frames acknowledged in {seconds * 1000:.0f} emulated ms: {rate:.0f} frames/s")
+    FIGURES.append(f"600 frames acknowledged in {seconds * 1000:.0f} emulated ms: {rate:.0f}/s")
     assert rate >= 560 and rate <= line_rate * 1.001
 
 
@@ -206,7 +206,7 @@ def test_watchdog_eases_250_ms_after_the_last_frame_and_after_set_watchdog(start
     first -= last_of_first / F_CPU_HZ * 1000
     second = easing_start_ms(log, last_of_second, log.end, held)
     second -= last_of_second / F_CPU_HZ * 1000
-    print(f"\neasing began {first:.1f} ms (250 ms watchdog), {second:.1f} ms (100 ms) after")
+    FIGURES.append(f"easing began {first:.1f} ms (250 ms watchdog), {second:.1f} ms (100 ms) after")
     assert abs(first - 250) <= 5 and abs(second - 100) <= 5
     # after easing, neutral on every pin
     assert all(abs(w - 1500) <= TOLERANCE_US for w in periods(log)[-1][1])
