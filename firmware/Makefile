@@ -3,6 +3,9 @@
 #   make BUILD_DIR=/tmp/x     -> somewhere else (the tests build into pytest's tmp dir)
 #   make test                 -> run core_test and 100,000 fuzz rounds
 #   make SANITIZE=            -> without the sanitizers (for the throughput bench)
+#   make avr BOARD=uno BACKEND=pins  -> the real firmware (avr-gcc + Arduino AVR core), below
+#   make avr-all              -> all four: uno/mega x pins/pca9685
+#   make sim                  -> build/stewart_sim, the emulated Uno (simavr), below
 CXX ?= g++
 BUILD_DIR ?= build
 SANITIZE ?= -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
