@@ -10,8 +10,10 @@
  * - An emulated PCA9685 answers at I2C address 0x40 on the TWI bus (unless --no-pca9685):
  *   a register file with the datasheet's power-on values, auto-increment, PRESCALE writable
  *   only while MODE1.SLEEP is set; every register write is logged.
- * - SIGUSR1 holds the I2C bus (as a slave holding SCL low does: a START never completes,
- *   TWINT never sets), SIGUSR2 releases it. SIGTERM writes the log and exits.
+ * - Lines on stdin steer the bus: "hold" holds it (as a slave holding SCL low does: a START
+ *   never completes, TWINT never sets), "release" frees it, "remove" unplugs the PCA9685 (it
+ *   stops acknowledging), "insert" plugs it back, power-on state. SIGTERM (or the end of
+ *   stdin) writes the log and exits.
  * - The emulation is held to real time (it may run slower, never faster), so the host's
  *   timeouts mean what they say.
  * - A host that has written bytes finds them on the emulated line back to back, as a USB serial
@@ -23,10 +25,11 @@
  *   115200 baud 8N1 is 10 bits of 8 or 16 × (UBRR0 + 1) cycles, as on the real chip.
  *
  * Log lines: "E cycle channel level", "R cycle byte", "T cycle byte", "W cycle reg value",
- * "H cycle 1|0" (bus held / released), "END cycle".
+ * "H cycle 1|0" (bus held / released), "P cycle 1|0" (PCA9685 plugged / unplugged), "END cycle".
  */
 #include <signal.h>
 #include <sys/ioctl.h>
+#include <sys/select.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -52,7 +55,7 @@
 
 static avr_t* avr;
 static FILE* logf;
-static volatile sig_atomic_t stop_flag, hold_request = -1;
+static volatile sig_atomic_t stop_flag;
 static int holding;
 
 /* ---- the servo pins ------------------------------------------------------------------- */
@@ -98,9 +101,19 @@ static void fix_uart_timing(void) {
 /* ---- the PCA9685 ---------------------------------------------------------------------- */
 static struct {
   avr_irq_t* irq; /* [0] to the AVR's TWI input, [1] from its output */
+  int present;
   uint8_t reg[256];
   uint8_t selected, index, ptr;
 } pca;
+
+static void pca_power_on(void) {
+  memset(pca.reg, 0, sizeof pca.reg);
+  pca.reg[0x00] = 0x11; /* MODE1: SLEEP | ALLCALL */
+  pca.reg[0x01] = 0x04; /* MODE2: OUTDRV */
+  for (int ch = 0; ch < 16; ++ch) pca.reg[0x06 + 4 * ch + 3] = 0x10; /* LEDn full off */
+  pca.reg[0xFE] = 0x1E;                                              /* PRESCALE: 200 Hz */
+  pca.selected = 0;
+}
 
 static void pca_write(uint8_t reg, uint8_t v) {
   if (reg == 0xFE && !(pca.reg[0] & 0x10)) return; /* PRESCALE: only while asleep */
@@ -119,6 +132,7 @@ static void pca_in(struct avr_irq_t* irq, uint32_t value, void* param) {
   (void)param;
   avr_twi_msg_irq_t m;
   m.u.v = value;
+  if (!pca.present) return; /* unplugged: nobody acknowledges */
   if (m.u.twi.msg & TWI_COND_STOP) pca.selected = 0;
   if (m.u.twi.msg & TWI_COND_START) {
     pca.selected = 0;
@@ -147,11 +161,8 @@ static void pca_in(struct avr_irq_t* irq, uint32_t value, void* param) {
 
 static void pca_attach(void) {
   static const char* names[2] = {"8>pca9685.out", "32<pca9685.in"};
-  memset(pca.reg, 0, sizeof pca.reg);
-  pca.reg[0x00] = 0x11; /* MODE1: SLEEP | ALLCALL */
-  pca.reg[0x01] = 0x04; /* MODE2: OUTDRV */
-  for (int ch = 0; ch < 16; ++ch) pca.reg[0x06 + 4 * ch + 3] = 0x10; /* LEDn full off */
-  pca.reg[0xFE] = 0x1E;                                              /* PRESCALE: 200 Hz */
+  pca_power_on();
+  pca.present = 1;
   pca.irq = avr_alloc_irq(&avr->irq_pool, 0, 2, names);
   avr_irq_register_notify(pca.irq + TWI_IRQ_OUTPUT, pca_in, NULL);
   avr_connect_irq(pca.irq + TWI_IRQ_INPUT,
@@ -200,14 +211,42 @@ static void wait_for_host_bytes(uart_pty_t* pty) {
   }
 }
 
+/* One command line from stdin, if one is waiting (non-blocking). */
+static void poll_commands(void) {
+  static char line[64];
+  static size_t used;
+  fd_set set;
+  FD_ZERO(&set);
+  FD_SET(0, &set);
+  struct timeval none = {0, 0};
+  if (select(1, &set, NULL, NULL, &none) <= 0) return;
+  char c;
+  ssize_t n = read(0, &c, 1);
+  if (n <= 0) {
+    stop_flag = 1; /* stdin closed: the test is gone */
+    return;
+  }
+  if (c != '\n') {
+    if (used < sizeof line - 1) line[used++] = c;
+    return;
+  }
+  line[used] = 0;
+  used = 0;
+  if (!strcmp(line, "hold")) {
+    set_hold(1);
+  } else if (!strcmp(line, "release")) {
+    set_hold(0);
+  } else if (!strcmp(line, "remove") || !strcmp(line, "insert")) {
+    pca.present = line[0] == 'i';
+    if (pca.present) pca_power_on();
+    fprintf(logf, "P %llu %d\n", (unsigned long long)avr->cycle, pca.present);
+  }
+}
+
 /* ---- main ----------------------------------------------------------------------------- */
 static void on_signal(int sig) {
-  if (sig == SIGUSR1)
-    hold_request = 1;
-  else if (sig == SIGUSR2)
-    hold_request = 0;
-  else
-    stop_flag = 1;
+  (void)sig;
+  stop_flag = 1;
 }
 
 static uint64_t now_ns(void) {
@@ -273,7 +312,8 @@ int main(int argc, char** argv) {
   twcr_write_orig = avr->io[twcr].w.c;
   twcr_write_param = avr->io[twcr].w.param;
   avr->io[twcr].w.c = twcr_write;
-  if (with_pca) pca_attach();
+  pca_attach();
+  pca.present = with_pca; /* --no-pca9685: on the bus, unplugged ("insert" plugs it) */
 
   static uart_pty_t pty;
   uart_pty_init(avr, &pty);
@@ -290,8 +330,6 @@ int main(int argc, char** argv) {
   sa.sa_handler = on_signal;
   sigaction(SIGTERM, &sa, NULL);
   sigaction(SIGINT, &sa, NULL);
-  sigaction(SIGUSR1, &sa, NULL);
-  sigaction(SIGUSR2, &sa, NULL);
 
   const uint64_t start = now_ns();
   unsigned n = 0;
@@ -301,10 +339,7 @@ int main(int argc, char** argv) {
     if (++n % 4096) continue;
     fix_uart_timing();
     wait_for_host_bytes(&pty);
-    if (hold_request >= 0) {
-      set_hold(hold_request);
-      hold_request = -1;
-    }
+    poll_commands();
     /* Never ahead of real time: sleep off any lead of more than 1 ms. */
     uint64_t emulated = avr->cycle * 1000ULL / (F_CPU / 1000000ULL);
     uint64_t real = now_ns() - start;

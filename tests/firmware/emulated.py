@@ -4,7 +4,6 @@ own cycle count (16 MHz), so times and widths come from the emulated clock, not 
 
 from __future__ import annotations
 
-import signal
 import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +32,7 @@ class SimLog:
     tx: list[tuple[int, int]] = field(default_factory=list)  # (cycle, byte) sent by it
     writes: list[tuple[int, int, int]] = field(default_factory=list)  # (cycle, reg, value)
     holds: list[tuple[int, int]] = field(default_factory=list)
+    plugs: list[tuple[int, int]] = field(default_factory=list)  # (cycle, 1 in / 0 out)
     end: int = 0
 
     @classmethod
@@ -51,6 +51,8 @@ class SimLog:
                 log.writes.append((v[0], v[1], v[2]))
             elif kind == "H":
                 log.holds.append((v[0], v[1]))
+            elif kind == "P":
+                log.plugs.append((v[0], v[1]))
             elif kind == "END":
                 log.end = v[0]
         return log
@@ -105,6 +107,7 @@ class EmulatedUno:
         self.log_path = log_path
         self.proc = subprocess.Popen(
             [str(sim), str(elf), "--log", str(log_path), *args],
+            stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
@@ -117,11 +120,24 @@ class EmulatedUno:
         if not self.pts:
             raise RuntimeError("stewart_sim did not start: " + self.proc.stderr.read())
 
+    def _command(self, line: str) -> None:
+        self.proc.stdin.write(line + "\n")
+        self.proc.stdin.flush()
+
     def hold_bus(self) -> None:
-        self.proc.send_signal(signal.SIGUSR1)
+        """Hold the I2C bus as a stuck slave does: no START completes."""
+        self._command("hold")
 
     def release_bus(self) -> None:
-        self.proc.send_signal(signal.SIGUSR2)
+        self._command("release")
+
+    def remove_pca9685(self) -> None:
+        """Unplug the emulated PCA9685: nothing acknowledges at 0x40."""
+        self._command("remove")
+
+    def insert_pca9685(self) -> None:
+        """Plug it back, in its power-on state."""
+        self._command("insert")
 
     def stop(self) -> SimLog:
         if self.proc.poll() is None:

@@ -301,6 +301,35 @@ def test_missing_pca9685_is_reported_and_connect_refuses(start_uno):
     assert log.first_edge() is None and not log.writes
 
 
+def test_pca9685_unplugged_mid_session_is_not_found_until_plugged_back(start_uno):
+    uno = start_uno("pca9685")
+    board = FirmwareBoard(uno.pts, limits=WIDE)
+    board.connect()
+    stream(board, [[1200] * 6] * 10)
+    uno.remove_pca9685()
+    with pytest.raises(BoardDisconnected, match="servo driver stopped taking pulses"):
+        for k in range(400):
+            board.write_pulses([1300 + k % 100] * 6)
+    with pytest.raises(BoardError, match="servo driver not found on I2C at 0x40"):
+        FirmwareBoard(uno.pts, limits=WIDE).connect()
+    uno.insert_pca9685()  # power-on state: the firmware must set it up again
+    deadline = time.monotonic() + 5
+    while True:
+        board = FirmwareBoard(uno.pts, limits=WIDE)
+        try:
+            board.connect()
+            break
+        except BoardError:
+            assert time.monotonic() < deadline, "never found again"
+            time.sleep(0.1)
+    stream(board, [[1600] * 6] * 10)
+    board.close()
+    log = uno.stop()
+    regs = log.registers(until=settled(log))
+    assert regs[0xFE] == PCA_PRESCALE and not regs[0x00] & 0x10  # set up again after power-on
+    assert all(channel_regs(regs, ch) == (0, pca_ticks(1600)) for ch in range(6))
+
+
 def test_stuck_i2c_bus_times_out_is_reported_and_recovers(start_uno):
     uno = start_uno("pca9685")
     board = FirmwareBoard(uno.pts, limits=WIDE)
