@@ -66,8 +66,9 @@ def test_escape_and_the_estop_button_with_a_file_dialog_open_on_x(xvfb_display, 
         timeout=180,
     )
     lines = [line for line in result.stdout.splitlines() if line.startswith("{")]
-    if not lines and "could not connect to display" in result.stderr.lower():
-        pytest.skip("Qt's xcb platform cannot run here (libxcb-cursor0 missing?)")
+    stderr = result.stderr.lower()
+    if not lines and ("could not connect to display" in stderr or "platform plugin" in stderr):
+        pytest.skip(f"Qt's xcb platform cannot run here: {result.stderr[-300:]}")
     assert lines, result.stderr[-3000:]
     report = json.loads(lines[-1])
     print("\n" + json.dumps(report, indent=1))
