@@ -28,7 +28,7 @@ import time
 from collections.abc import Callable
 
 from PySide6.QtCore import QEvent, QObject, QSocketNotifier, Qt, QTimer
-from PySide6.QtGui import QKeyEvent
+from PySide6.QtGui import QKeyEvent, QWindow
 from PySide6.QtWidgets import QApplication, QPushButton, QWidget
 
 from stewart_gui.widgets.style import ESTOP_STYLE
@@ -36,7 +36,6 @@ from stewart_gui.widgets.style import ESTOP_STYLE
 HEARTBEAT_MS = 100
 #: the loop levels and holds when the GUI is silent this long (while it drives hardware)
 HEARTBEAT_TIMEOUT_S = 0.5
-_DEBOUNCE_S = 0.15  # one key press arrives as ShortcutOverride and KeyPress: one E-STOP
 
 _current: EstopGuard | None = None
 
@@ -80,7 +79,7 @@ class EstopGuard(QObject):
         self._is_running = is_running
         self._button = button or (lambda: None)
         self._heartbeat = heartbeat
-        self._last_s = -1.0
+        self._last_key: tuple[int, int] | None = None  # (timestamp, type) of the press obeyed
         self.triggered_count = 0
         self.last_reason = ""
         self.last_trigger_perf_s = 0.0  # when the last E-STOP began (perf_counter)
@@ -98,11 +97,7 @@ class EstopGuard(QObject):
 
     # -- the one way in --------------------------------------------------------------------------
     def trigger(self, reason: str = "E-STOP") -> None:
-        """E-STOP now (a second call within 0.15 s is the same gesture)."""
-        now = time.monotonic()
-        if now - self._last_s < _DEBOUNCE_S:
-            return
-        self._last_s = now
+        """E-STOP now: every call is obeyed (an E-STOP is never merged with an earlier one)."""
         self.last_trigger_perf_s = time.perf_counter()
         self.triggered_count += 1
         self.last_reason = reason
@@ -145,19 +140,30 @@ class EstopGuard(QObject):
             return False
         if event.modifiers() & ~Qt.KeyboardModifier.KeypadModifier:
             return False
-        widget = obj if isinstance(obj, QWidget) else None
-        outside = QApplication.activePopupWidget() is not None or (
-            widget is not None and widget.window() is not self._window
-        )
-        if not outside:
+        if not self._outside_main_window(obj):
             return False  # the main window: its E-STOP action's shortcut
-        if self._safe_running():
-            self.trigger("Esc")
+        # One press reaches the window, then its focus widget, as ShortcutOverride then KeyPress:
+        # obey it once. (Each press has its own timestamp.)
+        stamp = event.timestamp()
+        if self._last_key is None or self._last_key[0] != stamp:
+            self._last_key = (stamp, int(event.type().value))
+            if self._safe_running():
+                self.trigger("Esc")
         if event.type() == QEvent.Type.ShortcutOverride:
             # Esc stays the dialog's or popup's own key (it closes it), not the main window's
             # E-STOP shortcut: with the loop stopped, Esc in a dialog only closes the dialog.
             event.accept()
             return True
+        return False
+
+    def _outside_main_window(self, obj: QObject) -> bool:
+        """A popup is open, or ``obj`` (a widget or a window) is not the main window's."""
+        if QApplication.activePopupWidget() is not None:
+            return True
+        if isinstance(obj, QWidget):
+            return obj.window() is not self._window
+        if isinstance(obj, QWindow):  # key events reach a window before its focus widget
+            return obj is not self._window.windowHandle()
         return False
 
     def _on_popup_click(self, event: QEvent) -> None:
@@ -250,9 +256,13 @@ class _SignalRelay(QObject):
         self._write.close()
 
 
-def install_signal_handlers(window, *, estop: Callable[[], None]) -> _SignalRelay | None:
+def install_signal_handlers(
+    window, *, estop: Callable[[], None], quit_app: bool = True
+) -> _SignalRelay | None:
     """Ctrl-C and SIGTERM: E-STOP (level, stop), then close the window (which saves the
-    settings and layout and releases the devices); the application then exits with status 0.
+    settings and layout and releases the devices); the application then exits with status 0
+    (``quit_app=False`` leaves that to the caller: ``QApplication.exit`` outside ``exec`` would
+    make every later local event loop return at once).
 
     Returns the relay (``restore()`` undoes it), or None off the main thread.
     """
@@ -272,7 +282,7 @@ def install_signal_handlers(window, *, estop: Callable[[], None]) -> _SignalRela
             traceback.print_exc()
         window.close()
         app = QApplication.instance()
-        if app is not None:
+        if app is not None and quit_app:
             app.exit(0)
 
     return _SignalRelay(on_signal, window)

@@ -212,7 +212,7 @@ def test_sigterm_while_running_levels_the_platform_saves_and_closes(running, qtb
 
     loop, rig = running.session.loop, running.session.simulator
     level = _level_angles(running.session)
-    relay = install_signal_handlers(running, estop=running.estop_guard.trigger)
+    relay = install_signal_handlers(running, estop=running.estop_guard.trigger, quit_app=False)
     try:
         os.kill(os.getpid(), signal.SIGTERM)
         qtbot.waitUntil(lambda: not running.isVisible(), timeout=5000)
@@ -235,3 +235,14 @@ def test_a_frozen_gui_thread_makes_the_loop_level_and_hold(running, qtbot):
         _level_angles(running.session),
         atol=1e-6,
     )
+
+
+def test_an_estop_right_after_another_is_obeyed(running, qtbot):
+    session, guard = running.session, running.estop_guard
+    guard.trigger("first")
+    assert session.loop.state is LoopState.ESTOP
+    session.start()
+    qtbot.waitUntil(lambda: session.loop.state is LoopState.RUNNING, timeout=3000)
+    guard.trigger("second")  # moments after the first: never merged with it
+    assert session.loop.state is LoopState.ESTOP
+    assert guard.triggered_count == 2

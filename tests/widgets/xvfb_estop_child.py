@@ -13,7 +13,7 @@ import sys
 import time
 
 XK_ESCAPE = 0xFF1B
-XK_SHIFT_L = 0xFFE1
+XK_F9 = 0xFFC6  # a key that types nothing and does nothing in the dialog
 
 
 class Xtest:
@@ -111,6 +111,8 @@ def main() -> int:
             record["dialog_open"] = d is not None and d.isVisible()
             record["dialog_active"] = d is not None and d.isActiveWindow()
             record["state_before"] = session.loop.state.value
+            record["session_state_before"] = session.state
+            record["triggers_before"] = guard.triggered_count
             # Baseline: how long this GUI, as busy as it is now, takes to see a plain key.
             seen: list[float] = []
             spy = _KeySpy(seen)
@@ -119,7 +121,7 @@ def main() -> int:
             for _ in range(5):
                 seen.clear()
                 t = time.perf_counter()
-                x.key(XK_SHIFT_L)
+                x.key(XK_F9)
                 wait(lambda: bool(seen), timeout_s=2.0)
                 if seen:
                     delays.append((seen[0] - t) * 1e3)
@@ -129,9 +131,10 @@ def main() -> int:
             t0 = time.perf_counter()
             send()
             t_sent = time.perf_counter()
-            wait(lambda: guard.last_done_perf_s > t0, timeout_s=2.0)
+            wait(lambda: guard.last_done_perf_s > t0, timeout_s=5.0)
             t1 = guard.last_done_perf_s if guard.last_done_perf_s > t0 else None
             record["state_after"] = session.loop.state.value
+            record["triggers_after"] = [guard.triggered_count, guard.last_reason]
             if t1 is not None:
                 record["ms_gesture_to_estop"] = (t1 - t0) * 1e3
                 record["ms_sending"] = (t_sent - t0) * 1e3
