@@ -1,4 +1,8 @@
-"""The compiled Mamdani engine: a rule set turned into index arrays, evaluated without state.
+"""The compiled engine: a rule set turned into index arrays, evaluated without state.
+
+Sugeno systems: each firing rule's activation (firing strength times weight) weights its
+output function (constant, or linear in the clipped inputs); ``wtaver`` divides the weighted
+sum by the activations' sum, ``wtsum`` does not (MATLAB's evalfis).
 
 ``compile_ruleset(ruleset)`` returns an :class:`Evaluator`. It reproduces scikit-fuzzy's
 ``ControlSystemSimulation.compute()`` (semantics "skfuzzy": each output set is sampled on the
@@ -47,6 +51,58 @@ class Inference:
     aggregated: dict[str, tuple[np.ndarray, np.ndarray]]
 
 
+def _rule_tables(ruleset: RuleSet, output: str, term_names: list[str]):
+    """Which rules feed which term of ``output``: (term row, rule index) pairs as two arrays,
+    and a padded matrix of rule indices per term row (padding: the index of a 0.0 appended
+    to the activations)."""
+    pairs = [
+        (term_names.index(c.term), r)
+        for r, rule in enumerate(ruleset.rules)
+        for c in rule.consequents
+        if c.variable == output
+    ]
+    rows = np.array([p[0] for p in pairs], dtype=np.intp)
+    rules = np.array([p[1] for p in pairs], dtype=np.intp)
+    width = max([sum(1 for p in pairs if p[0] == k) for k in range(len(term_names))] or [1])
+    table = np.full((len(term_names), width), len(ruleset.rules), dtype=np.intp)
+    for k in range(len(term_names)):
+        rules_k = [p[1] for p in pairs if p[0] == k]
+        table[k, : len(rules_k)] = rules_k
+    return rows, rules, table
+
+
+class _SugenoOutput:
+    """Compiled data for one Sugeno output: its terms' output functions as coefficients."""
+
+    def __init__(self, ruleset: RuleSet, index: int) -> None:
+        var = ruleset.outputs[index]
+        self.name = var.name
+        self.default = var.default_value
+        self.span = var.range[1] - var.range[0]
+        self.term_names = var.term_names()
+        n_in = len(ruleset.inputs)
+        #: per term: the input coefficients (None for a constant) and the constant
+        self.coefs: list[list[float] | None] = []
+        self.consts: list[float] = []
+        for t in var.terms:
+            p = [float(v) for v in t.params]
+            self.coefs.append(p[:n_in] if t.shape == "linear" else None)
+            self.consts.append(p[-1])
+        self.all_constant = all(c is None for c in self.coefs)
+        self.pair_rows, self.pair_rules, self.term_rules = _rule_tables(
+            ruleset, var.name, self.term_names
+        )
+
+    def values(self, x: list[float]) -> list[float]:
+        """Every term's output function at the (clipped) inputs ``x``."""
+        if self.all_constant:
+            return self.consts
+        return [
+            c if a is None else c + sum(ai * xi for ai, xi in zip(a, x))
+            for a, c in zip(self.coefs, self.consts)
+        ]
+
+
 class _Output:
     """Compiled data for one output variable."""
 
@@ -62,22 +118,9 @@ class _Output:
         self.mf = np.array([evaluate_mf(t.shape, t.params, self.universe) for t in terms])
         self.mf = self.mf.reshape(len(terms), len(self.universe))
         self.du = np.diff(self.universe)
-        # which rules feed which term: (term row, rule index) pairs, and a padded matrix
-        pairs = [
-            (self.term_names.index(c.term), r)
-            for r, rule in enumerate(ruleset.rules)
-            for c in rule.consequents
-            if c.variable == var.name
-        ]
-        self.pair_rows = np.array([p[0] for p in pairs], dtype=np.intp)
-        self.pair_rules = np.array([p[1] for p in pairs], dtype=np.intp)
-        width = max([sum(1 for p in pairs if p[0] == k) for k in range(len(terms))] or [1])
-        pad = len(ruleset.rules)  # index of a 0.0 appended to the activations
-        table = np.full((len(terms), width), pad, dtype=np.intp)
-        for k in range(len(terms)):
-            rules_k = [p[1] for p in pairs if p[0] == k]
-            table[k, : len(rules_k)] = rules_k
-        self.term_rules = table
+        self.pair_rows, self.pair_rules, self.term_rules = _rule_tables(
+            ruleset, var.name, self.term_names
+        )
         self._prepare_fast_centroid()
 
     def _prepare_fast_centroid(self) -> None:
@@ -314,14 +357,19 @@ class Evaluator:
         self._or_pos = np.array(or_pos, dtype=np.intp)
         self._all_and = not or_pos
         self._weights = np.array([r.weight for r in ruleset.rules], dtype=float)
-        self._outputs = [_Output(ruleset, i) for i in range(len(ruleset.outputs))]
+        self.sugeno = s.kind == "sugeno"
+        self._wtsum = s.defuzzification == "wtsum"
+        self._outputs: list = [
+            (_SugenoOutput if self.sugeno else _Output)(ruleset, i)
+            for i in range(len(ruleset.outputs))
+        ]
         self._compile_python_rules(ruleset, offsets)
-        self._fast = (
+        self._fast = not self.sugeno and (
             s.semantics == "skfuzzy"
             and s.defuzzification == "centroid"
             and all(o.unimodal for o in self._outputs)
         )
-        self._output_spans = {o.name: o.universe[-1] - o.universe[0] for o in self._outputs}
+        self._output_spans = {v.name: float(v.range[1] - v.range[0]) for v in ruleset.outputs}
 
     def _compile_python_rules(self, ruleset: RuleSet, offsets: dict) -> None:
         """Rules as tuples for the scalar path, where plain Python beats numpy's call cost.
@@ -359,13 +407,43 @@ class Evaluator:
 
     def _cuts(self, mu: list[float]) -> list[list[float]]:
         """Each output term's accumulated activation (max over the rules naming it)."""
-        ext = mu + [1.0 - m for m in mu] if self._negations else mu
         cuts = [[0.0] * len(o.term_names) for o in self._outputs]
+        for f, cons in self._fired(mu):
+            for j, k in cons:
+                c = cuts[j]
+                if f > c[k]:
+                    c[k] = f
+        return cuts
+
+    def _sugeno(self, values: list[float]) -> tuple[list[float], bool]:
+        """Sugeno outputs (output order) for clipped input values, and whether some output
+        took its default (no rule naming it fired)."""
+        outs = self._outputs
+        num = [0.0] * len(outs)
+        den = [0.0] * len(outs)
+        zs = [o.values(values) for o in outs]
+        for f, cons in self._fired(self._memberships(values)):
+            for j, k in cons:
+                num[j] += f * zs[j][k]
+                den[j] += f
+        result, defaulted = [], False
+        for o, n, d in zip(outs, num, den):
+            if d > 0.0:
+                result.append(n if self._wtsum else n / d)
+            else:
+                result.append(o.default)
+                defaulted = True
+        return result, defaulted
+
+    def _fired(self, mu: list[float]) -> list[tuple[float, tuple]]:
+        """(activation, consequents) of every rule that fires for the memberships ``mu``."""
+        ext = mu + [1.0 - m for m in mu] if self._negations else mu
         s = self.settings
         by_slot = self._rules_by_slot
         candidates = [rule for j, m in enumerate(mu) if m > 0.0 for rule in by_slot[j]]
         if self._always_rules:
             candidates += self._always_rules
+        fired = []
         for kind, s0, s1, slots, is_or, weight, cons in candidates:
             if kind == 1:
                 f, b = ext[s0], ext[s1]
@@ -380,12 +458,8 @@ class Evaluator:
                 else:
                     f = min(vals) if s.and_op == "min" else math.prod(vals)
             if f > 0.0:
-                f *= weight
-                for j, k in cons:
-                    c = cuts[j]
-                    if f > c[k]:
-                        c[k] = f
-        return cuts
+                fired.append((f * weight, cons))
+        return fired
 
     # -- public -----------------------------------------------------------------------------
 
@@ -398,6 +472,13 @@ class Evaluator:
         to have their names appended to it.
         """
         values = self._values(inputs)
+        if self.sugeno:
+            result, fell_back = self._sugeno(values)
+            if fell_back and defaulted is not None:
+                defaulted.extend(
+                    o.name for o, v in zip(self._outputs, self._sugeno_defaulted(values)) if v
+                )
+            return dict(zip(self.output_names, result))
         if self._fast:
             out = {}
             for o, cut in zip(self._outputs, self._cuts(self._memberships(values))):
@@ -416,6 +497,8 @@ class Evaluator:
             if v - v != 0.0:  # NaN or infinite
                 raise ValueError(f"inputs must be finite numbers, got {raw}")
             values.append(lo if v < lo else hi if v > hi else v)
+        if self.sugeno:
+            return self._sugeno(values)
         if not self._fast:
             fell_back: list[str] = []
             out = self._evaluate_slow(values, fell_back)
@@ -440,13 +523,33 @@ class Evaluator:
                 defaulted.append(o.name)
         return out
 
+    def _sugeno_defaulted(self, values: list[float]) -> list[bool]:
+        """Per output: whether no rule naming it fired."""
+        act = self._activation(self._memberships(values))[1]
+        return [not (act[o.pair_rules] > 0.0).any() for o in self._outputs]
+
     def infer(self, inputs: Mapping[str, float]) -> Inference:
-        """One inference with its intermediate results (firing strengths, sets, defaults)."""
+        """One inference with its intermediate results (firing strengths, sets, defaults).
+
+        For a Sugeno output, ``aggregated`` holds each rule's output-function value (x) and
+        activation (y), sorted by x: the impulses whose weighted average (or sum) it is.
+        """
         values = self._values(inputs)
         mu = self._memberships(values)
         firing, act = self._activation(mu)
         outputs, cuts, aggregated, defaulted = {}, {}, {}, []
-        for o in self._outputs:
+        if self.sugeno:
+            result, _ = self._sugeno(values)
+            for o, value, fell_back in zip(self._outputs, result, self._sugeno_defaulted(values)):
+                outputs[o.name] = value
+                z = np.array(o.values(values))[o.pair_rows]
+                w = act[o.pair_rules]
+                order = np.argsort(z, kind="stable")
+                aggregated[o.name] = (z[order], w[order])
+                cuts[o.name] = dict(zip(o.term_names, act[o.term_rules].max(axis=1).tolist()))
+                if fell_back:
+                    defaulted.append(o.name)
+        for o in self._outputs if not self.sugeno else ():
             value, x, y, cut, fell_back = self._defuzz(o, act)
             outputs[o.name] = value
             aggregated[o.name] = (x, y)
@@ -660,7 +763,7 @@ class LookupTable:
         self._corners = [[(c >> (n_in - 1 - d)) & 1 for d in range(n_in)] for c in range(2**n_in)]
         self._inv_step = [1.0 / st for st in self._step]
         if n_in == 2:
-            self.evaluate = self._evaluate_2d  # the common case, unrolled for speed
+            self.evaluate = self._evaluate_2d  # type: ignore[method-assign]  # unrolled 2-D case
         self.max_error, self.max_error_fraction = self._measure(evaluator, axes)
 
     def _measure(self, evaluator: Evaluator, axes: list[np.ndarray]):

@@ -1,4 +1,12 @@
-"""MATLAB Fuzzy Logic Toolbox ``.fis`` files: read and write Mamdani systems.
+"""MATLAB Fuzzy Logic Toolbox ``.fis`` files: read and write Mamdani and Sugeno systems.
+
+Read as MATLAB's readfis reads them: spaces around ``=``, ``%`` and ``#`` comment lines,
+parameter vectors padded beyond what a shape takes (the extra values are ignored, as MATLAB
+ignores them), empty method names meaning the default (Octave's fuzzy-logic-toolkit writes
+``AndMethod=''``), MF lines taken in the order they come when an index repeats or is out of
+order (with a :class:`FisWarning`), every MATLAB membership function and method. Refused, with
+the line: what MATLAB does not have (custom methods and shapes, such as Octave's
+``einstein_product``) and what is not a valid system.
 
 A read system gets semantics "matlab" (MATLAB's evalfis: output sets sampled at 101 points,
 discrete centroid) and outputs that default to the middle of their range when no rule fires,
@@ -9,13 +17,17 @@ outputs' defaults), :func:`write_fis` keeps in ``% stewart-gui KEY {json}`` comm
 the top, which MATLAB skips and :func:`read_fis` reads back: a file we wrote gives the same
 controller as the rule set it came from. Supported: the nine shapes of :mod:`.shapes`, AND / OR rules, weights,
 negated antecedents (negative indices), "don't care" (0), several outputs. Refused, with the
-line number: Sugeno systems, custom methods or shapes, negated consequents.
+line number: custom methods or shapes, negated consequents.
+
+Reading is bounded: a file over :data:`MAX_FIS_CHARS` characters is refused before parsing,
+and nothing is allocated from a count in the file (``NumMFs=1e9`` is compared, not built).
 """
 
 from __future__ import annotations
 
 import json
 import re
+import warnings
 from pathlib import Path
 
 from stewart_gui.core.fuzzy.model import (
@@ -24,6 +36,7 @@ from stewart_gui.core.fuzzy.model import (
     DEFUZZIFICATIONS,
     IMPLICATIONS,
     OR_OPS,
+    SUGENO_DEFUZZIFICATIONS,
     Binding,
     Clause,
     Consequent,
@@ -33,17 +46,49 @@ from stewart_gui.core.fuzzy.model import (
     RuleSetError,
     Term,
     Variable,
+    name_problem,
 )
-from stewart_gui.core.fuzzy.shapes import FIS_NAMES, SHAPES, check_params
+from stewart_gui.core.fuzzy.shapes import (
+    FIS_NAMES,
+    OUTPUT_FUNCTIONS,
+    SHAPES,
+    check_output_params,
+    check_params,
+    output_param_names,
+)
 
 MATLAB_OUTPUT_SAMPLES = 101
+#: the largest .fis read (characters); MATLAB's own examples are a few kB
+MAX_FIS_CHARS = 1_000_000
+#: the methods a system of each type takes when a file leaves one out or empty: MATLAB's
+#: mamfis and sugfis defaults
+DEFAULT_METHODS = {
+    "mamdani": {
+        "AndMethod": "min",
+        "OrMethod": "max",
+        "ImpMethod": "min",
+        "AggMethod": "max",
+        "DefuzzMethod": "centroid",
+    },
+    "sugeno": {
+        "AndMethod": "prod",
+        "OrMethod": "probor",
+        "ImpMethod": "prod",
+        "AggMethod": "sum",
+        "DefuzzMethod": "wtaver",
+    },
+}
 
 
 class FisError(ValueError):
     """A .fis file that cannot be read; the message gives the line and what is wrong."""
 
 
-_SECTION = re.compile(r"^\[(System|Input(\d+)|Output(\d+)|Rules)\]$")
+class FisWarning(UserWarning):
+    """Something in a .fis file MATLAB reads the same way, but which looks like a slip."""
+
+
+_SECTION = re.compile(r"^\[\s*(System|Input(\d+)|Output(\d+)|Rules)\s*\]$")
 _KEY = re.compile(r"^(\w+)\s*=\s*(.*)$")
 _MF = re.compile(r"^MF(\d+)\s*=\s*'([^']*)'\s*:\s*'([^']*)'\s*,\s*\[([^\]]*)\]$")
 _RULE = re.compile(r"^([-\d\s]+),([-\d\s]+)\(\s*([^)]*)\)\s*:\s*(\d+)$")
@@ -59,21 +104,30 @@ _OUR_HEADER = [
 
 def _numbers(text: str, line: int) -> list[float]:
     try:
-        return [float(v) for v in text.replace(",", " ").split()]
+        return [float(v) for v in text.replace(",", " ").replace(";", " ").split()]
     except ValueError:
-        raise FisError(f"line {line}: expected numbers, got [{text}]") from None
+        raise FisError(f"line {line}: expected numbers, got [{text[:60]}]") from None
 
 
 def _unquote(value: str, line: int) -> str:
     if len(value) >= 2 and value[0] == value[-1] == "'":
         return value[1:-1]
-    raise FisError(f"line {line}: expected a quoted text, got {value}")
+    raise FisError(f"line {line}: expected a quoted text, got {value[:60]}")
 
 
 def read_fis(path: str | Path) -> RuleSet:
-    """Read a Mamdani ``.fis`` file into a :class:`RuleSet` (semantics "matlab")."""
+    """Read a ``.fis`` file into a :class:`RuleSet` (semantics "matlab").
+
+    Raises :class:`FisError` (naming the file and the line) for anything it cannot read.
+    """
     path = Path(path)
-    text = path.read_text(encoding="utf-8-sig", errors="replace")  # BOM-tolerant
+    try:
+        size = path.stat().st_size
+        if size > 4 * MAX_FIS_CHARS:
+            raise FisError(f"{path.name}: too large for a .fis file ({size} bytes)")
+        text = path.read_text(encoding="utf-8-sig", errors="replace")  # BOM-tolerant
+    except OSError as exc:
+        raise FisError(f"{path.name}: cannot read it: {exc.strerror or exc}") from None
     try:
         return parse_fis(text, name=path.stem)
     except FisError as exc:
@@ -82,6 +136,8 @@ def read_fis(path: str | Path) -> RuleSet:
 
 def parse_fis(text: str, name: str = "fis") -> RuleSet:
     """Parse the text of a ``.fis`` file (see :func:`read_fis`)."""
+    if len(text) > MAX_FIS_CHARS:
+        raise FisError(f"line 1: too large for a .fis file ({len(text)} characters)")
     system: dict[str, tuple[str, int]] = {}
     variables: dict[tuple[str, int], dict] = {}
     rule_lines: list[tuple[str, int]] = []
@@ -113,7 +169,7 @@ def parse_fis(text: str, name: str = "fis") -> RuleSet:
                 key = (kind, int(m.group(2) or m.group(3)))
                 if key in variables:
                     raise FisError(f"line {lineno}: [{section}] appears twice")
-                current = variables[key] = {"line": lineno, "mfs": {}}
+                current = variables[key] = {"line": lineno, "mfs": []}
             continue
         if section is None:
             raise FisError(f"line {lineno}: text before the first [section]: {line}")
@@ -122,20 +178,17 @@ def parse_fis(text: str, name: str = "fis") -> RuleSet:
             continue
         mf = _MF.match(line)
         if mf and current is not None:
-            index = int(mf.group(1))
-            if index in current["mfs"]:
-                raise FisError(f"line {lineno}: MF{index} defined twice")
-            current["mfs"][index] = (
-                mf.group(2),
-                mf.group(3),
-                _numbers(mf.group(4), lineno),
-                lineno,
+            # MATLAB takes MF lines in the order they come, whatever their index says
+            current["mfs"].append(
+                (int(mf.group(1)), mf.group(2), mf.group(3), _numbers(mf.group(4), lineno), lineno)
             )
             continue
         kv = _KEY.match(line)
         if not kv:
-            raise FisError(f"line {lineno}: cannot read {line!r}")
+            raise FisError(f"line {lineno}: cannot read {line[:60]!r}")
         target = system if section == "System" else current
+        if target is None:
+            raise FisError(f"line {lineno}: cannot read {line[:60]!r}")
         target[kv.group(1)] = (kv.group(2).strip(), lineno)
     return _build(system, system_line, variables, rule_lines, name, ours)
 
@@ -149,19 +202,25 @@ def _get(d: dict, key: str, where: str, start_line: int) -> tuple[str, int]:
 def _int(value: tuple[str, int], key: str) -> int:
     text, line = value
     try:
-        return int(float(text))
-    except ValueError:
-        raise FisError(f"line {line}: {key} must be a number, got {text}") from None
+        number = float(text)
+        if number != int(number):
+            raise ValueError
+        return int(number)
+    except (ValueError, OverflowError):
+        raise FisError(f"line {line}: {key} must be a whole number, got {text[:60]}") from None
 
 
-def _method(system: dict, key: str, allowed: tuple[str, ...], default: str) -> str:
+def _method(system: dict, key: str, allowed: tuple[str, ...], kind: str) -> str:
+    """A method name; missing or empty (Octave writes ``''``) means MATLAB's default."""
     if key not in system:
-        return default
-    value = _unquote(*system[key])
+        return DEFAULT_METHODS[kind][key]
+    value = _unquote(*system[key]).strip()
+    if not value:
+        return DEFAULT_METHODS[kind][key]
     if value not in allowed:
         raise FisError(
-            f"line {system[key][1]}: {key} {value!r} is not supported "
-            f"(supported: {', '.join(allowed)})"
+            f"line {system[key][1]}: {key} {value[:40]!r} is not one of MATLAB's methods "
+            f"for a {kind} system ({', '.join(allowed)})"
         )
     return value
 
@@ -176,25 +235,42 @@ def _build(
 ) -> RuleSet:
     if not system:
         raise FisError(f"line {first}: no [System] section, or an empty one")
-    fis_type = _unquote(*_get(system, "Type", "[System]", first)).lower()
-    if fis_type != "mamdani":
+    fis_type = _unquote(*_get(system, "Type", "[System]", first)).strip().lower()
+    if fis_type not in ("mamdani", "sugeno"):
         raise FisError(
-            f"line {system['Type'][1]}: only Mamdani systems are supported, "
-            f"this one is {fis_type!r}"
+            f"line {system['Type'][1]}: Type must be 'mamdani' or 'sugeno' (MATLAB's two "
+            f"kinds), got {fis_type[:40]!r}"
         )
     n_in = _int(_get(system, "NumInputs", "[System]", first), "NumInputs")
     n_out = _int(_get(system, "NumOutputs", "[System]", first), "NumOutputs")
+    sugeno = fis_type == "sugeno"
     settings = InferenceSettings(
-        and_op=_method(system, "AndMethod", AND_OPS, "min"),
-        or_op=_method(system, "OrMethod", OR_OPS, "max"),
-        implication=_method(system, "ImpMethod", IMPLICATIONS, "min"),
-        aggregation=_method(system, "AggMethod", AGGREGATIONS, "max"),
-        defuzzification=_method(system, "DefuzzMethod", DEFUZZIFICATIONS, "centroid"),
+        kind=fis_type,
+        and_op=_method(system, "AndMethod", AND_OPS, fis_type),
+        or_op=_method(system, "OrMethod", OR_OPS, fis_type),
+        implication=_method(system, "ImpMethod", IMPLICATIONS, fis_type),
+        aggregation=_method(system, "AggMethod", AGGREGATIONS, fis_type),
+        defuzzification=_method(
+            system,
+            "DefuzzMethod",
+            SUGENO_DEFUZZIFICATIONS if sugeno else DEFUZZIFICATIONS,
+            fis_type,
+        ),
         output_samples=MATLAB_OUTPUT_SAMPLES,
         semantics="matlab",
     )
-    inputs = [_variable(variables, "input", i) for i in range(1, n_in + 1)]
-    outputs = [_variable(variables, "output", i) for i in range(1, n_out + 1)]
+    for kind, count in (("input", n_in), ("output", n_out)):
+        present = sum(1 for k in variables if k[0] == kind)
+        if count > present:  # say so before looking for a million missing sections
+            missing = next(i for i in range(1, present + 2) if (kind, i) not in variables)
+            line = system["NumInputs" if kind == "input" else "NumOutputs"][1]
+            raise FisError(
+                f"line {line}: Num{kind.title()}s={count} but [{kind.title()}{missing}] is missing"
+            )
+    inputs = [_variable(variables, "input", i, None) for i in range(1, n_in + 1)]
+    outputs = [
+        _variable(variables, "output", i, n_in if sugeno else None) for i in range(1, n_out + 1)
+    ]
     extra = sorted(k for k in variables if k[1] > (n_in if k[0] == "input" else n_out))
     if extra:
         kind, i = extra[0]
@@ -275,7 +351,9 @@ def _apply_ours(rs: RuleSet, ours: dict[str, tuple[str, int]]) -> None:
         v.default = None if default is None else float(default)
 
 
-def _variable(variables: dict, kind: str, index: int) -> Variable:
+def _variable(variables: dict, kind: str, index: int, sugeno_inputs: int | None) -> Variable:
+    """One [InputN]/[OutputN]; ``sugeno_inputs``: for a Sugeno output, the number of inputs
+    (its terms are output functions)."""
     section = f"[{kind.title()}{index}]"
     if (kind, index) not in variables:
         raise FisError(f"line 1: {section} is missing")
@@ -283,36 +361,78 @@ def _variable(variables: dict, kind: str, index: int) -> Variable:
     start = v["line"]
     name = _unquote(*_get(v, "Name", section, start))
     rng_text, rng_line = _get(v, "Range", section, start)
-    rng = _numbers(rng_text.strip("[]"), rng_line)
+    rng = _numbers(rng_text.strip().removeprefix("[").removesuffix("]"), rng_line)
     if len(rng) != 2 or not rng[0] < rng[1]:
-        raise FisError(f"line {rng_line}: Range must be [lo hi] with lo < hi, got {rng_text}")
+        raise FisError(f"line {rng_line}: Range must be [lo hi] with lo < hi, got {rng_text[:60]}")
     n_mfs = _int(_get(v, "NumMFs", section, start), "NumMFs")
-    if sorted(v["mfs"]) != list(range(1, n_mfs + 1)):
+    mfs = v["mfs"]
+    if n_mfs != len(mfs):
         raise FisError(
-            f"line {v['NumMFs'][1]}: NumMFs={n_mfs} but {section} defines "
-            f"MF{', MF'.join(map(str, sorted(v['mfs']))) or ' none'}"
+            f"line {v['NumMFs'][1]}: NumMFs={n_mfs} but {section} has {len(mfs)} MF line(s)"
+        )
+    indices = [m[0] for m in mfs]
+    if indices != list(range(1, len(mfs) + 1)):
+        warnings.warn(
+            FisWarning(
+                f"{section} (line {start}): MF lines numbered {indices} are read in the order "
+                "they come, as MATLAB reads them"
+            ),
+            stacklevel=4,
         )
     terms = []
-    for i in range(1, n_mfs + 1):
-        term_name, fis_shape, params, line = v["mfs"][i]
-        shape = FIS_NAMES.get(fis_shape)
-        if shape is None:
-            raise FisError(
-                f"line {line}: membership function {fis_shape!r} is not supported "
-                f"(supported: {', '.join(FIS_NAMES)})"
-            )
-        why = check_params(shape, params)
+    for i, (_index, term_name, fis_shape, params, line) in enumerate(mfs, start=1):
+        if sugeno_inputs is not None:
+            shape = fis_shape
+            if shape not in OUTPUT_FUNCTIONS:
+                raise FisError(
+                    f"line {line}: a Sugeno output takes 'constant' or 'linear' functions, "
+                    f"not {fis_shape[:40]!r}"
+                )
+            want = len(output_param_names(shape, sugeno_inputs))
+            params = _unpad(params, want, line, f"MF{i} {term_name!r}")
+            why = check_output_params(shape, params, sugeno_inputs)
+        else:
+            shape = FIS_NAMES.get(fis_shape)
+            if shape is None:
+                raise FisError(
+                    f"line {line}: membership function {fis_shape[:40]!r} is not one of "
+                    f"MATLAB's (known: {', '.join(FIS_NAMES)})"
+                )
+            params = _unpad(params, len(SHAPES[shape].param_names), line, f"MF{i} {term_name!r}")
+            why = check_params(shape, params)
         if why:
             raise FisError(f"line {line}: MF{i} {term_name!r}: {why}")
+        why = name_problem(term_name)
+        if why:
+            raise FisError(f"line {line}: MF{i}: {why}")
         terms.append(Term(term_name, shape, params))
+    why = name_problem(name)
+    if why:
+        raise FisError(f"line {v['Name'][1]}: {why}")
     return Variable(name, (rng[0], rng[1]), terms)
+
+
+def _unpad(params: list[float], want: int, line: int, what: str) -> list[float]:
+    """The first ``want`` parameters: MATLAB pads parameter vectors (``trimf [-10 0 10 0]``)
+    and uses only what the function takes; too few is an error."""
+    if len(params) < want:
+        raise FisError(f"line {line}: {what} takes {want} parameters, got {len(params)}")
+    if any(p != 0.0 for p in params[want:]):
+        warnings.warn(
+            FisWarning(
+                f"line {line}: {what}: parameters after the first {want} are ignored, "
+                f"as MATLAB ignores them: {params[want:]}"
+            ),
+            stacklevel=5,
+        )
+    return params[:want]
 
 
 def _rule(text: str, line: int, inputs: list[Variable], outputs: list[Variable]) -> Rule:
     m = _RULE.match(text)
     if not m:
         raise FisError(
-            f"line {line}: cannot read rule {text!r} "
+            f"line {line}: cannot read rule {text[:60]!r} "
             "(expected 'in1 in2 ..., out1 ... (weight) : 1|2')"
         )
     try:
@@ -320,13 +440,13 @@ def _rule(text: str, line: int, inputs: list[Variable], outputs: list[Variable])
         cons = [int(v) for v in m.group(2).split()]
         weight = float(m.group(3))
     except ValueError:
-        raise FisError(f"line {line}: rule indices must be integers: {text!r}") from None
+        raise FisError(f"line {line}: rule indices must be integers: {text[:60]!r}") from None
     if len(ants) != len(inputs) or len(cons) != len(outputs):
         raise FisError(
             f"line {line}: rule has {len(ants)} input and {len(cons)} output "
             f"indices, the system has {len(inputs)} and {len(outputs)}"
         )
-    connection = int(m.group(4))
+    connection = int(m.group(4)) if len(m.group(4)) < 4 else 0
     if connection not in (1, 2):
         raise FisError(f"line {line}: connection must be 1 (AND) or 2 (OR), got {connection}")
     clauses = []
@@ -376,14 +496,20 @@ def format_fis(ruleset: RuleSet) -> str:
         + [v.name for v in [*ruleset.inputs, *ruleset.outputs]]
         + [t.name for v in [*ruleset.inputs, *ruleset.outputs] for t in v.terms]
     )
-    quoted = [n for n in names if "'" in n]
-    if quoted:
-        raise ValueError(f".fis names cannot contain a quote: {quoted[0]!r}")
+    for n in names:
+        why = name_problem(n)
+        if why and not (n is ruleset.name and n and "'" not in n and n.isprintable()):
+            raise ValueError(f"cannot write {n!r} to a .fis file: {why}")
+    sugeno = ruleset.is_sugeno
+
+    def fis_shape(v: Variable, shape: str) -> str:
+        return shape if sugeno and not ruleset.is_input(v.name) else SHAPES[shape].fis_name
+
     lines = [
         *_our_lines(ruleset),
         "[System]",
         f"Name='{ruleset.name}'",
-        "Type='mamdani'",
+        f"Type='{'sugeno' if sugeno else 'mamdani'}'",
         "Version=2.0",
         f"NumInputs={len(ruleset.inputs)}",
         f"NumOutputs={len(ruleset.outputs)}",
@@ -404,24 +530,26 @@ def format_fis(ruleset: RuleSet) -> str:
                 f"NumMFs={len(v.terms)}",
             ]
             lines += [
-                f"MF{j}='{t.name}':'{SHAPES[t.shape].fis_name}',"
+                f"MF{j}='{t.name}':'{fis_shape(v, t.shape)}',"
                 f"[{' '.join(_num(p) for p in t.params)}]"
                 for j, t in enumerate(v.terms, start=1)
             ]
             lines.append("")
     lines.append("[Rules]")
-    for n, r in enumerate(ruleset.rules, start=1):
+    for number, r in enumerate(ruleset.rules, start=1):
         ants = []
         for v in ruleset.inputs:
             mine = [c for c in r.antecedents if c.variable == v.name]
             if len(mine) > 1:
-                raise ValueError(f"rule {n} names input {v.name!r} twice, which .fis cannot hold")
+                raise ValueError(
+                    f"rule {number} names input {v.name!r} twice, which .fis cannot hold"
+                )
             idx = v.term_names().index(mine[0].term) + 1 if mine else 0
             ants.append(-idx if mine and mine[0].negated else idx)
         cons = []
         for v in ruleset.outputs:
-            mine = [c for c in r.consequents if c.variable == v.name]
-            cons.append(v.term_names().index(mine[0].term) + 1 if mine else 0)
+            then = [c for c in r.consequents if c.variable == v.name]
+            cons.append(v.term_names().index(then[0].term) + 1 if then else 0)
         conn = 1 if r.connective == "and" or len(r.antecedents) == 1 else 2
         lines.append(
             f"{' '.join(map(str, ants))}, {' '.join(map(str, cons))} ({_num(r.weight)}) : {conn}"

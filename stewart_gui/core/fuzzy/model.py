@@ -1,10 +1,14 @@
 """The rule-set model: plain data the GUI edits, saved as versioned JSON.
 
+A rule set is a Mamdani system (output terms are fuzzy sets, defuzzified) or a Sugeno
+(Takagi-Sugeno-Kang) one (``settings.kind`` "sugeno": output terms are ``constant`` or
+``linear`` functions of the inputs, combined by ``wtaver`` or ``wtsum``).
 A :class:`RuleSet` holds input and output :class:`Variable` s (each with a range, a unit and
 :class:`Term` s), :class:`Rule` s (clauses over (variable, term) pairs joined by one connective,
 each clause optionally negated; one or more consequents; a weight) and the
-:class:`InferenceSettings`. Edits are methods: each either leaves the set valid or refuses with
-:class:`EditRefused`, whose message is the reason, and leaves the set as it was.
+:class:`InferenceSettings`. Edits are command objects (:mod:`.edits`; the methods here are shorthands for them): each
+either leaves the set valid or refuses with :class:`EditRefused`, whose message is the
+reason, and leaves the set exactly as it was.
 :meth:`RuleSet.validate` reports what is wrong or doubtful, including coverage gaps (input
 regions where no rule fires).
 """
@@ -22,7 +26,13 @@ from typing import Any
 import numpy as np
 from psygnal import Signal
 
-from stewart_gui.core.fuzzy.shapes import check_params, evaluate_mf, peak
+from stewart_gui.core.fuzzy.shapes import (
+    OUTPUT_FUNCTIONS,
+    check_output_params,
+    check_params,
+    evaluate_mf,
+    peak,
+)
 
 SCHEMA_VERSION = 1
 
@@ -31,10 +41,36 @@ OR_OPS = ("max", "probor")
 IMPLICATIONS = ("min", "prod")
 AGGREGATIONS = ("max", "sum", "probor")
 DEFUZZIFICATIONS = ("centroid", "bisector", "mom", "som", "lom")
+KINDS = ("mamdani", "sugeno")
+#: Sugeno output: the firing-weighted average or sum of the rules' output functions
+SUGENO_DEFUZZIFICATIONS = ("wtaver", "wtsum")
 #: "skfuzzy": scikit-fuzzy's control API (output sets refined where they cross their cut,
 #: trapezoidal centroid); "matlab": MATLAB's evalfis (sampled sets, discrete sums).
 SEMANTICS = ("skfuzzy", "matlab")
 SIGNALS = ("error", "rate", "position")
+#: the longest variable or term name
+MAX_NAME_CHARS = 64
+#: the largest rule-set JSON read (characters)
+MAX_JSON_CHARS = 5_000_000
+#: coverage check: at most this many grid points, else random samples (bounded time)
+MAX_COVERAGE_POINTS = 20000
+
+
+def name_problem(name: Any) -> str | None:
+    """Why ``name`` cannot name a variable or term (it must survive .fis and JSON), or None."""
+    if not isinstance(name, str):
+        return f"a name must be a text, got {type(name).__name__}"
+    if not name.strip():
+        return "a name must not be empty"
+    if name != name.strip():
+        return f"a name must not start or end with a space: {name!r}"
+    if len(name) > MAX_NAME_CHARS:
+        return f"a name may have at most {MAX_NAME_CHARS} characters, got {len(name)}"
+    if not name.isprintable():
+        return f"a name must not contain line breaks, tabs or control characters: {name!r}"
+    if "'" in name:
+        return f"a name must not contain a quote (') (.fis quotes names): {name!r}"
+    return None
 
 
 class RuleSetError(ValueError):
@@ -121,8 +157,14 @@ class Rule:
 
 @dataclass
 class InferenceSettings:
-    """Mamdani inference operators and the number of output samples."""
+    """The system's kind and inference operators, and the number of output samples.
 
+    For a Sugeno system (``kind`` "sugeno") ``defuzzification`` is "wtaver" or "wtsum";
+    implication and aggregation are kept (for .fis round trips) but not used, and
+    ``semantics`` and ``output_samples`` do not apply.
+    """
+
+    kind: str = "mamdani"
     and_op: str = "min"
     or_op: str = "max"
     implication: str = "min"
@@ -172,12 +214,17 @@ class Binding:
         for name, ib in r.obj(b.get("inputs", {}), f"{where}.inputs").items():
             at = f"{where}.inputs.{name}"
             ib = r.obj(ib, at)
+            axis = ib.get("axis")
+            if axis is not None and not isinstance(axis, str):
+                raise RuleSetError(f"{at}.axis: expected a text or null, got {axis!r}")
             inputs[name] = InputBinding(
-                r.text(ib, "signal", at), ib.get("axis"), r.num(ib.get("gain", 1.0), f"{at}.gain")
+                r.text(ib, "signal", at), axis, r.num(ib.get("gain", 1.0), f"{at}.gain")
             )
-        return cls(
-            r.text(b, "mode", where), inputs, dict(r.obj(b.get("outputs", {}), f"{where}.outputs"))
-        )
+        outputs = r.obj(b.get("outputs", {}), f"{where}.outputs")
+        for name, cmd in outputs.items():
+            if not isinstance(cmd, str):
+                raise RuleSetError(f"{where}.outputs.{name}: expected a text, got {cmd!r}")
+        return cls(r.text(b, "mode", where), inputs, dict(outputs))
 
 
 @dataclass
@@ -205,7 +252,7 @@ class CoverageGap:
 
 
 class RuleSet:
-    """A Mamdani rule set: inputs, outputs, rules, inference settings (and a binding).
+    """A Mamdani or Sugeno rule set: inputs, outputs, rules, inference settings (a binding).
 
     Plain data: :meth:`to_json` / :meth:`from_json` round-trip it exactly. Edit it through
     the methods below; ``changed`` (psygnal) is emitted with the edit's name after each one.
@@ -243,8 +290,21 @@ class RuleSet:
     def is_input(self, name: str) -> bool:
         return any(v.name == name for v in self.inputs)
 
+    @property
+    def is_sugeno(self) -> bool:
+        return self.settings.kind == "sugeno"
+
     def copy(self) -> RuleSet:
         return RuleSet.from_dict(self.to_dict())
+
+    def take_contents(self, other: RuleSet) -> None:
+        """Become ``other`` (its parts, not copies); used by edits after checking a copy."""
+        for attr in ("name", "description", "inputs", "outputs", "rules", "settings", "binding"):
+            setattr(self, attr, getattr(other, attr))
+
+    def apply(self, edit) -> None:
+        """Apply an :class:`~.edits.Edit` (all or nothing)."""
+        edit.apply(self)
 
     def __repr__(self) -> str:
         return (
@@ -266,7 +326,12 @@ class RuleSet:
             err("no-inputs", "the rule set has no inputs")
         if not self.outputs:
             err("no-outputs", "the rule set has no outputs")
+        sugeno = self.settings.kind == "sugeno"
         for v in itertools.chain(self.inputs, self.outputs):
+            for n in [v.name, *v.term_names()]:
+                why = name_problem(n)
+                if why:
+                    err("name", f"{v.name!r}: {why}" if n != v.name else why)
             lo, hi = v.range
             if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
                 err("range", f"{v.name}: range must be finite with lo < hi, got [{lo}, {hi}]")
@@ -277,7 +342,21 @@ class RuleSet:
             if not v.terms:
                 err("no-terms", f"{v.name} has no terms")
             grid = np.linspace(lo, hi, 401)
+            functions = sugeno and not self.is_input(v.name)
             for t in v.terms:
+                if functions:
+                    why = check_output_params(t.shape, t.params, len(self.inputs))
+                    if why:
+                        err("params", f"{v.name}.{t.name}: {why}")
+                    continue
+                if t.shape in OUTPUT_FUNCTIONS:
+                    where = "an input" if self.is_input(v.name) else "a Mamdani output"
+                    err(
+                        "params",
+                        f"{v.name}.{t.name}: {t.shape} is a Sugeno output function, "
+                        f"not a membership function of {where}",
+                    )
+                    continue
                 why = check_params(t.shape, t.params)
                 if why:
                     err("params", f"{v.name}.{t.name}: {why}")
@@ -328,11 +407,11 @@ class RuleSet:
         for c in rule.antecedents:
             out.extend(self._ref_problems(c.variable, c.term, want_input=True))
         seen = set()
-        for c in rule.consequents:
-            out.extend(self._ref_problems(c.variable, c.term, want_input=False))
-            if c.variable in seen:
-                out.append(f"names output {c.variable!r} twice")
-            seen.add(c.variable)
+        for k in rule.consequents:
+            out.extend(self._ref_problems(k.variable, k.term, want_input=False))
+            if k.variable in seen:
+                out.append(f"names output {k.variable!r} twice")
+            seen.add(k.variable)
         return out
 
     def _ref_problems(self, var: str, term: str, *, want_input: bool) -> list[str]:
@@ -350,12 +429,14 @@ class RuleSet:
 
     def _settings_issues(self) -> list[Issue]:
         s, out = self.settings, []
+        sugeno = s.kind == "sugeno"
         for attr, allowed in (
+            ("kind", KINDS),
             ("and_op", AND_OPS),
             ("or_op", OR_OPS),
             ("implication", IMPLICATIONS),
             ("aggregation", AGGREGATIONS),
-            ("defuzzification", DEFUZZIFICATIONS),
+            ("defuzzification", SUGENO_DEFUZZIFICATIONS if sugeno else DEFUZZIFICATIONS),
             ("semantics", SEMANTICS),
         ):
             if getattr(s, attr) not in allowed:
@@ -374,7 +455,11 @@ class RuleSet:
                     f"output_samples must be an integer in [3, 100001], got {s.output_samples!r}",
                 )
             )
-        if s.semantics == "skfuzzy" and (s.implication != "min" or s.aggregation != "max"):
+        if (
+            not sugeno
+            and s.semantics == "skfuzzy"
+            and (s.implication != "min" or s.aggregation != "max")
+        ):
             out.append(
                 Issue(
                     "error",
@@ -417,17 +502,19 @@ class RuleSet:
 
     # -- coverage ---------------------------------------------------------------------------
 
-    def firing_on_grid(self, points_per_axis: int) -> tuple[list[np.ndarray], np.ndarray]:
-        """Largest rule firing strength on a grid over the inputs: (axes, array)."""
-        axes = [np.linspace(v.range[0], v.range[1], points_per_axis) for v in self.inputs]
-        mesh = np.meshgrid(*axes, indexing="ij")
-        values = {v.name: m for v, m in zip(self.inputs, mesh)}
-        best = np.zeros(mesh[0].shape)
+    def firing_at(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        """Largest rule activation (firing strength times weight) at the given input arrays."""
+        shape = np.broadcast(*values.values()).shape
+        best = np.zeros(shape)
+        cache: dict[tuple[str, str], np.ndarray] = {}
         for rule in self.rules:
             strengths = []
             for c in rule.antecedents:
-                t = self.variable(c.variable).term(c.term)
-                mu = evaluate_mf(t.shape, t.params, values[c.variable])
+                key = (c.variable, c.term)
+                if key not in cache:
+                    t = self.variable(c.variable).term(c.term)
+                    cache[key] = evaluate_mf(t.shape, t.params, values[c.variable])
+                mu = cache[key]
                 strengths.append(1.0 - mu if c.negated else mu)
             if rule.connective == "and":
                 f = (
@@ -442,13 +529,29 @@ class RuleSet:
                     else 1.0 - np.multiply.reduce([1.0 - s for s in strengths])
                 )
             best = np.maximum(best, f * rule.weight)
-        return axes, best
+        return best
+
+    def firing_on_grid(self, points_per_axis: int) -> tuple[list[np.ndarray], np.ndarray]:
+        """Largest rule firing strength on a grid over the inputs: (axes, array)."""
+        axes = [np.linspace(v.range[0], v.range[1], points_per_axis) for v in self.inputs]
+        mesh = np.meshgrid(*axes, indexing="ij")
+        return axes, self.firing_at({v.name: m for v, m in zip(self.inputs, mesh)})
 
     def coverage_gaps(self, points_per_axis: int | None = None) -> list[CoverageGap]:
-        """Connected regions of a sample grid over the inputs where no rule fires."""
+        """Connected regions of a sample grid over the inputs where no rule fires.
+
+        Bounded: the grid has at most :data:`MAX_COVERAGE_POINTS` points; with so many inputs
+        that a grid of 3 points per axis would exceed that, that many seeded random points are
+        checked instead and the points where no rule fires are reported as one gap.
+        """
         if not self.inputs or self.errors():
             return []
-        n = points_per_axis or max(5, min(61, round(4000 ** (1 / len(self.inputs)))))
+        d = len(self.inputs)
+        n = points_per_axis or max(5, min(61, round(4000 ** (1 / d))))
+        while n > 3 and n**d > MAX_COVERAGE_POINTS:
+            n -= 1
+        if n**d > MAX_COVERAGE_POINTS:
+            return self._sampled_gaps()
         axes, best = self.firing_on_grid(n)
         mask = best <= 1e-9
         gaps = []
@@ -463,9 +566,9 @@ class RuleSet:
                 cells.append(cell)
                 for dim in range(len(cell)):
                     for step in (-1, 1):
-                        nb = list(cell)
-                        nb[dim] += step
-                        nb = tuple(nb)
+                        moved = list(cell)
+                        moved[dim] += step
+                        nb = tuple(moved)
                         if 0 <= nb[dim] < n and mask[nb] and not seen[nb]:
                             seen[nb] = True
                             queue.append(nb)
@@ -477,149 +580,88 @@ class RuleSet:
             gaps.append(CoverageGap(box, len(cells)))
         return gaps
 
-    # -- edits ------------------------------------------------------------------------------
+    def _sampled_gaps(self) -> list[CoverageGap]:
+        rng = np.random.default_rng(0)
+        values = {
+            v.name: rng.uniform(v.range[0], v.range[1], MAX_COVERAGE_POINTS) for v in self.inputs
+        }
+        mask = self.firing_at(values) <= 1e-9
+        if not mask.any():
+            return []
+        box = {name: (float(a[mask].min()), float(a[mask].max())) for name, a in values.items()}
+        return [CoverageGap(box, int(mask.sum()))]
 
-    def _edit(self, what: str, mutate) -> None:
-        """Apply ``mutate()``; keep it only if it adds no validation error."""
-        before = self.to_dict()
-        old_errors = {i.message for i in self.errors()}
-        try:
-            mutate()
-        except (KeyError, IndexError, TypeError, ValueError) as exc:
-            self._restore(before)
-            msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
-            raise EditRefused(f"{what}: {msg}") from None
-        new = [i.message for i in self.errors() if i.message not in old_errors]
-        if new:
-            self._restore(before)
-            raise EditRefused(f"{what} refused: {new[0]}")
-        self.changed.emit(what)
-
-    def _restore(self, data: dict) -> None:
-        other = RuleSet.from_dict(data)
-        for attr in ("name", "description", "inputs", "outputs", "rules", "settings", "binding"):
-            setattr(self, attr, getattr(other, attr))
+    # -- edits (shorthands for the command objects in .edits) -----------------------------
 
     def set_params(
         self, variable: str, term: str, params: list[float], shape: str | None = None
     ) -> None:
         """Give a term new parameters (and optionally a new shape)."""
+        from stewart_gui.core.fuzzy.edits import SetParams
 
-        def mutate():
-            t = self.variable(variable).term(term)
-            if shape is not None:
-                t.shape = shape
-            t.params = [float(p) for p in params]
-
-        self._edit(f"set {variable}.{term}", mutate)
+        SetParams(variable, term, params, shape).apply(self)
 
     def move_vertex(self, variable: str, term: str, index: int, x: float) -> None:
         """Move parameter ``index`` of a term (a foot, a peak, a centre) to ``x``."""
-        t = self.variable(variable).term(term)
-        params = list(t.params)
-        if not 0 <= index < len(params):
-            raise EditRefused(f"{t.shape} {variable}.{term} has no parameter {index}")
-        params[index] = float(x)
-        self.set_params(variable, term, params)
+        from stewart_gui.core.fuzzy.edits import MoveVertex
+
+        MoveVertex(variable, term, index, x).apply(self)
 
     def add_term(self, variable: str, term: Term) -> None:
-        def mutate():
-            v = self.variable(variable)
-            if term.name in v.term_names():
-                raise ValueError(f"{variable} already has a term named {term.name!r}")
-            v.terms.append(Term(term.name, term.shape, [float(p) for p in term.params]))
+        from stewart_gui.core.fuzzy.edits import AddTerm
 
-        self._edit(f"add term {variable}.{term.name}", mutate)
+        AddTerm(variable, term).apply(self)
 
     def remove_term(self, variable: str, term: str) -> None:
         """Remove a term; refused while a rule uses it (the reason lists those rules)."""
-        users = [
-            i
-            for i, r in enumerate(self.rules, start=1)
-            if any(
-                c.variable == variable and c.term == term for c in [*r.antecedents, *r.consequents]
-            )
-        ]
-        if users:
-            raise EditRefused(
-                f"remove {variable}.{term} refused: used by rule(s) "
-                f"{', '.join(map(str, users))}; change or remove them first"
-            )
+        from stewart_gui.core.fuzzy.edits import RemoveTerm
 
-        def mutate():
-            v = self.variable(variable)
-            v.terms.remove(v.term(term))
-
-        self._edit(f"remove term {variable}.{term}", mutate)
+        RemoveTerm(variable, term).apply(self)
 
     def rename_term(self, variable: str, old: str, new: str) -> None:
         """Rename a term and every rule clause that names it."""
+        from stewart_gui.core.fuzzy.edits import RenameTerm
 
-        def mutate():
-            v = self.variable(variable)
-            if new in v.term_names():
-                raise ValueError(f"{variable} already has a term named {new!r}")
-            v.term(old).name = new
-            for r in self.rules:
-                for c in [*r.antecedents, *r.consequents]:
-                    if c.variable == variable and c.term == old:
-                        c.term = new
-
-        self._edit(f"rename {variable}.{old}", mutate)
+        RenameTerm(variable, old, new).apply(self)
 
     def set_range(self, variable: str, lo: float, hi: float) -> None:
-        def mutate():
-            self.variable(variable).range = (float(lo), float(hi))
+        from stewart_gui.core.fuzzy.edits import SetRange
 
-        self._edit(f"set range of {variable}", mutate)
+        SetRange(variable, lo, hi).apply(self)
 
     def add_rule(self, rule: Rule, index: int | None = None) -> None:
-        def mutate():
-            self.rules.insert(len(self.rules) if index is None else index, rule)
+        from stewart_gui.core.fuzzy.edits import AddRule
 
-        self._edit("add rule", mutate)
+        AddRule(rule, index).apply(self)
 
     def replace_rule(self, index: int, rule: Rule) -> None:
         """Replace rule ``index`` (0-based)."""
+        from stewart_gui.core.fuzzy.edits import ReplaceRule
 
-        def mutate():
-            self.rules[index] = rule
-
-        self._edit(f"change rule {index + 1}", mutate)
+        ReplaceRule(index, rule).apply(self)
 
     def remove_rule(self, index: int) -> None:
-        def mutate():
-            del self.rules[index]
+        from stewart_gui.core.fuzzy.edits import RemoveRule
 
-        self._edit(f"remove rule {index + 1}", mutate)
+        RemoveRule(index).apply(self)
 
     def set_gain(self, variable: str, gain: float) -> None:
         """Change the gain by which the controller scales an input (e.g. Fuzzy PD's kp, kd)."""
+        from stewart_gui.core.fuzzy.edits import SetGain
 
-        def mutate():
-            if self.binding is None or variable not in self.binding.inputs:
-                raise ValueError(f"no binding for input {variable!r}")
-            if not (isinstance(gain, (int, float)) and math.isfinite(gain) and gain > 0):
-                raise ValueError(f"gain must be a positive number, got {gain!r}")
-            self.binding.inputs[variable].gain = float(gain)
-
-        self._edit(f"set gain of {variable}", mutate)
+        SetGain(variable, gain).apply(self)
 
     def set_setting(self, name: str, value: Any) -> None:
         """Change one inference setting (``and_op``, ``defuzzification``, ...)."""
+        from stewart_gui.core.fuzzy.edits import SetSetting
 
-        def mutate():
-            if not hasattr(self.settings, name):
-                raise ValueError(f"no inference setting named {name!r}")
-            setattr(self.settings, name, value)
-
-        self._edit(f"set {name}", mutate)
+        SetSetting(name, value).apply(self)
 
     # -- JSON -------------------------------------------------------------------------------
 
     def to_dict(self) -> dict:
         def var(v: Variable) -> dict:
-            d = {
+            d: dict[str, Any] = {
                 "name": v.name,
                 "range": [v.range[0], v.range[1]],
                 "unit": v.unit,
@@ -664,21 +706,31 @@ class RuleSet:
     @classmethod
     def from_json(cls, text: str) -> RuleSet:
         """Parse a rule set; raises :class:`RuleSetError` naming what is wrong and where."""
+        if len(text) > MAX_JSON_CHARS:
+            raise RuleSetError(f"too large for a rule set ({len(text)} characters)")
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise RuleSetError(
                 f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}"
             ) from None
+        except RecursionError:
+            raise RuleSetError("not a rule set: nested too deeply") from None
+        except ValueError as exc:  # e.g. an integer too long to convert
+            raise RuleSetError(f"not valid JSON: {exc}") from None
         return cls.from_dict(data)
 
     @classmethod
     def load(cls, path: str | Path) -> RuleSet:
         path = Path(path)
         try:
+            if path.stat().st_size > MAX_JSON_CHARS * 4:
+                raise RuleSetError(f"too large for a rule set ({path.stat().st_size} bytes)")
             return cls.from_json(path.read_text(encoding="utf-8"))
         except RuleSetError as exc:
             raise RuleSetError(f"{path}: {exc}") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise RuleSetError(f"{path}: cannot read it: {exc}") from None
 
     @classmethod
     def from_dict(cls, data: Any) -> RuleSet:
@@ -689,21 +741,27 @@ class RuleSet:
             raise RuleSetError(f"schema_version must be {SCHEMA_VERSION}, got {version!r}")
         s = r.obj(data.get("settings", {}), "settings")
         defaults = InferenceSettings()
-        settings = InferenceSettings(**{k: s.get(k, getattr(defaults, k)) for k in vars(defaults)})
         unknown = set(s) - set(vars(defaults))
         if unknown:
             raise RuleSetError(f"settings: unknown key(s) {', '.join(sorted(unknown))}")
+        for k, v in s.items():
+            want = type(getattr(defaults, k))
+            if type(v) is not want:
+                raise RuleSetError(f"settings.{k}: expected a {want.__name__}, got {v!r}")
+        settings = InferenceSettings(**{k: s.get(k, getattr(defaults, k)) for k in vars(defaults)})
         binding = Binding.from_dict(data["binding"]) if "binding" in data else None
         rules = []
         for i, rd in enumerate(r.arr(data, "rules", "rule set")):
             where = f"rules[{i}]"
             rd = r.obj(rd, where)
             conn = rd.get("connective", "and")
+            if not isinstance(conn, str):
+                raise RuleSetError(f"{where}.connective: expected a text, got {conn!r}")
             ants = [
                 Clause(
                     r.text(c, "variable", f"{where}.if[{j}]"),
                     r.text(c, "term", f"{where}.if[{j}]"),
-                    bool(c.get("not", False)),
+                    r.flag(c.get("not", False), f"{where}.if[{j}].not"),
                 )
                 for j, c in enumerate(r.objs(rd, "if", where))
             ]
@@ -727,7 +785,7 @@ class RuleSet:
             ],
             rules,
             settings,
-            description=str(data.get("description", "")),
+            description=r.text({"d": data.get("description", "")}, "d", "rule set.description"),
             binding=binding,
         )
 
@@ -757,8 +815,16 @@ class _Reader:
 
     def num(self, value: Any, where: str) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise RuleSetError(f"{where}: expected a number, got {value!r}")
-        return float(value)
+            raise RuleSetError(f"{where}: expected a number, got {_short(value)}")
+        try:
+            return float(value)
+        except OverflowError:
+            raise RuleSetError(f"{where}: number too large: {_short(value)}") from None
+
+    def flag(self, value: Any, where: str) -> bool:
+        if not isinstance(value, bool):
+            raise RuleSetError(f"{where}: expected true or false, got {_short(value)}")
+        return value
 
     def variable(self, v: Any, where: str) -> Variable:
         v = self.obj(v, where)
@@ -771,10 +837,22 @@ class _Reader:
             params = [self.num(p, f"{tw}.params") for p in self.arr(t, "params", tw)]
             terms.append(Term(self.text(t, "name", tw), self.text(t, "shape", tw), params))
         default = v.get("default")
+        unit = v.get("unit", "")
+        if not isinstance(unit, str):
+            raise RuleSetError(f"{where}.unit: expected a text, got {_short(unit)}")
         return Variable(
             self.text(v, "name", where),
             (self.num(rng[0], f"{where}.range"), self.num(rng[1], f"{where}.range")),
             terms,
-            str(v.get("unit", "")),
+            unit,
             None if default is None else self.num(default, f"{where}.default"),
         )
+
+
+def _short(value: Any) -> str:
+    """A bounded repr for messages (a mutated file may hold huge values)."""
+    try:
+        text = repr(value)
+    except (RecursionError, ValueError):
+        return f"a {type(value).__name__}"
+    return text if len(text) <= 60 else text[:57] + "..."

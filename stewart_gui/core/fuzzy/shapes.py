@@ -9,13 +9,22 @@ triangle   trimf     a <= b <= c (feet a, c; peak b)
 trapezoid  trapmf    a <= b <= c <= d (a = b or c = d: a vertical edge; put the
                      two feet at or beyond the range's end for an open shoulder)
 gaussian   gaussmf   sigma > 0, center
-gaussian2  gauss2mf  sigma1, center1, sigma2, center2 (center1 <= center2)
-bell       gbellmf   a (half width) > 0, b (slope) > 0, center
+gaussian2  gauss2mf  sigma1, center1, sigma2, center2 (1 between the centres; for
+                     center1 > center2, MATLAB's product of the two halves)
+bell       gbellmf   a (half width) != 0, b (slope) > 0, center
 sigmoid    sigmf     a (slope, non-zero), center
-s          smf       a < b (rises from 0 at a to 1 at b)
-z          zmf       a < b (falls from 1 at a to 0 at b)
-pi         pimf      a < b <= c < d
+dsigmoid   dsigmf    a1, c1, a2, c2: ``|sigmf(a1, c1) - sigmf(a2, c2)|``
+psigmoid   psigmf    a1, c1, a2, c2: ``sigmf(a1, c1) * sigmf(a2, c2)``
+s          smf       a, b (rises from 0 at a to 1 at b; a >= b: a step at (a + b) / 2)
+z          zmf       a, b (falls from 1 at a to 0 at b; a >= b: a step at (a + b) / 2)
+pi         pimf      a <= b, c <= d: ``smf(a, b) * zmf(c, d)``
+lins       linsmf    a <= b (rises linearly from 0 at a to 1 at b)
+linz       linzmf    a <= b (falls linearly from 1 at a to 0 at b)
 ========== ========= ==========================================================
+
+Sugeno output terms are not membership functions but output functions of the inputs:
+``constant`` (``[c]``) and ``linear`` (``[a1 ... an c]``: ``a1 x1 + ... + an xn + c``);
+:data:`OUTPUT_FUNCTIONS` lists them and :func:`output_value` evaluates them.
 
 Values at the edges match scikit-fuzzy's generators (``skfuzzy.trimf`` and friends), which
 sample these shapes for its control API. Only numpy is imported here.
@@ -41,23 +50,96 @@ class Shape:
     param_names: tuple[str, ...]
     #: indices of parameters that are x positions (moved by dragging a vertex in the GUI)
     position_params: tuple[int, ...]
+    #: parameters spanning [lo, hi] (a new or reshaped term), from its (lo, hi, mid, width)
+    defaults: Callable[[float, float, float, float], list[float]]
+
+    def default_params(self, lo: float, hi: float) -> list[float]:
+        """Parameters of a term of this shape spanning roughly [lo, hi]."""
+        return [float(v) for v in self.defaults(lo, hi, (lo + hi) / 2.0, hi - lo)]
 
 
 SHAPES: dict[str, Shape] = {
     s.name: s
     for s in (
-        Shape("triangle", "trimf", ("a", "b", "c"), (0, 1, 2)),
-        Shape("trapezoid", "trapmf", ("a", "b", "c", "d"), (0, 1, 2, 3)),
-        Shape("gaussian", "gaussmf", ("sigma", "center"), (1,)),
-        Shape("gaussian2", "gauss2mf", ("sigma1", "center1", "sigma2", "center2"), (1, 3)),
-        Shape("bell", "gbellmf", ("a", "b", "center"), (2,)),
-        Shape("sigmoid", "sigmf", ("a", "center"), (1,)),
-        Shape("s", "smf", ("a", "b"), (0, 1)),
-        Shape("z", "zmf", ("a", "b"), (0, 1)),
-        Shape("pi", "pimf", ("a", "b", "c", "d"), (0, 1, 2, 3)),
+        Shape("triangle", "trimf", ("a", "b", "c"), (0, 1, 2), lambda lo, hi, m, w: [lo, m, hi]),
+        Shape(
+            "trapezoid",
+            "trapmf",
+            ("a", "b", "c", "d"),
+            (0, 1, 2, 3),
+            lambda lo, hi, m, w: [lo, lo + w / 3, hi - w / 3, hi],
+        ),
+        Shape("gaussian", "gaussmf", ("sigma", "center"), (1,), lambda lo, hi, m, w: [w / 4, m]),
+        Shape(
+            "gaussian2",
+            "gauss2mf",
+            ("sigma1", "center1", "sigma2", "center2"),
+            (1, 3),
+            lambda lo, hi, m, w: [w / 6, lo + w / 3, w / 6, hi - w / 3],
+        ),
+        Shape("bell", "gbellmf", ("a", "b", "center"), (2,), lambda lo, hi, m, w: [w / 2, 2.0, m]),
+        Shape("sigmoid", "sigmf", ("a", "center"), (1,), lambda lo, hi, m, w: [8.0 / w, m]),
+        Shape(
+            "dsigmoid",
+            "dsigmf",
+            ("a1", "c1", "a2", "c2"),
+            (1, 3),
+            lambda lo, hi, m, w: [12.0 / w, lo + w / 4, 12.0 / w, hi - w / 4],
+        ),
+        Shape(
+            "psigmoid",
+            "psigmf",
+            ("a1", "c1", "a2", "c2"),
+            (1, 3),
+            lambda lo, hi, m, w: [12.0 / w, lo + w / 4, -12.0 / w, hi - w / 4],
+        ),
+        Shape("s", "smf", ("a", "b"), (0, 1), lambda lo, hi, m, w: [lo, hi]),
+        Shape("z", "zmf", ("a", "b"), (0, 1), lambda lo, hi, m, w: [lo, hi]),
+        Shape(
+            "pi",
+            "pimf",
+            ("a", "b", "c", "d"),
+            (0, 1, 2, 3),
+            lambda lo, hi, m, w: [lo, lo + w / 3, hi - w / 3, hi],
+        ),
+        Shape("lins", "linsmf", ("a", "b"), (0, 1), lambda lo, hi, m, w: [lo, hi]),
+        Shape("linz", "linzmf", ("a", "b"), (0, 1), lambda lo, hi, m, w: [lo, hi]),
     )
 }
 FIS_NAMES = {s.fis_name: s.name for s in SHAPES.values()}
+#: Sugeno output functions (their .fis names are the same)
+OUTPUT_FUNCTIONS = ("constant", "linear")
+
+
+def output_param_names(shape: str, n_inputs: int) -> tuple[str, ...]:
+    """The parameter names of a Sugeno output function over ``n_inputs`` inputs."""
+    if shape == "constant":
+        return ("c",)
+    return (*(f"a{i}" for i in range(1, n_inputs + 1)), "c")
+
+
+def check_output_params(shape: str, params: Sequence[float], n_inputs: int) -> str | None:
+    """Why ``params`` are not a valid Sugeno output function, or None if they are."""
+    if shape not in OUTPUT_FUNCTIONS:
+        return (
+            f"a Sugeno output takes an output function ({', '.join(OUTPUT_FUNCTIONS)}), "
+            f"not {shape!r}"
+        )
+    want = output_param_names(shape, n_inputs)
+    if len(params) != len(want):
+        return f"{shape} takes {len(want)} parameters ({', '.join(want)}), got {len(params)}"
+    if not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in params
+    ):
+        return f"{shape} parameters must be finite numbers, got {list(params)}"
+    return None
+
+
+def output_value(shape: str, params: Sequence[float], inputs: Sequence[float]) -> float:
+    """A Sugeno output function's value at ``inputs`` (params must be valid)."""
+    if shape == "constant":
+        return float(params[0])
+    return float(sum(a * x for a, x in zip(params, inputs)) + params[-1])
 
 
 def _ordered(p: Sequence[float]) -> bool:
@@ -74,7 +156,9 @@ def check_params(shape: str, params: Sequence[float]) -> str | None:
             f"{shape} takes {len(spec.param_names)} parameters "
             f"({', '.join(spec.param_names)}), got {len(params)}"
         )
-    if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in params):
+    if not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in params
+    ):
         return f"{shape} parameters must be finite numbers, got {list(params)}"
     p = [float(v) for v in params]
     if shape in ("triangle", "trapezoid"):
@@ -88,20 +172,22 @@ def check_params(shape: str, params: Sequence[float]) -> str | None:
     elif shape == "gaussian2":
         if p[0] <= 0 or p[2] <= 0:
             return f"gaussian2 sigmas must be > 0, got {p[0]} and {p[2]}"
-        if p[1] > p[3]:
-            return f"gaussian2 centers out of order: need center1 <= center2, got {p[1]} > {p[3]}"
     elif shape == "bell":
-        if p[0] <= 0 or p[1] <= 0:
-            return f"bell needs a > 0 and b > 0, got a={p[0]}, b={p[1]}"
+        if p[0] == 0 or p[1] <= 0:
+            return f"bell needs a != 0 and b > 0, got a={p[0]}, b={p[1]}"
     elif shape == "sigmoid":
         if p[0] == 0:
             return "sigmoid slope a must not be 0"
-    elif shape in ("s", "z"):
-        if not p[0] < p[1]:
-            return f"{shape} parameters out of order: need a < b, got {p}"
+    elif shape in ("dsigmoid", "psigmoid"):
+        if p[0] == 0 or p[2] == 0:
+            return f"{shape} slopes a1 and a2 must not be 0"
     elif shape == "pi":
-        if not (p[0] < p[1] <= p[2] < p[3]):
-            return f"pi parameters out of order: need a < b <= c < d, got {p}"
+        if not (p[0] <= p[1] and p[2] <= p[3]):
+            return f"pi parameters out of order: need a <= b and c <= d, got {p}"
+    elif shape in ("lins", "linz") and not p[0] <= p[1]:
+        return f"{shape} parameters out of order: need a <= b, got {p}"
+    if max(abs(v) for v in p) > 1e12:
+        return f"{shape} parameters must be within +-1e12, got {p}"
     return None
 
 
@@ -142,30 +228,48 @@ def _gauss(sigma: float, c: float) -> ScalarMF:
 def _gauss2(s1: float, c1: float, s2: float, c2: float) -> ScalarMF:
     k1, k2 = -1.0 / (2.0 * s1 * s1), -1.0 / (2.0 * s2 * s2)
 
-    def mf(x: float) -> float:
-        if x <= c1:
-            return math.exp(k1 * (x - c1) * (x - c1))
-        if x > c2:
-            return math.exp(k2 * (x - c2) * (x - c2))
-        return 1.0
+    def mf(x: float) -> float:  # MATLAB: left half up to c1 times right half from c2
+        y = math.exp(k1 * (x - c1) * (x - c1)) if x <= c1 else 1.0
+        return y * math.exp(k2 * (x - c2) * (x - c2)) if x >= c2 else y
 
     return mf
+
+
+def _bell_value(t: float, b: float) -> float:
+    """``1 / (1 + t^(2b))`` for ``t >= 0`` without overflow."""
+    if t == 0.0:
+        return 1.0
+    lg = 2.0 * b * math.log(t)
+    if lg > 700.0:
+        return 0.0
+    return 1.0 / (1.0 + math.exp(lg))
 
 
 def _bell(a: float, b: float, c: float) -> ScalarMF:
-    return lambda x: 1.0 / (1.0 + abs((x - c) / a) ** (2.0 * b))
+    return lambda x: _bell_value(abs((x - c) / a), b)
+
+
+def _sig(a: float, c: float, x: float) -> float:
+    z = -a * (x - c)
+    return 0.0 if z > 700.0 else 1.0 / (1.0 + math.exp(z))
 
 
 def _sigmoid(a: float, c: float) -> ScalarMF:
-    def mf(x: float) -> float:
-        z = -a * (x - c)
-        return 0.0 if z > 700.0 else 1.0 / (1.0 + math.exp(z))
+    return lambda x: _sig(a, c, x)
 
-    return mf
+
+def _dsigmoid(a1: float, c1: float, a2: float, c2: float) -> ScalarMF:
+    return lambda x: abs(_sig(a1, c1, x) - _sig(a2, c2, x))
+
+
+def _psigmoid(a1: float, c1: float, a2: float, c2: float) -> ScalarMF:
+    return lambda x: _sig(a1, c1, x) * _sig(a2, c2, x)
 
 
 def _s(a: float, b: float) -> ScalarMF:
     m, w = (a + b) / 2.0, b - a
+    if a >= b:  # MATLAB: a step at the midpoint
+        return lambda x: 1.0 if x >= m else 0.0
 
     def mf(x: float) -> float:
         if x <= a:
@@ -180,6 +284,9 @@ def _s(a: float, b: float) -> ScalarMF:
 
 
 def _z(a: float, b: float) -> ScalarMF:
+    m = (a + b) / 2.0
+    if a >= b:  # MATLAB: a step at the midpoint
+        return lambda x: 1.0 if x <= m else 0.0
     s = _s(a, b)
     return lambda x: 1.0 - s(x)
 
@@ -189,16 +296,42 @@ def _pi(a: float, b: float, c: float, d: float) -> ScalarMF:
     return lambda x: rise(x) * fall(x)
 
 
-_SCALAR = {
+def _lins(a: float, b: float) -> ScalarMF:
+    def mf(x: float) -> float:
+        if x >= b:
+            return 1.0
+        if x <= a:
+            return 0.0
+        return (x - a) / (b - a)
+
+    return mf
+
+
+def _linz(a: float, b: float) -> ScalarMF:
+    def mf(x: float) -> float:
+        if x <= a:
+            return 1.0
+        if x >= b:
+            return 0.0
+        return (b - x) / (b - a)
+
+    return mf
+
+
+_SCALAR: dict[str, Callable[..., ScalarMF]] = {
     "triangle": _tri,
     "trapezoid": _trap,
     "gaussian": _gauss,
     "gaussian2": _gauss2,
     "bell": _bell,
     "sigmoid": _sigmoid,
+    "dsigmoid": _dsigmoid,
+    "psigmoid": _psigmoid,
     "s": _s,
     "z": _z,
     "pi": _pi,
+    "lins": _lins,
+    "linz": _linz,
 }
 
 
@@ -212,14 +345,38 @@ def scalar_mf(shape: str, params: Sequence[float]) -> ScalarMF:
 
 def _s_array(x: np.ndarray, a: float, b: float) -> np.ndarray:
     m, w = (a + b) / 2.0, b - a
+    if a >= b:
+        return (x >= m).astype(float)
     y = np.where(x <= m, 2.0 * ((x - a) / w) ** 2, 1.0 - 2.0 * ((x - b) / w) ** 2)
     return np.where(x <= a, 0.0, np.where(x >= b, 1.0, y))
+
+
+def _z_array(x: np.ndarray, a: float, b: float) -> np.ndarray:
+    if a >= b:
+        return (x <= (a + b) / 2.0).astype(float)
+    return 1.0 - _s_array(x, a, b)
+
+
+def _sig_array(x: np.ndarray, a: float, c: float) -> np.ndarray:
+    return 1.0 / (1.0 + np.exp(np.minimum(-a * (x - c), 700.0)))
+
+
+def _ramp(x: np.ndarray, a: float, b: float) -> np.ndarray:
+    """0 up to a, 1 from b, linear between (a step at a when a == b)."""
+    if a == b:
+        return (x >= a).astype(float)
+    return np.clip((x - a) / (b - a), 0.0, 1.0)
 
 
 def evaluate_mf(shape: str, params: Sequence[float], x: np.ndarray | float) -> np.ndarray:
     """Membership of ``x`` (any shape of array) in the term ``shape(params)``."""
     x = np.asarray(x, dtype=float)
     p = [float(v) for v in params]
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        return _evaluate(shape, p, x)
+
+
+def _evaluate(shape: str, p: list[float], x: np.ndarray) -> np.ndarray:
     if shape == "triangle":
         a, b, c = p
         left = (x - a) / (b - a) if b != a else np.zeros_like(x)
@@ -237,22 +394,29 @@ def evaluate_mf(shape: str, params: Sequence[float], x: np.ndarray | float) -> n
         return np.exp(-((x - c) ** 2) / (2.0 * sigma * sigma))
     if shape == "gaussian2":
         s1, c1, s2, c2 = p
-        g1 = np.exp(-((x - c1) ** 2) / (2.0 * s1 * s1))
-        g2 = np.exp(-((x - c2) ** 2) / (2.0 * s2 * s2))
-        return np.where(x <= c1, g1, np.where(x > c2, g2, 1.0))
+        g1 = np.where(x <= c1, np.exp(-((x - c1) ** 2) / (2.0 * s1 * s1)), 1.0)
+        return g1 * np.where(x >= c2, np.exp(-((x - c2) ** 2) / (2.0 * s2 * s2)), 1.0)
     if shape == "bell":
         a, b, c = p
         return 1.0 / (1.0 + np.abs((x - c) / a) ** (2.0 * b))
     if shape == "sigmoid":
-        a, c = p
-        return 1.0 / (1.0 + np.exp(np.minimum(-a * (x - c), 700.0)))
+        return _sig_array(x, *p)
+    if shape == "dsigmoid":
+        return np.abs(_sig_array(x, p[0], p[1]) - _sig_array(x, p[2], p[3]))
+    if shape == "psigmoid":
+        return _sig_array(x, p[0], p[1]) * _sig_array(x, p[2], p[3])
     if shape == "s":
         return _s_array(x, *p)
     if shape == "z":
-        return 1.0 - _s_array(x, *p)
+        return _z_array(x, *p)
     if shape == "pi":
         a, b, c, d = p
-        return _s_array(x, a, b) * (1.0 - _s_array(x, c, d))
+        return _s_array(x, a, b) * _z_array(x, c, d)
+    if shape == "lins":
+        return _ramp(x, *p)
+    if shape == "linz":
+        a, b = p
+        return 1.0 - _ramp(x, a, b) if a != b else (x <= a).astype(float)
     raise ValueError(f"unknown shape {shape!r}")
 
 
@@ -263,6 +427,8 @@ def breakpoints(shape: str, params: Sequence[float]) -> list[float]:
     if shape in ("s", "z"):
         a, b = params
         return [float(a), (a + b) / 2.0, float(b)]
+    if shape in ("lins", "linz"):
+        return [float(v) for v in params]
     if shape == "pi":
         a, b, c, d = params
         return [float(a), (a + b) / 2.0, float(b), float(c), (c + d) / 2.0, float(d)]
@@ -282,13 +448,15 @@ def peak(shape: str, params: Sequence[float]) -> tuple[float, float]:
     if shape == "gaussian":
         return p[1], p[1]
     if shape == "gaussian2":
-        return p[1], p[3]
+        return min(p[1], p[3]), max(p[1], p[3])
+    if shape in ("dsigmoid", "psigmoid"):  # somewhere between (or beyond) the centres
+        return -inf, inf
     if shape == "bell":
         return p[2], p[2]
     if shape == "sigmoid":
         return (p[1], inf) if p[0] > 0 else (-inf, p[1])
-    if shape == "s":
+    if shape in ("s", "lins"):
         return p[1], inf
-    if shape == "z":
+    if shape in ("z", "linz"):
         return -inf, p[0]
     raise ValueError(f"unknown shape {shape!r}")

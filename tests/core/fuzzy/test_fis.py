@@ -12,6 +12,17 @@ from stewart_gui.core.fuzzy.fis import FisError, format_fis, parse_fis, read_fis
 
 DATA = Path(__file__).parent / "data"
 TIPPER = DATA / "tipper.fis"
+# Two real-world samples without a licence statement: read where they are, never copied here:
+# ../shared/data/fis beside the checkout (or beside the folder of worktrees holding it).
+ROOT = Path(__file__).resolve().parents[3]
+
+
+def _shared(name: str) -> Path:
+    for base in (ROOT.parent, ROOT.parent.parent):
+        path = base / "shared" / "data" / "fis" / name
+        if path.is_file():
+            return path
+    pytest.skip(f"{name} is not in ../shared/data/fis (not shipped: it carries no licence)")
 
 
 @pytest.mark.parametrize(
@@ -47,7 +58,7 @@ def _tri(a, b, c):
 
 def test_ovens_fis_by_hand_where_only_the_first_rule_fires():
     # at (0, 0, 0) only rule 1 (very_cold, liquid, light -> short, medium_heat) fires, fully
-    rs = read_fis(DATA / "ovens.fis")
+    rs = read_fis(_shared("ovens.fis"))
     assert len(rs.rules) == 27 and [v.name for v in rs.outputs][1] == "heat_degree_(Celsius)"
     out = compile_ruleset(rs).evaluate({v.name: 0.0 for v in rs.inputs})
     assert out["duration_(Min)"] == pytest.approx(_matlab_centroid(0, 17, _tri(0, 0, 8)), abs=1e-12)
@@ -57,7 +68,7 @@ def test_ovens_fis_by_hand_where_only_the_first_rule_fires():
 def test_power_fis_by_hand_through_a_zmf_term():
     # medida_cuarto = 10 lies on zmf(5.778, 20)'s upper half: 1 - 2((10 - a)/(b - a))^2; with
     # personas = temperatura = 0 only rule 1 fires, at that strength, on 'baja'
-    rs = read_fis(DATA / "power.fis")
+    rs = read_fis(_shared("power.fis"))
     a, b = 5.778, 20.0
     strength = 1 - 2 * ((10 - a) / (b - a)) ** 2
     baja = _tri(-0.05417, 6.196, 12.45)
@@ -71,7 +82,7 @@ def test_round_trip_write_read_gives_the_same_outputs(source, tmp_path):
     if source == "tipper.fis":
         ruleset = read_fis(TIPPER)
     elif source.endswith(".fis"):
-        ruleset = read_fis(DATA / source)
+        ruleset = read_fis(_shared(source))
     else:
         ruleset = load_preset(source)
     path = tmp_path / "system.fis"
@@ -101,7 +112,7 @@ def test_not_and_or_and_weights_survive_the_round_trip():
 @pytest.mark.parametrize(
     "edit, expected",
     [
-        (lambda t: t.replace("Type='mamdani'", "Type='sugeno'"), "line 3: only Mamdani"),
+        (lambda t: t.replace("Type='mamdani'", "Type='tsk'"), "line 3: Type must be"),
         (lambda t: t.replace("[1.5 5]", "[1.5 five]"), "line 19: expected numbers"),
         (lambda t: t.replace("'trimf',[10 15 20]", "'trimf',[20 15 10]"), "line 34: MF2 'average'"),
         (
@@ -116,7 +127,7 @@ def test_not_and_or_and_weights_survive_the_round_trip():
         (lambda t: t.replace("NumRules=3", "NumRules=4"), "line 7: NumRules is 4"),
         (lambda t: t.replace("AndMethod='min'", "AndMethod='mymin'"), "line 8: AndMethod 'mymin'"),
         (lambda t: t.replace("2 0, 2 (1) : 1", "2 0, -2 (1) : 1"), "line 39: negated consequents"),
-        (lambda t: t.replace("NumMFs=2", "NumMFs=3"), "line 25: NumMFs=3"),
+        (lambda t: t.replace("NumMFs=2", "NumMFs=3"), "line 25: NumMFs=3 but \\[Input2\\] has 2"),
     ],
 )
 def test_malformed_fis_is_refused_with_line_and_reason(edit, expected):

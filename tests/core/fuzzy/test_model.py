@@ -133,7 +133,7 @@ def test_edits_apply_or_refuse_with_a_reason_and_leave_the_set_unchanged():
     rs.rename_term("x", "Z", "ZE")
     assert all(c.term != "Z" for r in rs.rules for c in r.antecedents if c.variable == "x")
     rs.remove_term("x", "W")
-    assert seen == ["set x.Z", "add term x.W", "rename x.Z", "remove term x.W"]
+    assert seen == ["move x.Z", "add term x.W", "rename x.Z", "remove term x.W"]
 
 
 def test_gains_and_settings_are_edited_through_checks():
