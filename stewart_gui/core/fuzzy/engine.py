@@ -51,6 +51,16 @@ class Inference:
     aggregated: dict[str, tuple[np.ndarray, np.ndarray]]
 
 
+def _universe(lo: float, hi: float, n: int, semantics: str) -> np.ndarray:
+    """The output samples: numpy's linspace (skfuzzy's universes) or MATLAB's, which rounds
+    differently (``lo + (k * (hi - lo)) / (n - 1)``; ties in mom/som/lom depend on it)."""
+    if semantics != "matlab":
+        return np.linspace(lo, hi, n)
+    u = lo + (np.arange(n) * (hi - lo)) / (n - 1)
+    u[-1] = hi
+    return u
+
+
 def _rule_tables(ruleset: RuleSet, output: str, term_names: list[str]):
     """Which rules feed which term of ``output``: (term row, rule index) pairs as two arrays,
     and a padded matrix of rule indices per term row (padding: the index of a 0.0 appended
@@ -63,7 +73,7 @@ def _rule_tables(ruleset: RuleSet, output: str, term_names: list[str]):
     ]
     rows = np.array([p[0] for p in pairs], dtype=np.intp)
     rules = np.array([p[1] for p in pairs], dtype=np.intp)
-    width = max([sum(1 for p in pairs if p[0] == k) for k in range(len(term_names))] or [1])
+    width = max([1, *(sum(1 for p in pairs if p[0] == k) for k in range(len(term_names)))])
     table = np.full((len(term_names), width), len(ruleset.rules), dtype=np.intp)
     for k in range(len(term_names)):
         rules_k = [p[1] for p in pairs if p[0] == k]
@@ -114,7 +124,7 @@ class _Output:
         named = {c.term for r in ruleset.rules for c in r.consequents if c.variable == var.name}
         terms = [t for t in var.terms if t.name in named]  # skfuzzy skips unnamed terms
         self.term_names = [t.name for t in terms]
-        self.universe = np.linspace(var.range[0], var.range[1], s.output_samples)
+        self.universe = _universe(var.range[0], var.range[1], s.output_samples, s.semantics)
         self.mf = np.array([evaluate_mf(t.shape, t.params, self.universe) for t in terms])
         self.mf = self.mf.reshape(len(terms), len(self.universe))
         self.du = np.diff(self.universe)

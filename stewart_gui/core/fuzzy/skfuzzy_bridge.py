@@ -43,14 +43,18 @@ def _skfuzzy_mf(shape: str, p: list[float], x: np.ndarray) -> np.ndarray:
         return fuzz.zmf(x, *p)
     if shape == "pi":
         return fuzz.pimf(x, *p)
-    raise ValueError(f"unknown shape {shape!r}")
+    if shape == "dsigmoid":  # skfuzzy's dsigmf is the plain difference; MATLAB's its magnitude
+        return np.abs(fuzz.sigmf(x, p[1], p[0]) - fuzz.sigmf(x, p[3], p[2]))
+    if shape == "psigmoid":
+        return fuzz.psigmf(x, p[1], p[0], p[3], p[2])
+    raise ValueError(f"scikit-fuzzy has no generator for the {shape!r} shape")
 
 
 def to_skfuzzy(ruleset: RuleSet, input_points: int = 2001):
     """The ``skfuzzy.control.ControlSystem`` computing the same rule set.
 
-    Refuses (ValueError) what scikit-fuzzy cannot express: product implication and
-    aggregations other than max.
+    Refuses (ValueError) what scikit-fuzzy cannot express: Sugeno systems, product
+    implication, aggregations other than max, and the shapes it has no generator for.
     """
     from skfuzzy import control as ctrl
 
@@ -58,6 +62,12 @@ def to_skfuzzy(ruleset: RuleSet, input_points: int = 2001):
     if errors:
         raise ValueError(f"rule set {ruleset.name!r} is not valid: {errors[0].message}")
     s = ruleset.settings
+    if ruleset.is_sugeno:
+        raise ValueError(
+            "scikit-fuzzy's control API has no Sugeno (Takagi-Sugeno-Kang) systems: its "
+            "consequents are fuzzy sets, not output functions; evaluate this rule set with "
+            "compile_ruleset"
+        )
     if s.implication != "min" or s.aggregation != "max":
         raise ValueError("scikit-fuzzy supports only implication 'min' and aggregation 'max'")
     variables = {}
