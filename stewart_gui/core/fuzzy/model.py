@@ -541,8 +541,9 @@ class RuleSet:
         """Connected regions of a sample grid over the inputs where no rule fires.
 
         Bounded: the grid has at most :data:`MAX_COVERAGE_POINTS` points; with so many inputs
-        that a grid of 3 points per axis would exceed that, that many seeded random points are
-        checked instead and the points where no rule fires are reported as one gap.
+        that a grid of 3 points per axis would exceed that, that many points are checked
+        instead (the box's corners while they are few, then seeded random points) and the
+        points where no rule fires are reported as one gap.
         """
         if not self.inputs or self.errors():
             return []
@@ -582,8 +583,17 @@ class RuleSet:
 
     def _sampled_gaps(self) -> list[CoverageGap]:
         rng = np.random.default_rng(0)
+        d = len(self.inputs)
+        corners = 2**d if 2**d <= MAX_COVERAGE_POINTS // 4 else 0  # gaps hide in corners
+        bits = (np.arange(corners)[:, None] >> np.arange(d)[None, :]) & 1
         values = {
-            v.name: rng.uniform(v.range[0], v.range[1], MAX_COVERAGE_POINTS) for v in self.inputs
+            v.name: np.concatenate(
+                [
+                    np.where(bits[:, k] == 1, v.range[1], v.range[0]),
+                    rng.uniform(v.range[0], v.range[1], MAX_COVERAGE_POINTS - corners),
+                ]
+            )
+            for k, v in enumerate(self.inputs)
         }
         mask = self.firing_at(values) <= 1e-9
         if not mask.any():
