@@ -374,6 +374,12 @@ class Evaluator:
             for i in range(len(ruleset.outputs))
         ]
         self._compile_python_rules(ruleset, offsets)
+        self._sugeno_direct = (
+            self.sugeno
+            and len(self._outputs) == 1
+            and not self._negations
+            and not self._always_rules
+        )
         self._fast = not self.sugeno and (
             s.semantics == "skfuzzy"
             and s.defuzzification == "centroid"
@@ -402,10 +408,14 @@ class Evaluator:
                 offsets[(c.variable, c.term)] + (n if c.negated else 0) for c in r.antecedents
             )
             is_or = r.connective == "or" and len(slots) > 1
+            # 0: one antecedent; 1 and 3: two joined by AND as min or as product; 2: any other
+            pair_and = len(slots) == 2 and not is_or
             kind = (
                 0
                 if len(slots) == 1
-                else (1 if len(slots) == 2 and not is_or and self.settings.and_op == "min" else 2)
+                else (1 if self.settings.and_op == "min" else 3)
+                if pair_and
+                else 2
             )
             cons = tuple(rows[(c.variable, c.term)] for c in r.consequents)
             rule = (kind, slots[0], slots[-1], slots, is_or, r.weight, cons)
@@ -432,10 +442,34 @@ class Evaluator:
         num = [0.0] * len(outs)
         den = [0.0] * len(outs)
         zs = [o.values(values) for o in outs]
-        for f, cons in self._fired(self._memberships(values)):
-            for j, k in cons:
-                num[j] += f * zs[j][k]
-                den[j] += f
+        mu = self._memberships(values)
+        if self._sugeno_direct:  # one output, plain AND rules: accumulate as they fire
+            z, n0, d0 = zs[0], 0.0, 0.0
+            by_slot = self._rules_by_slot
+            for j, m in enumerate(mu):
+                if m > 0.0:
+                    for kind, s0, s1, slots, _, weight, cons in by_slot[j]:
+                        if kind == 3:
+                            f = mu[s0] * mu[s1]
+                        elif kind == 1:
+                            f, b = mu[s0], mu[s1]
+                            if b < f:
+                                f = b
+                        elif kind == 0:
+                            f = mu[s0]
+                        else:
+                            f = self._strength(slots, False, mu)
+                        if f > 0.0:
+                            f *= weight
+                            for _, k in cons:
+                                n0 += f * z[k]
+                                d0 += f
+            num[0], den[0] = n0, d0
+        else:
+            for f, cons in self._fired(mu):
+                for j, k in cons:
+                    num[j] += f * zs[j][k]
+                    den[j] += f
         result, defaulted = [], False
         for o, n, d in zip(outs, num, den):
             if d > 0.0:
@@ -445,10 +479,17 @@ class Evaluator:
                 defaulted = True
         return result, defaulted
 
+    def _strength(self, slots: tuple, is_or: bool, ext: list[float]) -> float:
+        """A rule's firing strength from its antecedent slots (any number, AND or OR)."""
+        s = self.settings
+        vals = [ext[j] for j in slots]
+        if is_or:
+            return max(vals) if s.or_op == "max" else 1.0 - math.prod(1.0 - v for v in vals)
+        return min(vals) if s.and_op == "min" else math.prod(vals)
+
     def _fired(self, mu: list[float]) -> list[tuple[float, tuple]]:
         """(activation, consequents) of every rule that fires for the memberships ``mu``."""
         ext = mu + [1.0 - m for m in mu] if self._negations else mu
-        s = self.settings
         by_slot = self._rules_by_slot
         candidates = [rule for j, m in enumerate(mu) if m > 0.0 for rule in by_slot[j]]
         if self._always_rules:
@@ -461,12 +502,10 @@ class Evaluator:
                     f = b
             elif kind == 0:
                 f = ext[s0]
+            elif kind == 3:
+                f = ext[s0] * ext[s1]
             else:
-                vals = [ext[j] for j in slots]
-                if is_or:
-                    f = max(vals) if s.or_op == "max" else 1.0 - math.prod(1.0 - v for v in vals)
-                else:
-                    f = min(vals) if s.and_op == "min" else math.prod(vals)
+                f = self._strength(slots, is_or, ext)
             if f > 0.0:
                 fired.append((f * weight, cons))
         return fired

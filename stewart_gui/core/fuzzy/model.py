@@ -48,6 +48,8 @@ SUGENO_DEFUZZIFICATIONS = ("wtaver", "wtsum")
 #: trapezoidal centroid); "matlab": MATLAB's evalfis (sampled sets, discrete sums).
 SEMANTICS = ("skfuzzy", "matlab")
 SIGNALS = ("error", "rate", "position")
+#: the largest magnitude of a range end or parameter (beyond it sums of moments overflow)
+MAX_MAGNITUDE = 1e12
 #: the longest variable or term name
 MAX_NAME_CHARS = 64
 #: the largest rule-set JSON read (characters)
@@ -335,6 +337,13 @@ class RuleSet:
             lo, hi = v.range
             if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
                 err("range", f"{v.name}: range must be finite with lo < hi, got [{lo}, {hi}]")
+                continue
+            if max(abs(lo), abs(hi)) > MAX_MAGNITUDE or hi - lo < 1e-9 * max(abs(lo), abs(hi)):
+                err(
+                    "range",
+                    f"{v.name}: range must lie within +-{MAX_MAGNITUDE:g} and not be vanishingly "
+                    f"narrow, got [{lo:g}, {hi:g}]",
+                )
                 continue
             tnames = v.term_names()
             for n in sorted({n for n in tnames if tnames.count(n) > 1}):

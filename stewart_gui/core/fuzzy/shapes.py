@@ -132,6 +132,8 @@ def check_output_params(shape: str, params: Sequence[float], n_inputs: int) -> s
         isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in params
     ):
         return f"{shape} parameters must be finite numbers, got {list(params)}"
+    if max(abs(v) for v in params) > 1e12:
+        return f"{shape} parameters must be within +-1e12, got {list(params)}"
     return None
 
 
