@@ -290,7 +290,10 @@ class FuzzyController:
         self.evaluator = compile_ruleset(ruleset)
         self._lut = self.evaluator.lookup_table() if table else None
         self.table_error_fraction = self._lut.max_error_fraction if self._lut else None
-        self.output_limit_deg = output_limit_deg
+        own_limit = self.binding.output_limit_deg
+        self.output_limit_deg = min(output_limit_deg, math.inf if own_limit is None else own_limit)
+        self._scales = [self.binding.output_gains.get(n, 1.0) for n in self.evaluator.output_names]
+        self._scaled = any(g != 1.0 for g in self._scales)
         self.name = ruleset.name
         # The binding as plain tuples for update(): (input name, signal, gain, axis).
         self._inputs = [
@@ -308,10 +311,12 @@ class FuzzyController:
         """Outputs (in the rule set's order) for input values (in its order)."""
         if self._lut is not None:
             out = self._lut.evaluate(dict(zip(self.evaluator.input_names, values)))
-            return [out[n] for n in self.evaluator.output_names]
+            return [out[n] * g for n, g in zip(self.evaluator.output_names, self._scales)]
         out, fell_back = self.evaluator._evaluate_values(values)
         if fell_back:
             self.defaulted = True
+        if self._scaled:
+            return [v * g for v, g in zip(out, self._scales)]
         return out
 
     def _values(self, axes: str, pos: float, rate: float, target: float) -> list[float]:

@@ -19,7 +19,9 @@ Only numpy is imported (scikit-fuzzy lives in :mod:`.skfuzzy_bridge`).
 from __future__ import annotations
 
 import math
+import threading
 from bisect import bisect_left, bisect_right
+from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
@@ -330,10 +332,14 @@ class _Output:
 class Evaluator:
     """A compiled rule set. Build with :func:`compile_ruleset`."""
 
+    #: evaluators built so far (:func:`compile_count`)
+    built = 0
+
     def __init__(self, ruleset: RuleSet) -> None:
         errors = ruleset.errors()
         if errors:
             raise ValueError(f"rule set {ruleset.name!r} is not valid: {errors[0].message}")
+        Evaluator.built += 1
         s = ruleset.settings
         self.name = ruleset.name
         self.semantics = s.semantics
@@ -690,9 +696,35 @@ class Evaluator:
         return value, x, y, cut, False
 
 
+_COMPILED: OrderedDict[str, Evaluator] = OrderedDict()
+_COMPILED_KEEP = 8
+_COMPILED_LOCK = threading.Lock()
+
+
 def compile_ruleset(ruleset: RuleSet) -> Evaluator:
-    """Compile a valid rule set into a stateless, thread-safe :class:`Evaluator`."""
-    return Evaluator(ruleset)
+    """Compile a valid rule set into a stateless, thread-safe :class:`Evaluator`.
+
+    The last few evaluators are kept by the rule set's content: an evaluator never changes,
+    so the controller swapped in after an edit and the editor's views of that edit share
+    one compile.
+    """
+    key = ruleset.to_json()
+    with _COMPILED_LOCK:
+        found = _COMPILED.get(key)
+        if found is not None:
+            _COMPILED.move_to_end(key)
+            return found
+    ev = Evaluator(ruleset)
+    with _COMPILED_LOCK:
+        _COMPILED[key] = ev
+        while len(_COMPILED) > _COMPILED_KEEP:
+            _COMPILED.popitem(last=False)
+    return ev
+
+
+def compile_count() -> int:
+    """How many evaluators have been built (not found in the cache) so far."""
+    return Evaluator.built
 
 
 # -- scikit-fuzzy semantics -----------------------------------------------------------------

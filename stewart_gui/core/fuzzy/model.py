@@ -194,18 +194,28 @@ class Binding:
     ``mode`` "per-axis": one rule set run once per axis; its single output is the tilt that
     pushes the ball toward the axis' negative side (roll for y; minus pitch for x).
     ``mode`` "two-axis": ``outputs`` maps each output variable to "roll" or "pitch".
+    ``output_gains`` scales outputs (by name; 1 when absent: a foreign system's output in
+    other units, or of the other sign); ``output_limit_deg`` bounds the controller's tilt
+    commands (None: no limit of its own).
     """
 
     mode: str
     inputs: dict[str, InputBinding]
     outputs: dict[str, str] = field(default_factory=dict)
+    output_gains: dict[str, float] = field(default_factory=dict)
+    output_limit_deg: float | None = None
 
     def to_dict(self) -> dict:
-        return {
+        d: dict[str, Any] = {
             "mode": self.mode,
             "inputs": {k: vars(b).copy() for k, b in self.inputs.items()},
             "outputs": dict(self.outputs),
         }
+        if self.output_gains:
+            d["output_gains"] = dict(self.output_gains)
+        if self.output_limit_deg is not None:
+            d["output_limit_deg"] = self.output_limit_deg
+        return d
 
     @classmethod
     def from_dict(cls, data: Any, where: str = "binding") -> Binding:
@@ -225,8 +235,22 @@ class Binding:
         outputs = r.obj(b.get("outputs", {}), f"{where}.outputs")
         for name, cmd in outputs.items():
             if not isinstance(cmd, str):
-                raise RuleSetError(f"{where}.outputs.{name}: expected a text, got {cmd!r}")
-        return cls(r.text(b, "mode", where), inputs, dict(outputs))
+                raise RuleSetError(f"{where}.outputs.{name}: expected a text, got {_short(cmd)}")
+        gains = {
+            name: r.num(g, f"{where}.output_gains.{name}")
+            for name, g in r.obj(b.get("output_gains", {}), f"{where}.output_gains").items()
+        }
+        limit = b.get("output_limit_deg")
+        unknown = set(b) - {"mode", "inputs", "outputs", "output_gains", "output_limit_deg"}
+        if unknown:
+            raise RuleSetError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
+        return cls(
+            r.text(b, "mode", where),
+            inputs,
+            dict(outputs),
+            gains,
+            None if limit is None else r.num(limit, f"{where}.output_limit_deg"),
+        )
 
 
 @dataclass
@@ -494,6 +518,17 @@ class RuleSet:
                 bad(f"binding of {name!r}: signal must be one of {', '.join(SIGNALS)}")
             if b.mode == "two-axis" and ib.axis not in ("x", "y"):
                 bad(f"binding of {name!r}: a two-axis rule set needs axis 'x' or 'y'")
+        for name, ib in b.inputs.items():
+            if not (math.isfinite(ib.gain) and ib.gain != 0.0 and abs(ib.gain) <= MAX_MAGNITUDE):
+                bad(f"binding of {name!r}: gain must be a finite non-zero number, got {ib.gain}")
+        for name, g in b.output_gains.items():
+            if name not in [o.name for o in self.outputs]:
+                bad(f"binding scales unknown output {name!r}")
+            if not (math.isfinite(g) and g != 0.0 and abs(g) <= MAX_MAGNITUDE):
+                bad(f"binding of output {name!r}: scale must be a finite non-zero number, got {g}")
+        lim = b.output_limit_deg
+        if lim is not None and not (math.isfinite(lim) and 0.0 < lim <= 90.0):
+            bad(f"binding: output limit must be in (0, 90] degrees, got {lim}")
         for v in self.inputs:
             if v.name not in b.inputs:
                 bad(f"binding does not say what feeds input {v.name!r}")

@@ -169,11 +169,11 @@ def check_params(shape: str, params: Sequence[float]) -> str | None:
         if p[0] == p[-1]:
             return f"{shape} has zero width (a = {p[-1]} = last foot)"
     elif shape == "gaussian":
-        if p[0] <= 0:
-            return f"gaussian sigma must be > 0, got {p[0]}"
+        if not (p[0] > 0 and p[0] * p[0] > 0):  # a square that underflows divides by zero
+            return f"gaussian sigma must be > 0 (and not vanishingly small), got {p[0]}"
     elif shape == "gaussian2":
-        if p[0] <= 0 or p[2] <= 0:
-            return f"gaussian2 sigmas must be > 0, got {p[0]} and {p[2]}"
+        if not (p[0] > 0 and p[2] > 0 and p[0] * p[0] > 0 and p[2] * p[2] > 0):
+            return f"gaussian2 sigmas must be > 0 (not vanishingly small), got {p[0]}, {p[2]}"
     elif shape == "bell":
         if p[0] == 0 or p[1] <= 0:
             return f"bell needs a != 0 and b > 0, got a={p[0]}, b={p[1]}"
