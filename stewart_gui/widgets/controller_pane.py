@@ -94,7 +94,8 @@ class ControllerPane(QWidget):
         self.editor = FuzzyEditor(
             self.stack,
             ruleset=rs if rs is not None else _preset("fuzzy-pd"),
-            on_change=session.apply_ruleset,
+            apply_edit=session.apply_edit,
+            current=lambda: session.ruleset,
         )
         self.stack.addWidget(self.editor)
         self._keep_history = False  # True while a switch that is itself undoable is made

@@ -1,9 +1,15 @@
 """The graphical fuzzy editor: membership plots, rule grid, rule viewer, control surface, undo.
 
-The editor edits a :class:`~stewart_gui.core.fuzzy.model.RuleSet` through its own edit methods,
-which keep the set valid or refuse with a reason (shown, nothing changes). Every accepted edit is
-one step on a QUndoStack holding the rule set before and after (plain JSON-able dicts), and is
-handed to ``on_change`` at once so the running controller uses it.
+Every gesture becomes an edit command (:mod:`stewart_gui.core.fuzzy.edits`), applied once
+through ``apply_edit`` (the station: it applies it, compiles once and swaps the controller) or,
+without one, to the editor's own rule set. A refused edit shows its reason and changes nothing.
+Each accepted edit is one step on a QUndoStack: undo applies the edit's inverse, redo the
+inverse's inverse ("Undone: …" / "Redone: …"); Ctrl+Z / Ctrl+Shift+Z work wherever the focus
+is in the editor, number fields included.
+
+Exact numbers: each term's parameters have number fields beside its plot (a Sugeno output's
+constant or linear coefficients are edited only by number), dragged vertices can snap to a step,
+the range, rule weights and the controller's gains and output limit are number fields too.
 
 The operating point (the inputs the controller sees now) comes from the loop while it runs, or
 from a click on the control surface; the rule viewer shows each rule's firing strength there
@@ -16,9 +22,10 @@ from collections.abc import Callable
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import Qt, Signal
+from PySide6.QtCore import QEvent, QObject, Qt, Signal
 from PySide6.QtGui import QBrush, QColor, QKeySequence, QUndoCommand, QUndoStack
 from PySide6.QtWidgets import (
+    QApplication,
     QCheckBox,
     QComboBox,
     QDoubleSpinBox,
@@ -42,24 +49,61 @@ from stewart_gui.widgets.style import on_screen
 
 NO_TERM = "—"
 SURFACE_POINTS = 41
+#: "no rule fires" on the surface: a dark grey, apart from the colour map's red (positive
+#: output, e.g. positive roll) and blue (negative)
+GAP_RGBA = (60, 60, 60, 190)
+PARAM_LIMIT = 1e12
 
 
-class _Edit(QUndoCommand):
-    """One accepted edit: the rule set before and after, as dicts."""
+class _EditStep(QUndoCommand):
+    """One accepted edit on the undo stack: undo applies its inverse, redo the inverse's."""
 
-    def __init__(self, editor: FuzzyEditor, text: str, before: dict, after: dict) -> None:
-        super().__init__(text)
-        self._editor, self._before, self._after = editor, before, after
-        self._done = True  # pushed after the edit was made: the first redo() has nothing to do
+    def __init__(self, editor: FuzzyEditor, edit) -> None:
+        super().__init__(edit.description)
+        self._editor, self._done_edit, self._undone = editor, edit, None
+        self._first = True  # pushed after the edit was applied: the first redo() is a no-op
 
     def redo(self) -> None:
-        if self._done:
-            self._done = False
+        if self._first:
+            self._first = False
             return
-        self._editor._install(self._after)
+        again = self._undone.inverse()
+        if self._editor._run(again, f"Redone: {self.text()}"):
+            self._done_edit = again
 
     def undo(self) -> None:
-        self._editor._install(self._before)
+        back = self._done_edit.inverse()
+        if self._editor._run(back, f"Undone: {self.text()}"):
+            self._undone = back
+
+
+class _UndoKeys(QObject):
+    """Lets Ctrl+Z / Ctrl+Shift+Z reach the editor's undo stack from any widget inside it:
+    spin boxes and line edits would otherwise take the keys for their own text undo."""
+
+    def __init__(self, editor: FuzzyEditor) -> None:
+        super().__init__(editor)
+        self._editor = editor
+
+    def eventFilter(self, obj, event) -> bool:  # noqa: N802 - Qt's name
+        if event.type() == QEvent.Type.ShortcutOverride and isinstance(obj, QWidget):
+            if event.matches(QKeySequence.StandardKey.Undo) or event.matches(
+                QKeySequence.StandardKey.Redo
+            ):
+                if self._editor.isAncestorOf(obj):
+                    event.ignore()  # not the text field's: the editor's shortcut takes it
+                    return True
+        return False
+
+
+def _number_spin(parent: QWidget, name: str, value: float, decimals: int = 6) -> QDoubleSpinBox:
+    spin = QDoubleSpinBox(parent)
+    spin.setObjectName(name)
+    spin.setRange(-PARAM_LIMIT, PARAM_LIMIT)
+    spin.setDecimals(decimals)
+    spin.setKeyboardTracking(False)
+    spin.setValue(value)
+    return spin
 
 
 class VariableEditor(QGroupBox):
@@ -80,9 +124,7 @@ class VariableEditor(QGroupBox):
         self.term_combo.setObjectName(f"combo_term_{name}")
         self.shape_combo = QComboBox(self)
         self.shape_combo.setObjectName(f"combo_shape_{name}")
-        from stewart_gui.core.fuzzy.shapes import SHAPES
-
-        self.shape_combo.addItems(list(SHAPES))
+        self.shape_combo.addItems(self._shape_names())
         buttons = []
         for text, slot in (
             ("Add", self._on_add_clicked),
@@ -96,10 +138,13 @@ class VariableEditor(QGroupBox):
         self.lo_spin, self.hi_spin = QDoubleSpinBox(self), QDoubleSpinBox(self)
         for spin, end in ((self.lo_spin, "lo"), (self.hi_spin, "hi")):
             spin.setObjectName(f"spin_range_{end}_{name}")
-            spin.setRange(-1e6, 1e6)
-            spin.setDecimals(1)
+            spin.setRange(-PARAM_LIMIT, PARAM_LIMIT)
+            spin.setDecimals(4)
             spin.setKeyboardTracking(False)
             spin.valueChanged.connect(self._on_range_edited)
+        self.snap_spin = _number_spin(self, f"spin_snap_{name}", 0.0, 4)
+        self.snap_spin.setRange(0.0, PARAM_LIMIT)
+        self.snap_spin.setToolTip("Dragged vertices land on multiples of this step (0: off)")
         tools.addWidget(QLabel("Term"))
         tools.addWidget(self.term_combo)
         tools.addWidget(self.shape_combo)
@@ -112,15 +157,75 @@ class VariableEditor(QGroupBox):
         range_row.addWidget(self.lo_spin)
         range_row.addWidget(QLabel("to"))
         range_row.addWidget(self.hi_spin)
+        range_row.addWidget(QLabel("Snap"))
+        range_row.addWidget(self.snap_spin)
         range_row.addStretch(1)
         self.value_label = QLabel(self)
         self.value_label.setObjectName(f"label_value_{name}")
         range_row.addWidget(self.value_label)
         layout.addLayout(range_row)
+        self.params_row = QHBoxLayout()
+        self.params_row.setContentsMargins(0, 0, 0, 0)
+        layout.addLayout(self.params_row)
+        self.param_spins: list[QDoubleSpinBox] = []
         self.plot.vertex_moved.connect(self._on_vertex_moved)
         self.plot.term_selected.connect(self._on_term_selected)
         self.term_combo.activated.connect(lambda _i: self._sync_shape())
         self.shape_combo.activated.connect(self._on_shape_chosen)
+
+    @property
+    def functions(self) -> bool:
+        """True for a Sugeno output: its terms are output functions, edited by number."""
+        rs = self.editor.ruleset
+        return rs.is_sugeno and not rs.is_input(self.name)
+
+    def _shape_names(self) -> list[str]:
+        from stewart_gui.core.fuzzy.shapes import OUTPUT_FUNCTIONS, SHAPES
+
+        return list(OUTPUT_FUNCTIONS) if self.functions else list(SHAPES)
+
+    def _default_params(self, shape: str, lo: float, hi: float) -> list[float]:
+        from stewart_gui.core.fuzzy.shapes import SHAPES, default_output_params
+
+        if self.functions:
+            return default_output_params(shape, len(self.editor.ruleset.inputs), lo, hi)
+        return SHAPES[shape].default_params(lo, hi)
+
+    def _refresh_params(self) -> None:
+        """Number fields for the selected term's parameters (named as the shape names them)."""
+        from stewart_gui.core.fuzzy.shapes import SHAPES, output_param_names
+
+        while self.params_row.count():
+            item = self.params_row.takeAt(0)
+            if item.widget() is not None:
+                item.widget().deleteLater()
+        self.param_spins = []
+        name = self.term_combo.currentText()
+        if not name:
+            return
+        t = self.editor.ruleset.variable(self.name).term(name)
+        names = (
+            output_param_names(t.shape, len(self.editor.ruleset.inputs))
+            if self.functions
+            else SHAPES[t.shape].param_names
+        )
+        self.params_row.addWidget(QLabel(f"{name}:"))
+        for i, (pname, value) in enumerate(zip(names, t.params)):
+            self.params_row.addWidget(QLabel(pname))
+            spin = _number_spin(self, f"spin_param_{self.name}_{i}", float(value))
+            spin.valueChanged.connect(self._on_param_edited)
+            self.params_row.addWidget(spin)
+            self.param_spins.append(spin)
+        self.params_row.addStretch(1)
+
+    def _on_param_edited(self) -> None:
+        from stewart_gui.core.fuzzy.edits import SetParams
+
+        term = self.term_combo.currentText()
+        if term:
+            params = [s.value() for s in self.param_spins]
+            if not self.editor.apply(SetParams(self.name, term, params)):
+                self._refresh_params()  # back to the values in force
 
     def refresh(self, variable) -> None:
         unit = f" ({variable.unit})" if variable.unit else ""
@@ -135,8 +240,14 @@ class VariableEditor(QGroupBox):
             spin.blockSignals(True)
             spin.setValue(value)
             spin.blockSignals(False)
-        self.plot.selected = self.term_combo.currentText() or None
-        self.plot.set_variable(variable)
+        shapes = self._shape_names()
+        if [self.shape_combo.itemText(i) for i in range(self.shape_combo.count())] != shapes:
+            self.shape_combo.clear()
+            self.shape_combo.addItems(shapes)
+        self.plot.setVisible(not self.functions)
+        if not self.functions:
+            self.plot.selected = self.term_combo.currentText() or None
+            self.plot.set_variable(variable)
         self._sync_shape()
 
     def _sync_shape(self) -> None:
@@ -145,25 +256,28 @@ class VariableEditor(QGroupBox):
             self.shape_combo.setCurrentText(
                 self.editor.ruleset.variable(self.name).term(name).shape
             )
+        self._refresh_params()
 
     def _on_term_selected(self, term: str) -> None:
         self.term_combo.setCurrentText(term)
         self._sync_shape()
 
+    def snapped(self, x: float) -> float:
+        """``x`` on the snap step (unchanged when snapping is off)."""
+        step = self.snap_spin.value()
+        return round(x / step) * step if step > 0 else x
+
     def _on_vertex_moved(self, term: str, index: int, x: float) -> None:
-        if not self.editor.edit(
-            f"move {self.name}.{term}", "move_vertex", self.name, term, index, x
-        ):
+        from stewart_gui.core.fuzzy.edits import MoveVertex
+
+        if not self.editor.apply(MoveVertex(self.name, term, index, self.snapped(x))):
             self.plot.redraw()
 
     def _on_range_edited(self) -> None:
-        self.editor.edit(
-            f"range of {self.name}",
-            "set_range",
-            self.name,
-            self.lo_spin.value(),
-            self.hi_spin.value(),
-        )
+        from stewart_gui.core.fuzzy.edits import SetRange
+
+        if not self.editor.apply(SetRange(self.name, self.lo_spin.value(), self.hi_spin.value())):
+            self.refresh(self.editor.ruleset.variable(self.name))
 
     def _on_shape_chosen(self) -> None:
         term = self.term_combo.currentText()
@@ -173,10 +287,13 @@ class VariableEditor(QGroupBox):
         variable = self.editor.ruleset.variable(self.name)
         if variable.term(term).shape == shape:
             return
-        params = default_params(shape, *_term_span(variable, term))
-        self.editor.edit(
-            f"shape of {self.name}.{term}", "set_params", self.name, term, params, shape
-        )
+        from stewart_gui.core.fuzzy.edits import SetParams
+
+        params = self._default_params(shape, *_term_span(variable, term, self.functions))
+        edit = SetParams(self.name, term, params, shape)
+        edit.description = f"shape of {self.name}.{term}"
+        if not self.editor.apply(edit):
+            self._sync_shape()
 
     def _on_add_clicked(self) -> None:
         name, ok = QInputDialog.getText(self, "Add term", f"New term of {self.name}:")
@@ -185,17 +302,22 @@ class VariableEditor(QGroupBox):
 
     def add_term(self, name: str, shape: str = "triangle") -> bool:
         """Add a term of ``shape`` in the middle of the range."""
+        from stewart_gui.core.fuzzy.edits import AddTerm
         from stewart_gui.core.fuzzy.model import Term
 
+        if shape not in self._shape_names():
+            shape = self._shape_names()[0]
         lo, hi = self.editor.ruleset.variable(self.name).range
         mid, half = (lo + hi) / 2, (hi - lo) / 8
-        term = Term(name, shape, default_params(shape, mid - half, mid + half))
-        return self.editor.edit(f"add {self.name}.{name}", "add_term", self.name, term)
+        term = Term(name, shape, self._default_params(shape, mid - half, mid + half))
+        return self.editor.apply(AddTerm(self.name, term))
 
     def _on_remove_clicked(self) -> None:
+        from stewart_gui.core.fuzzy.edits import RemoveTerm
+
         term = self.term_combo.currentText()
         if term:
-            self.editor.edit(f"remove {self.name}.{term}", "remove_term", self.name, term)
+            self.editor.apply(RemoveTerm(self.name, term))
 
     def _on_rename_clicked(self) -> None:
         term = self.term_combo.currentText()
@@ -203,37 +325,27 @@ class VariableEditor(QGroupBox):
             return
         new, ok = QInputDialog.getText(self, "Rename term", f"New name for {term}:", text=term)
         if ok and new.strip() and new.strip() != term:
-            self.editor.edit(
-                f"rename {self.name}.{term}", "rename_term", self.name, term, new.strip()
-            )
+            self.rename_term(term, new.strip())
+
+    def rename_term(self, term: str, new: str) -> bool:
+        from stewart_gui.core.fuzzy.edits import RenameTerm
+
+        return self.editor.apply(RenameTerm(self.name, term, new))
 
 
-def _term_span(variable, term: str) -> tuple[float, float]:
+def _term_span(variable, term: str, functions: bool = False) -> tuple[float, float]:
+    """Where a term lies (for the defaults of its new shape): its x parameters' span."""
     from stewart_gui.core.fuzzy.shapes import SHAPES
 
     t = variable.term(term)
+    if functions or t.shape not in SHAPES:
+        return variable.range
     xs = [t.params[i] for i in SHAPES[t.shape].position_params]
     lo, hi = min(xs), max(xs)
     if hi - lo < 1e-9:
         width = (variable.range[1] - variable.range[0]) / 8
         lo, hi = lo - width, hi + width
     return lo, hi
-
-
-def default_params(shape: str, lo: float, hi: float) -> list[float]:
-    """Parameters of a ``shape`` term spanning roughly [lo, hi] (for a new or reshaped term)."""
-    mid, w = (lo + hi) / 2, (hi - lo)
-    return {
-        "triangle": [lo, mid, hi],
-        "trapezoid": [lo, lo + w / 3, hi - w / 3, hi],
-        "gaussian": [w / 4, mid],
-        "gaussian2": [w / 6, lo + w / 3, w / 6, hi - w / 3],
-        "bell": [w / 2, 2.0, mid],
-        "sigmoid": [8.0 / w, mid],
-        "s": [lo, hi],
-        "z": [lo, hi],
-        "pi": [lo, lo + w / 3, hi - w / 3, hi],
-    }[shape]
 
 
 class RuleGrid(QTableWidget):
@@ -296,23 +408,29 @@ class RuleGrid(QTableWidget):
         index, current = self.find(ta, tb)
         if (current or NO_TERM) == term:
             return True
+        from stewart_gui.core.fuzzy.edits import AddRule, RemoveRule, ReplaceRule
+
         label = f"rule {a} {ta}, {b} {tb} → {term}"
+        edit: AddRule | RemoveRule | ReplaceRule
         if index is None:
-            rule = Rule([Clause(a, ta), Clause(b, tb)], [Consequent(self.output, term)])
-            return self.editor.edit(label, "add_rule", rule)
-        old = rs.rules[index]
-        cons = [c for c in old.consequents if c.variable != self.output]
-        if term != NO_TERM:
-            cons.append(Consequent(self.output, term))
-        if not cons:
-            return self.editor.edit(label, "remove_rule", index)
-        rule = Rule(
-            [Clause(c.variable, c.term, c.negated) for c in old.antecedents],
-            cons,
-            old.connective,
-            old.weight,
-        )
-        return self.editor.edit(label, "replace_rule", index, rule)
+            edit = AddRule(Rule([Clause(a, ta), Clause(b, tb)], [Consequent(self.output, term)]))
+        else:
+            old = rs.rules[index]
+            cons = [c for c in old.consequents if c.variable != self.output]
+            if term != NO_TERM:
+                cons.append(Consequent(self.output, term))
+            if not cons:
+                edit = RemoveRule(index)
+            else:
+                rule = Rule(
+                    [Clause(c.variable, c.term, c.negated) for c in old.antecedents],
+                    cons,
+                    old.connective,
+                    old.weight,
+                )
+                edit = ReplaceRule(index, rule)
+        edit.description = label
+        return self.editor.apply(edit)
 
 
 def _colour_cell(combo: QComboBox, terms: list[str], term: str | None) -> None:
@@ -349,6 +467,7 @@ class RuleList(QTableWidget):
             spin = QDoubleSpinBox(self)
             spin.setObjectName(f"spin_weight_{i}")
             spin.setRange(0.0, 1.0)
+            spin.setDecimals(4)
             spin.setSingleStep(0.1)
             spin.setValue(rule.weight)
             spin.setKeyboardTracking(False)
@@ -376,11 +495,10 @@ class RuleList(QTableWidget):
             )
 
     def _on_weight_edited(self, index: int, weight: float) -> None:
-        from stewart_gui.core.fuzzy.model import Rule
+        from stewart_gui.core.fuzzy.edits import SetRuleWeight
 
-        old = self.editor.ruleset.rules[index]
-        rule = Rule(old.antecedents, old.consequents, old.connective, float(weight))
-        self.editor.edit(f"weight of rule {index + 1}", "replace_rule", index, rule)
+        if not self.editor.apply(SetRuleWeight(index, float(weight))):
+            self.refresh()
 
 
 class RuleComposer(QWidget):
@@ -463,13 +581,17 @@ class RuleComposer(QWidget):
                 "A rule needs at least one input term and one output term", error=True
             )
             return False
+        from stewart_gui.core.fuzzy.edits import AddRule
+
         rule = Rule(clauses, cons, self.connective.currentText(), float(self.weight.value()))
-        return self.editor.edit("add rule", "add_rule", rule)
+        return self.editor.apply(AddRule(rule))
 
     def _on_remove_clicked(self) -> None:
+        from stewart_gui.core.fuzzy.edits import RemoveRule
+
         row = self.editor.rule_list.currentRow()
         if row >= 0:
-            self.editor.edit(f"remove rule {row + 1}", "remove_rule", row)
+            self.editor.apply(RemoveRule(row))
 
 
 class SurfaceView(pg.GraphicsLayoutWidget):
@@ -517,12 +639,12 @@ class SurfaceView(pg.GraphicsLayoutWidget):
         self.image.setRect(*rect)
         self.bar.setLevels(z_range)
         rgba = np.zeros(gap_mask.shape + (4,), np.uint8)
-        rgba[gap_mask] = (255, 0, 0, 150)
+        rgba[gap_mask] = GAP_RGBA
         self.gaps.setImage(rgba, autoLevels=False)
         self.gaps.setRect(*rect)
         self.plot.setLabel("bottom", labels[0])
         self.plot.setLabel("left", labels[1])
-        self.plot.setTitle(f"{labels[2]} (red: no rule fires)")
+        self.plot.setTitle(f"{labels[2]} (dark grey: no rule fires)")
         self.plot.setRange(xRange=(x[0], x[-1]), yRange=(y[0], y[-1]), padding=0)
 
     def set_point(self, x: float | None, y: float | None) -> None:
@@ -546,17 +668,31 @@ class FuzzyEditor(QWidget):
     Parameters
     ----------
     ruleset : RuleSet
-        The rule set to edit (the editor keeps its own current copy as ``ruleset``).
+        The rule set to edit (with ``apply_edit``: the station's own, which it edits).
+    apply_edit : callable, optional
+        Applies an edit command (``Station.apply_edit``: applies, compiles once, swaps the
+        controller; raises ValueError/EditRefused when refused). Without it the editor
+        applies edits to ``ruleset`` itself.
+    current : callable, optional
+        Returns the rule set in force after an edit (the station's ``ruleset``).
     on_change : callable, optional
-        Called with the new RuleSet after every accepted edit, undo and redo.
+        Called with the rule set after every accepted edit, undo and redo.
     """
 
     def __init__(
-        self, parent: QWidget | None = None, *, ruleset, on_change: Callable | None = None
+        self,
+        parent: QWidget | None = None,
+        *,
+        ruleset,
+        apply_edit: Callable | None = None,
+        current: Callable | None = None,
+        on_change: Callable | None = None,
     ) -> None:
         super().__init__(parent)
         self.setObjectName("fuzzy_editor")
         self.ruleset = ruleset
+        self._apply_edit = apply_edit
+        self._current = current
         self._on_change = on_change
         self.undo_stack = QUndoStack(self)
         self.undo_stack.setObjectName("undo_stack")
@@ -580,17 +716,30 @@ class FuzzyEditor(QWidget):
         for action in (undo_action, redo_action):
             action.setShortcutContext(Qt.ShortcutContext.WidgetWithChildrenShortcut)
             self.addAction(action)
+        self._undo_keys = _UndoKeys(self)
+        app = QApplication.instance()
+        if app is not None:
+            app.installEventFilter(self._undo_keys)
         self.undo_stack.canUndoChanged.connect(self.undo_button.setEnabled)
         self.undo_stack.canRedoChanged.connect(self.redo_button.setEnabled)
         self.undo_button.setEnabled(False)
         self.redo_button.setEnabled(False)
         bar.addWidget(self.undo_button)
         bar.addWidget(self.redo_button)
+        self.modified_label = QLabel("", self)
+        self.modified_label.setObjectName("label_modified")
+        self.modified_label.setToolTip("The rule set differs from the one loaded or saved")
+        self.undo_stack.cleanChanged.connect(self._on_clean_changed)
+        bar.addWidget(self.modified_label)
         self.message = QLabel(self)
         self.message.setObjectName("label_fuzzy_message")
         self.message.setWordWrap(True)
         bar.addWidget(self.message, 1)
         layout.addLayout(bar)
+        self.controller_row = QHBoxLayout()
+        self.controller_row.setContentsMargins(0, 0, 0, 0)
+        layout.addLayout(self.controller_row)
+        self.gain_spins: dict[str, QDoubleSpinBox] = {}
 
         splitter = QSplitter(Qt.Orientation.Horizontal, self)
         scroll = QScrollArea(splitter)
@@ -652,27 +801,42 @@ class FuzzyEditor(QWidget):
         self._install(ruleset.to_dict(), notify=False, keep_object=ruleset)
 
     # ------------------------------------------------------------------ edits
-    def edit(self, label: str, method: str, *args) -> bool:
-        """Apply ``ruleset.method(*args)`` as one undoable step; False (and a message) if refused.
+    def apply(self, edit) -> bool:
+        """Apply an edit command as one undoable step; False (and the reason shown) if refused.
 
         A refused edit leaves the rule set exactly as it was.
         """
-        from stewart_gui.core.fuzzy.model import EditRefused
+        if not self._run(edit, edit.description):
+            return False
+        self.undo_stack.push(_EditStep(self, edit))
+        return True
 
+    def _run(self, edit, message: str) -> bool:
+        """Apply ``edit`` once (through the station when there is one), then show it."""
         before = self.ruleset.to_dict()
         try:
-            getattr(self.ruleset, method)(*args)
-        except EditRefused as exc:
+            if self._apply_edit is not None:
+                self._apply_edit(edit)
+            else:
+                edit.apply(self.ruleset)
+        except ValueError as exc:  # EditRefused, or a result that does not compile
             self.show_message(str(exc), error=True)
             return False
-        after = self.ruleset.to_dict()
-        if after == before:
-            return True
-        self.undo_stack.push(_Edit(self, label, before, after))
-        self.show_message(f"{label}")
-        self._refresh_all()
-        self._notify()
+        current = self._current() if self._current is not None else None
+        if current is not None:
+            self.ruleset = current
+        self.show_message(message)
+        if self.ruleset.to_dict() != before:
+            self._refresh_all()
+            self._notify()
         return True
+
+    def mark_clean(self) -> None:
+        """The rule set as it is now counts as saved (no "modified" mark)."""
+        self.undo_stack.setClean()
+
+    def _on_clean_changed(self, clean: bool) -> None:
+        self.modified_label.setText("" if clean else "● modified")
 
     def set_ruleset(self, ruleset, *, keep_history: bool = False) -> None:
         """Edit another rule set (a new controller): the undo history starts again, unless
@@ -726,6 +890,7 @@ class FuzzyEditor(QWidget):
         rs = self.ruleset
         for v in [*rs.inputs, *rs.outputs]:
             self.variable_editors[v.name].refresh(v)
+        self._refresh_controller_row()
         two = len(rs.inputs) == 2 and bool(rs.outputs)
         self.grid.setVisible(two)
         self.grid_note.setVisible(not two)
@@ -741,6 +906,71 @@ class FuzzyEditor(QWidget):
         if self.tabs.currentWidget() is self.surface_page:
             self.ensure_surface()
         self.set_operating_point(self.operating_point)
+
+    def _refresh_controller_row(self) -> None:
+        """The controller's gains (one per bound input) and output limit, and Bind…."""
+        rs = self.ruleset
+        while self.controller_row.count():
+            item = self.controller_row.takeAt(0)
+            if item.widget() is not None:
+                item.widget().deleteLater()
+        self.gain_spins = {}
+        b = rs.binding
+        self.controller_row.addWidget(
+            QLabel("Controller:" if b is not None else "Controller (binding guessed):")
+        )
+        if b is not None:
+            for name, ib in b.inputs.items():
+                self.controller_row.addWidget(QLabel(f"gain {name}"))
+                spin = _number_spin(self, f"spin_gain_{name}", ib.gain, 4)
+                spin.setRange(1e-6, 1e6)
+                spin.valueChanged.connect(lambda g, n=name: self.set_gain(n, g))
+                self.controller_row.addWidget(spin)
+                self.gain_spins[name] = spin
+            self.controller_row.addWidget(QLabel("output limit °"))
+            self.limit_spin = _number_spin(self, "spin_output_limit", b.output_limit_deg or 0.0, 2)
+            self.limit_spin.setRange(0.0, 90.0)
+            self.limit_spin.setSpecialValueText("none")
+            self.limit_spin.valueChanged.connect(self.set_output_limit)
+            self.controller_row.addWidget(self.limit_spin)
+        bind = QPushButton("Bind…", self)
+        bind.setObjectName("button_bind")
+        bind.setToolTip("Map this rule set's inputs and outputs to the ball and the plate")
+        bind.clicked.connect(self.open_binding_dialog)
+        self.controller_row.addWidget(bind)
+        self.controller_row.addStretch(1)
+
+    def set_gain(self, name: str, gain: float) -> bool:
+        from stewart_gui.core.fuzzy.edits import SetGain
+
+        return self.apply(SetGain(name, gain))
+
+    def set_output_limit(self, limit_deg: float) -> bool:
+        """Bound the controller's tilt commands (0: no limit of its own)."""
+        import dataclasses
+
+        from stewart_gui.core.fuzzy.edits import SetBinding
+
+        b = self.ruleset.binding
+        if b is None:
+            return False
+        edit = SetBinding(dataclasses.replace(b, output_limit_deg=limit_deg or None))
+        edit.description = "output limit"
+        return self.apply(edit)
+
+    def open_binding_dialog(self):
+        """The binding dialog for this rule set; accepting it applies the binding (one edit)."""
+        from stewart_gui.widgets.binding_dialog import BindingDialog
+
+        dialog = BindingDialog(self, ruleset=self.ruleset)
+        dialog.bound.connect(self.apply_binding)
+        dialog.show()  # not modal: nothing stands between the user and the E-STOP
+        return dialog
+
+    def apply_binding(self, binding) -> bool:
+        from stewart_gui.core.fuzzy.edits import SetBinding
+
+        return self.apply(SetBinding(binding))
 
     def _on_tab_changed(self) -> None:
         if self.tabs.currentWidget() is self.surface_page:
@@ -797,14 +1027,15 @@ class FuzzyEditor(QWidget):
             self.variable_editors[v.name].value_label.setText(f"now {point[v.name]:+.1f} {v.unit}")
         for v in rs.outputs:
             ed = self.variable_editors[v.name]
-            plot = ed.plot
-            plot.set_live_value(self.outputs.get(v.name))
             default = " (no rule fires: default)" if v.name in result.defaulted else ""
             ed.value_label.setText(
                 f"<b>output {self.outputs.get(v.name, 0):+.2f} {v.unit}</b>" + default
             )
+            if ed.functions:  # a Sugeno output has no sets to draw
+                continue
+            ed.plot.set_live_value(self.outputs.get(v.name))
             x, mu = result.aggregated.get(v.name, (None, None))
-            plot.set_aggregate(x, mu)
+            ed.plot.set_aggregate(x, mu)
         if on_screen(self.rule_list):  # 25 table cells: only when someone can see them
             self.rule_list.show_firing(result.firing, result.activation)
         if len(rs.inputs) >= 2:

@@ -6,6 +6,8 @@ import json
 
 import pytest
 
+from stewart_gui.core.fuzzy.edits import MoveVertex
+
 
 @pytest.fixture
 def pane(window):
@@ -44,7 +46,7 @@ def test_a_bad_rule_file_is_refused_and_nothing_changes(pane, tmp_path, content,
 
 
 def test_saved_rule_set_round_trips_through_the_pane(pane, tmp_path):
-    pane.editor.edit("move", "move_vertex", "roll", "PC", 1, 0.5)
+    pane.editor.apply(MoveVertex("roll", "PC", 1, 0.5))
     path = tmp_path / "mine.json"
     assert pane.save(path)
     assert json.loads(path.read_text())["name"] == "Fuzzy PD"
@@ -59,7 +61,7 @@ def test_saved_rule_set_round_trips_through_the_pane(pane, tmp_path):
 def test_an_edit_is_kept_in_the_settings_and_survives_a_restart(qtbot, pane, config_dir):
     from stewart_gui.app import build_window
 
-    pane.editor.edit("move", "move_vertex", "roll", "PC", 1, 0.7)
+    pane.editor.apply(MoveVertex("roll", "PC", 1, 0.7))
     window = pane.window()
     window.close()
     again = build_window(str(config_dir))
@@ -81,7 +83,7 @@ def test_pid_shows_its_gains_and_they_reach_the_controller(pane):
 def test_fis_export_and_import_round_trip(pane, tmp_path):
     from stewart_gui.core.fuzzy import compile_ruleset
 
-    pane.editor.edit("move", "move_vertex", "roll", "PC", 1, 0.8)
+    pane.editor.apply(MoveVertex("roll", "PC", 1, 0.8))
     path = tmp_path / "mine.fis"
     assert pane.export_fis(path)
     assert "[System]" in path.read_text()
@@ -111,7 +113,7 @@ def _edit_a_vertex(pane):
     term = variable.terms[len(variable.terms) // 2]
     lo, hi = variable.range
     x = term.params[1] + (hi - lo) * 0.02
-    assert pane.editor.edit("move", "move_vertex", variable.name, term.name, 1, x)
+    assert pane.editor.apply(MoveVertex(variable.name, term.name, 1, x))
     return pane.editor.ruleset.to_dict()
 
 

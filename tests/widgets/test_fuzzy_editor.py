@@ -7,7 +7,7 @@ import pytest
 
 from stewart_gui.core.fuzzy.engine import compile_ruleset
 from stewart_gui.core.fuzzy.presets import load_preset
-from stewart_gui.widgets.fuzzy_editor import FuzzyEditor
+from stewart_gui.widgets.fuzzy_editor import GAP_RGBA, FuzzyEditor
 from tests.widgets.helpers import drag_handle
 
 
@@ -91,7 +91,7 @@ def test_clearing_a_cell_opens_a_coverage_gap(editor):
     editor.grid.set_cell("EPP", "Z", "—")
     # ... but with all five rules around (Z, Z) gone, (0, 0) fires nothing.
     assert "Coverage gaps" in editor.gap_label.text()
-    assert editor.surface.gaps.image[20, 20, 3] > 0  # painted red at (0, 0)
+    assert tuple(editor.surface.gaps.image[20, 20]) == GAP_RGBA  # painted at (0, 0)
     editor.set_operating_point({"x": 0, "dx": 0})
     assert "default" in editor.variable_editors["roll"].value_label.text()
 
@@ -111,7 +111,7 @@ def test_add_rename_and_reshape_a_term_then_undo_all(editor):
     assert var.add_term("ZZ", "gaussian")
     assert "ZZ" in editor.ruleset.variable("dx").term_names()
     assert "ZZ" in var.plot.curves
-    assert editor.edit("rename", "rename_term", "dx", "ZZ", "NEW")
+    assert var.rename_term("ZZ", "NEW")
     var.term_combo.setCurrentText("NEW")
     var.shape_combo.setCurrentText("triangle")
     var._on_shape_chosen()

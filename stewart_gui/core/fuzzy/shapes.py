@@ -137,6 +137,12 @@ def check_output_params(shape: str, params: Sequence[float], n_inputs: int) -> s
     return None
 
 
+def default_output_params(shape: str, n_inputs: int, lo: float, hi: float) -> list[float]:
+    """A new Sugeno output function: the middle of [lo, hi] (linear: with zero slopes)."""
+    mid = (lo + hi) / 2.0
+    return [mid] if shape == "constant" else [0.0] * n_inputs + [mid]
+
+
 def output_value(shape: str, params: Sequence[float], inputs: Sequence[float]) -> float:
     """A Sugeno output function's value at ``inputs`` (params must be valid)."""
     if shape == "constant":
