@@ -147,7 +147,7 @@ class BindingDialog(QDialog):
         for i, combo in enumerate(self.input_combos.values()):
             combo.clear()
             for label, signal, axis in self.sources():
-                combo.addItem(label, (signal, axis))
+                combo.addItem(label, f"{signal}:{axis or ''}")
             combo.setCurrentIndex(min(i, combo.count() - 1))
         for combo in self.output_combos.values():
             combo.setEnabled(not per_axis)
@@ -157,7 +157,7 @@ class BindingDialog(QDialog):
         combo = self.input_combos[name]
         if self.mode.currentData() == "per-axis":
             axis = None
-        index = combo.findData((signal, axis))
+        index = combo.findData(f"{signal}:{axis or ''}")
         if index >= 0:
             combo.setCurrentIndex(index)
 
@@ -168,8 +168,8 @@ class BindingDialog(QDialog):
         mode = self.mode.currentData()
         inputs = {}
         for name, combo in self.input_combos.items():
-            signal, axis = combo.currentData()
-            inputs[name] = InputBinding(signal, axis, self.input_gains[name].value())
+            signal, _, axis = combo.currentData().partition(":")
+            inputs[name] = InputBinding(signal, axis or None, self.input_gains[name].value())
         outputs, gains = {}, {}
         for name, combo in self.output_combos.items():
             if mode == "two-axis" and combo.currentText() != UNUSED:

@@ -86,13 +86,18 @@ class _UndoKeys(QObject):
         self._editor = editor
 
     def eventFilter(self, obj, event) -> bool:  # noqa: N802 - Qt's name
-        if event.type() == QEvent.Type.ShortcutOverride and isinstance(obj, QWidget):
-            if event.matches(QKeySequence.StandardKey.Undo) or event.matches(
-                QKeySequence.StandardKey.Redo
+        if (
+            event.type() == QEvent.Type.ShortcutOverride
+            and isinstance(obj, QWidget)
+            and self._editor.isAncestorOf(obj)
+        ):
+            pressed = QKeySequence(event.keyCombination())
+            if any(
+                pressed.matches(k) == QKeySequence.SequenceMatch.ExactMatch
+                for k in self._editor._undo_redo_keys
             ):
-                if self._editor.isAncestorOf(obj):
-                    event.ignore()  # not the text field's: the editor's shortcut takes it
-                    return True
+                event.ignore()  # not the text field's: the editor's shortcut takes it
+                return True
         return False
 
 
@@ -168,6 +173,7 @@ class VariableEditor(QGroupBox):
         self.params_row.setContentsMargins(0, 0, 0, 0)
         layout.addLayout(self.params_row)
         self.param_spins: list[QDoubleSpinBox] = []
+        self._params_for: tuple[str, str] | None = None
         self.plot.vertex_moved.connect(self._on_vertex_moved)
         self.plot.term_selected.connect(self._on_term_selected)
         self.term_combo.activated.connect(lambda _i: self._sync_shape())
@@ -195,15 +201,26 @@ class VariableEditor(QGroupBox):
         """Number fields for the selected term's parameters (named as the shape names them)."""
         from stewart_gui.core.fuzzy.shapes import SHAPES, output_param_names
 
+        name = self.term_combo.currentText()
+        t = self.editor.ruleset.variable(self.name).term(name) if name else None
+        if (
+            t is not None
+            and (name, t.shape) == self._params_for
+            and len(self.param_spins) == len(t.params)
+        ):  # the same fields: new values only (the focus stays where the user is typing)
+            for spin, value in zip(self.param_spins, t.params):
+                spin.blockSignals(True)
+                spin.setValue(float(value))
+                spin.blockSignals(False)
+            return
         while self.params_row.count():
             item = self.params_row.takeAt(0)
             if item.widget() is not None:
                 item.widget().deleteLater()
         self.param_spins = []
-        name = self.term_combo.currentText()
-        if not name:
+        self._params_for = (name, t.shape) if t is not None else None
+        if t is None:
             return
-        t = self.editor.ruleset.variable(self.name).term(name)
         names = (
             output_param_names(t.shape, len(self.editor.ruleset.inputs))
             if self.functions
@@ -710,9 +727,14 @@ class FuzzyEditor(QWidget):
         self.redo_button.setObjectName("button_redo")
         self.redo_button.clicked.connect(self.undo_stack.redo)
         undo_action = self.undo_stack.createUndoAction(self)
-        undo_action.setShortcut(QKeySequence.StandardKey.Undo)
+        undo_action.setShortcuts(QKeySequence.keyBindings(QKeySequence.StandardKey.Undo))
         redo_action = self.undo_stack.createRedoAction(self)
-        redo_action.setShortcut(QKeySequence.StandardKey.Redo)
+        redo_keys = QKeySequence.keyBindings(QKeySequence.StandardKey.Redo)
+        extra = [QKeySequence(k) for k in ("Ctrl+Shift+Z", "Ctrl+Y")]
+        redo_action.setShortcuts(  # once each: a key bound twice is ambiguous and does nothing
+            [*redo_keys, *(k for k in extra if k not in redo_keys)]
+        )
+        self._undo_redo_keys = [*undo_action.shortcuts(), *redo_action.shortcuts()]
         for action in (undo_action, redo_action):
             action.setShortcutContext(Qt.ShortcutContext.WidgetWithChildrenShortcut)
             self.addAction(action)
