@@ -33,6 +33,7 @@ PRESET_LABELS = {
     "fuzzy3": "Fuzzy 3",
     "fuzzy-pd": "Fuzzy PD",
     "tuned-pd": "Tuned PD",
+    "sugeno-pd": "Sugeno PD",
 }
 
 

@@ -85,7 +85,7 @@ class _UndoKeys(QObject):
         super().__init__(editor)
         self._editor = editor
 
-    def eventFilter(self, obj, event) -> bool:  # noqa: N802 - Qt's name
+    def eventFilter(self, obj, event) -> bool:
         if (
             event.type() == QEvent.Type.ShortcutOverride
             and isinstance(obj, QWidget)

@@ -59,3 +59,64 @@ def test_engine_and_controllers_import_without_scikit_fuzzy_or_scipy():
         [sys.executable, "-c", code], cwd=REPO_ROOT, capture_output=True, text=True, timeout=60
     )
     assert out.stdout.strip() == "[]", out.stderr
+
+
+def test_check_lists_variables_with_ranges_and_json_says_the_same():
+    text = run_cli("fuzzy", "check", str(TIPPER))
+    assert text.returncode == 0, text.stderr
+    assert "input service in [0, 10]: poor, good, excellent" in text.stdout
+    assert "output tip in [0, 30]: cheap, average, generous" in text.stdout
+    data = json.loads(run_cli("fuzzy", "check", "sugeno-pd", "--json").stdout)
+    assert data["kind"] == "sugeno" and data["rules"] == 25
+    assert [(v["name"], v["range"]) for v in data["variables"]] == [
+        ("x", [-150.0, 150.0]),
+        ("dx", [-600.0, 600.0]),
+        ("roll", [-5.0, 5.0]),
+    ]
+
+
+def test_eval_refuses_an_unknown_input_with_the_valid_names():
+    result = run_cli("fuzzy", "eval", str(TIPPER), "service=2", "speed=1")
+    assert result.returncode != 0 and "Traceback" not in result.stderr
+    assert "no input 'speed' (inputs: service, food)" in result.stderr
+
+
+def test_eval_json():
+    result = run_cli("fuzzy", "eval", str(TIPPER), "service=2", "food=1", "--json")
+    data = json.loads(result.stdout)
+    assert abs(data["outputs"]["tip"] - 7.0169) < 5e-5 and data["defaulted"] == []
+
+
+def test_convert_with_binding_options_writes_the_binding_line(tmp_path):
+    out = tmp_path / "bound.fis"
+    result = run_cli(
+        "fuzzy",
+        "convert",
+        str(TIPPER),
+        str(out),
+        "--mode",
+        "per-axis",
+        "--bind",
+        "service=error*0.05",
+        "--bind",
+        "food=rate*0.02",
+        "--out",
+        "tip=*-0.2",
+        "--limit",
+        "4",
+    )
+    assert result.returncode == 0, result.stderr
+    from stewart_gui.core.fuzzy import read_fis
+
+    b = read_fis(out).binding
+    assert b.inputs["service"].gain == 0.05 and b.inputs["food"].signal == "rate"
+    assert b.output_gains == {"tip": -0.2} and b.output_limit_deg == 4.0
+    assert "% stewart-gui binding" in out.read_text()
+
+
+def test_a_bad_binding_option_is_refused_with_the_reason(tmp_path):
+    result = run_cli("fuzzy", "check", str(TIPPER), "--bind", "taste=error")
+    assert result.returncode != 0 and "no input 'taste' (inputs: service, food)" in result.stderr
+    result = run_cli("fuzzy", "check", str(TIPPER), "--mode", "two-axis", "--bind", "food=rate")
+    assert result.returncode != 0 and "Traceback" not in result.stderr
+    assert "binding" in result.stderr
