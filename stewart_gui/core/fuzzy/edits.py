@@ -85,6 +85,19 @@ def _clauses(rule: Rule) -> list[Clause | Consequent]:
     return [*rule.antecedents, *rule.consequents]
 
 
+def _canonical(rs: RuleSet, rule: Rule) -> Rule:
+    """The rule as a .fis file holds it (so it round-trips exactly): clauses in input order,
+    consequents in output order, a single clause joined by "and"."""
+    rule = copy.deepcopy(rule)
+    order_in = {v.name: i for i, v in enumerate(rs.inputs)}
+    order_out = {v.name: i for i, v in enumerate(rs.outputs)}
+    rule.antecedents.sort(key=lambda c: order_in.get(c.variable, len(order_in)))
+    rule.consequents.sort(key=lambda c: order_out.get(c.variable, len(order_out)))
+    if len(rule.antecedents) == 1:
+        rule.connective = "and"
+    return rule
+
+
 class SetParams(Edit):
     """Give a term new parameters (and optionally a new shape)."""
 
@@ -235,7 +248,7 @@ class AddRule(Edit):
         at = len(rs.rules) if self.index is None else self.index
         if not 0 <= at <= len(rs.rules):
             raise IndexError(f"no place {at + 1} for a rule ({len(rs.rules)} rules)")
-        rs.rules.insert(at, copy.deepcopy(self.rule))
+        rs.rules.insert(at, _canonical(rs, self.rule))
         self._at = at
 
     def _undo(self) -> Edit:
@@ -272,7 +285,7 @@ class ReplaceRule(Edit):
         if not 0 <= self.index < len(rs.rules):
             raise IndexError(f"there is no rule {self.index + 1}")
         self._old = rs.rules[self.index]
-        rs.rules[self.index] = copy.deepcopy(self.rule)
+        rs.rules[self.index] = _canonical(rs, self.rule)
 
     def _undo(self) -> Edit:
         assert self._old is not None

@@ -437,8 +437,12 @@ class RuleSet:
             out.append(f"connective must be 'and' or 'or', got {rule.connective!r}")
         if not (isinstance(rule.weight, (int, float)) and 0.0 <= rule.weight <= 1.0):
             out.append(f"weight must be in [0, 1], got {rule.weight!r}")
+        named: set[str] = set()
         for c in rule.antecedents:
             out.extend(self._ref_problems(c.variable, c.term, want_input=True))
+            if c.variable in named:  # .fis has one place per input in a rule
+                out.append(f"names input {c.variable!r} twice")
+            named.add(c.variable)
         seen = set()
         for k in rule.consequents:
             out.extend(self._ref_problems(k.variable, k.term, want_input=False))

@@ -174,3 +174,71 @@ def test_coverage_check_is_bounded_for_many_inputs(n):
     for g in gaps:
         assert all(lo >= 0.6 - 1e-9 for lo, _ in g.box.values())
     assert [i.code for i in rs.validate()] == ["coverage-gap"] * len(gaps)
+
+
+def _random_edit(rs: RuleSet, data) -> E.Edit:
+    """An edit as the editor makes them, with random arguments."""
+    var = data.draw(st.sampled_from([*rs.inputs, *rs.outputs]), label="variable")
+    term = data.draw(st.sampled_from(var.terms), label="term")
+    lo, hi = var.range
+    x = st.floats(lo - (hi - lo), hi + (hi - lo), allow_nan=False)
+    kind = data.draw(st.integers(0, 7), label="kind")
+    if kind == 0 and term.shape not in ("constant", "linear"):
+        return E.MoveVertex(
+            var.name, term.name, data.draw(st.integers(0, len(term.params) - 1)), data.draw(x)
+        )
+    if kind == 1:
+        params = [p + data.draw(st.floats(-1, 1, allow_nan=False)) for p in term.params]
+        return E.SetParams(var.name, term.name, params)
+    if kind == 2:
+        return E.SetRange(
+            var.name, lo - data.draw(st.floats(0, 10)), hi + data.draw(st.floats(0, 10))
+        )
+    if kind == 3:
+        return E.RenameTerm(var.name, term.name, data.draw(st.text(min_size=1, max_size=8)))
+    if kind == 4 and rs.rules:
+        return E.SetRuleWeight(
+            data.draw(st.integers(0, len(rs.rules) - 1)), data.draw(st.floats(0, 1))
+        )
+    if kind == 5:
+        ins = data.draw(
+            st.lists(
+                st.sampled_from(rs.inputs),
+                min_size=1,
+                max_size=len(rs.inputs),
+                unique_by=lambda v: v.name,
+            )
+        )
+        clauses = [
+            Clause(v.name, data.draw(st.sampled_from(v.term_names())), data.draw(st.booleans()))
+            for v in ins
+        ]
+        outs = data.draw(
+            st.lists(st.sampled_from(rs.outputs), min_size=1, unique_by=lambda v: v.name)
+        )
+        cons = [Consequent(v.name, data.draw(st.sampled_from(v.term_names()))) for v in outs]
+        rule = Rule(
+            clauses, cons, data.draw(st.sampled_from(["and", "or"])), data.draw(st.floats(0, 1))
+        )
+        return E.AddRule(rule, data.draw(st.integers(0, len(rs.rules))))
+    if kind == 6 and rs.rules:
+        return E.RemoveRule(data.draw(st.integers(0, len(rs.rules) - 1)))
+    if rs.binding is not None:
+        return E.SetGain(
+            data.draw(st.sampled_from(sorted(rs.binding.inputs))), data.draw(st.floats(0.01, 10))
+        )
+    return E.SetSetting("and_op", data.draw(st.sampled_from(["min", "prod"])))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from(["fuzzy-pd", "fuzzy1", "sugeno-pd"]), st.data())
+def test_every_rule_set_the_editor_can_make_round_trips_through_fis_and_json(preset, data):
+    rs = load_preset(preset)
+    for _ in range(data.draw(st.integers(1, 6), label="edits")):
+        try:
+            _random_edit(rs, data).apply(rs)
+        except EditRefused:
+            continue
+        assert RuleSet.from_json(rs.to_json()).to_dict() == rs.to_dict()
+        again = parse_fis(format_fis(rs))
+        assert again.to_dict() == {**rs.to_dict(), "description": again.description}
