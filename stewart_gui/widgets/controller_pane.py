@@ -222,6 +222,7 @@ class ControllerPane(QWidget):
         except OSError as exc:
             self.show_message(f"Not saved: {exc}", error=True)
             return False
+        self.editor.mark_clean()  # no longer "modified": this is what the file holds
         self.show_message(f"Saved {path.name}")
         return True
 

@@ -218,3 +218,12 @@ def test_a_file_that_is_not_loaded_never_shows_in_the_selector(window, tmp_path)
     assert pane.choose(str(good))  # a Sugeno system as the loop's controller
     assert pane.combo.currentData() == str(good) == pane.session.settings.controller
     assert pane.session.ruleset.is_sugeno
+
+
+def test_saving_clears_the_modified_mark(window, tmp_path):
+    pane = window.panes["dock_controller"]
+    assert pane.editor.modified_label.text() == ""
+    pane.editor.apply(MoveVertex("roll", "PC", 1, 0.5))
+    assert pane.editor.modified_label.text() == "● modified"
+    assert pane.save(tmp_path / "mine.json")
+    assert pane.editor.modified_label.text() == ""
