@@ -68,7 +68,7 @@ def _rule_tables(ruleset: RuleSet, output: str, term_names: list[str]):
     and a padded matrix of rule indices per term row (padding: the index of a 0.0 appended
     to the activations)."""
     pairs = [
-        (term_names.index(c.term), r)
+        (term_names.index(c.label), r)
         for r, rule in enumerate(ruleset.rules)
         for c in rule.consequents
         if c.variable == output
@@ -123,12 +123,21 @@ class _Output:
         s = ruleset.settings
         self.name = var.name
         self.default = var.default_value
-        named = {c.term for r in ruleset.rules for c in r.consequents if c.variable == var.name}
-        terms = [t for t in var.terms if t.name in named]  # skfuzzy skips unnamed terms
-        self.term_names = [t.name for t in terms]
+        named = {
+            (c.term, c.negated)
+            for r in ruleset.rules
+            for c in r.consequents
+            if c.variable == var.name
+        }
+        # the output sets the rules name (skfuzzy skips unnamed terms): terms, then complements
+        sets = [(t, neg) for neg in (False, True) for t in var.terms if (t.name, neg) in named]
+        self.term_names = [f"not {t.name}" if neg else t.name for t, neg in sets]
         self.universe = _universe(var.range[0], var.range[1], s.output_samples, s.semantics)
-        self.mf = np.array([evaluate_mf(t.shape, t.params, self.universe) for t in terms])
-        self.mf = self.mf.reshape(len(terms), len(self.universe))
+        rows = []
+        for t, neg in sets:
+            mu = evaluate_mf(t.shape, t.params, self.universe)
+            rows.append(1.0 - mu if neg else mu)
+        self.mf = np.array(rows).reshape(len(sets), len(self.universe))
         self.du = np.diff(self.universe)
         self.pair_rows, self.pair_rules, self.term_rules = _rule_tables(
             ruleset, var.name, self.term_names
@@ -423,7 +432,7 @@ class Evaluator:
                 if pair_and
                 else 2
             )
-            cons = tuple(rows[(c.variable, c.term)] for c in r.consequents)
+            cons = tuple(rows[(c.variable, c.label)] for c in r.consequents)
             rule = (kind, slots[0], slots[-1], slots, is_or, r.weight, cons)
             plain = [j for j in slots if j < n]
             if is_or or not plain:

@@ -16,8 +16,8 @@ What the format cannot hold (the binding, the semantics and output sample count,
 outputs' defaults), :func:`write_fis` keeps in ``% stewart-gui KEY {json}`` comment lines at
 the top, which MATLAB skips and :func:`read_fis` reads back: a file we wrote gives the same
 controller as the rule set it came from. Supported: the nine shapes of :mod:`.shapes`, AND / OR rules, weights,
-negated antecedents (negative indices), "don't care" (0), several outputs. Refused, with the
-line number: custom methods or shapes, negated consequents.
+negated antecedents and (Mamdani) consequents (negative indices), "don't care" (0), several
+outputs. Refused, with the line number: custom methods or shapes, a negated Sugeno output.
 
 Reading is bounded: a file over :data:`MAX_FIS_CHARS` characters is refused before parsing,
 and nothing is allocated from a count in the file (``NumMFs=1e9`` is compared, not built).
@@ -277,7 +277,7 @@ def _build(
         raise FisError(
             f"line {variables[extra[0]]['line']}: [{kind.title()}{i}] beyond Num{kind.title()}s"
         )
-    rules = [_rule(text, line, inputs, outputs) for text, line in rule_lines]
+    rules = [_rule(text, line, inputs, outputs, sugeno) for text, line in rule_lines]
     if "NumRules" in system and _int(system["NumRules"], "NumRules") != len(rules):
         raise FisError(
             f"line {system['NumRules'][1]}: NumRules is "
@@ -428,7 +428,9 @@ def _unpad(params: list[float], want: int, line: int, what: str) -> list[float]:
     return params[:want]
 
 
-def _rule(text: str, line: int, inputs: list[Variable], outputs: list[Variable]) -> Rule:
+def _rule(
+    text: str, line: int, inputs: list[Variable], outputs: list[Variable], sugeno: bool
+) -> Rule:
     m = _RULE.match(text)
     if not m:
         raise FisError(
@@ -463,16 +465,14 @@ def _rule(text: str, line: int, inputs: list[Variable], outputs: list[Variable])
     for var, idx in zip(outputs, cons):
         if idx == 0:
             continue
-        if idx < 0:
-            raise FisError(
-                f"line {line}: negated consequents (output index {idx}) are not supported"
-            )
-        if idx > len(var.terms):
+        if idx < 0 and sugeno:
+            raise FisError(f"line {line}: a Sugeno output cannot be negated (output index {idx})")
+        if abs(idx) > len(var.terms):
             raise FisError(
                 f"line {line}: output {var.name!r} has {len(var.terms)} terms, "
-                f"rule names term {idx}"
+                f"rule names term {abs(idx)}"
             )
-        consequents.append(Consequent(var.name, var.terms[idx - 1].name))
+        consequents.append(Consequent(var.name, var.terms[abs(idx) - 1].name, idx < 0))
     if not clauses or not consequents:
         raise FisError(f"line {line}: rule has no {'input' if not clauses else 'output'} term")
     if not 0.0 <= weight <= 1.0:
@@ -549,7 +549,8 @@ def format_fis(ruleset: RuleSet) -> str:
         cons = []
         for v in ruleset.outputs:
             then = [c for c in r.consequents if c.variable == v.name]
-            cons.append(v.term_names().index(then[0].term) + 1 if then else 0)
+            idx = v.term_names().index(then[0].term) + 1 if then else 0
+            cons.append(-idx if then and then[0].negated else idx)
         conn = 1 if r.connective == "and" or len(r.antecedents) == 1 else 2
         lines.append(
             f"{' '.join(map(str, ants))}, {' '.join(map(str, cons))} ({_num(r.weight)}) : {conn}"

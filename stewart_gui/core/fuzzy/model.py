@@ -132,10 +132,17 @@ class Clause:
 
 @dataclass
 class Consequent:
-    """``then variable is term``."""
+    """``then variable is term`` (or ``is not``, a complemented output set, when ``negated``:
+    MATLAB's negative output index; Mamdani only)."""
 
     variable: str
     term: str
+    negated: bool = False
+
+    @property
+    def label(self) -> str:
+        """The output set it names: the term, or "not term"."""
+        return f"not {self.term}" if self.negated else self.term
 
 
 @dataclass
@@ -152,7 +159,9 @@ class Rule:
         ifs = joiner.join(
             f"{c.variable} is {'not ' if c.negated else ''}{c.term}" for c in self.antecedents
         )
-        thens = ", ".join(f"{c.variable} is {c.term}" for c in self.consequents)
+        thens = ", ".join(
+            f"{c.variable} is {'not ' if c.negated else ''}{c.term}" for c in self.consequents
+        )
         w = "" if self.weight == 1.0 else f" (weight {self.weight:g})"
         return f"IF {ifs} THEN {thens}{w}"
 
@@ -446,6 +455,8 @@ class RuleSet:
         seen = set()
         for k in rule.consequents:
             out.extend(self._ref_problems(k.variable, k.term, want_input=False))
+            if k.negated and self.settings.kind == "sugeno":
+                out.append(f"negates {k.variable!r}: a Sugeno output function has no complement")
             if k.variable in seen:
                 out.append(f"names output {k.variable!r} twice")
             seen.add(k.variable)
@@ -744,7 +755,14 @@ class RuleSet:
                         for c in r.antecedents
                     ],
                     "connective": r.connective,
-                    "then": [{"variable": c.variable, "term": c.term} for c in r.consequents],
+                    "then": [
+                        {
+                            "variable": c.variable,
+                            "term": c.term,
+                            **({"not": True} if c.negated else {}),
+                        }
+                        for c in r.consequents
+                    ],
                     "weight": r.weight,
                 }
                 for r in self.rules
@@ -827,6 +845,7 @@ class RuleSet:
                 Consequent(
                     r.text(c, "variable", f"{where}.then[{j}]"),
                     r.text(c, "term", f"{where}.then[{j}]"),
+                    r.flag(c.get("not", False), f"{where}.then[{j}].not"),
                 )
                 for j, c in enumerate(r.objs(rd, "then", where))
             ]

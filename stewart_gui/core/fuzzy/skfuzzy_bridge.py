@@ -68,6 +68,8 @@ def to_skfuzzy(ruleset: RuleSet, input_points: int = 2001):
             "consequents are fuzzy sets, not output functions; evaluate this rule set with "
             "compile_ruleset"
         )
+    if any(c.negated for r in ruleset.rules for c in r.consequents):
+        raise ValueError("scikit-fuzzy cannot negate a consequent (MATLAB's negative index)")
     if s.implication != "min" or s.aggregation != "max":
         raise ValueError("scikit-fuzzy supports only implication 'min' and aggregation 'max'")
     variables = {}

@@ -201,7 +201,8 @@ def evaluate(fis: dict, inputs: list[float]) -> list[float]:
         for x in grid:
             implied = []
             for w, idx in used:
-                m = mf(v["mfs"][idx - 1][1], v["mfs"][idx - 1][2], x)
+                m = mf(v["mfs"][abs(idx) - 1][1], v["mfs"][abs(idx) - 1][2], x)
+                m = 1.0 - m if idx < 0 else m  # a negated consequent: the complement
                 implied.append(min(w, m) if imp == "min" else w * m)
             if not implied:
                 agg_mu.append(0.0)

@@ -126,7 +126,7 @@ def test_not_and_or_and_weights_survive_the_round_trip():
         (lambda t: t.replace("3 2, 3 (1) : 2", "3 2 (1) : 2"), "line 40: cannot read rule"),
         (lambda t: t.replace("NumRules=3", "NumRules=4"), "line 7: NumRules is 4"),
         (lambda t: t.replace("AndMethod='min'", "AndMethod='mymin'"), "line 8: AndMethod 'mymin'"),
-        (lambda t: t.replace("2 0, 2 (1) : 1", "2 0, -2 (1) : 1"), "line 39: negated consequents"),
+        (lambda t: t.replace("2 0, 2 (1) : 1", "2 0, 2 (1) : 3"), "line 39: connection must be 1"),
         (lambda t: t.replace("NumMFs=2", "NumMFs=3"), "line 25: NumMFs=3 but \\[Input2\\] has 2"),
     ],
 )

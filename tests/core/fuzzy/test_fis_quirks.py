@@ -243,3 +243,24 @@ def test_skfuzzy_refuses_a_sugeno_system_clearly():
 
     with pytest.raises(ValueError, match="scikit-fuzzy.* no Sugeno"):
         to_skfuzzy(read_fis(DATA / "sugeno" / "zero_order.fis"))
+
+
+@pytest.mark.parametrize("agg", ["max", "sum"])
+def test_a_negated_consequent_is_the_complement_of_the_output_set(agg):
+    # MATLAB reads a negative output index as NOT that output MF (1 - mf)
+    text = (DATA / "quirks" / "padded_params.fis").read_text()
+    text = text.replace("0 3, 1 (0.5) : 1", "0 3, -1 (0.5) : 1").replace(
+        "AggMethod='max'", f"AggMethod='{agg}'"
+    )
+    rs = _read_text(text)
+    assert rs.rules[3].consequents[0].negated
+    assert "valve is not close" in rs.rules[3].describe()
+    assert _worst(text, rs) <= 1e-3
+    assert "0 3, -1 (0.5) : 1" in format_fis(rs)
+    assert RuleSet.from_json(rs.to_json()).to_dict() == rs.to_dict()
+
+
+def test_a_negated_sugeno_output_is_refused_naming_the_line():
+    text = (DATA / "sugeno" / "zero_order.fis").read_text().replace("2 0, 2 (0.5)", "2 0, -2 (0.5)")
+    with pytest.raises(FisError, match="line 43: a Sugeno output cannot be negated"):
+        parse_fis(text)
