@@ -828,6 +828,10 @@ def _matlab_defuzz(x: np.ndarray, y: np.ndarray, method: str) -> float | None:
 # -- lookup table -----------------------------------------------------------------------------
 
 
+#: the most grid points a lookup table may hold (5 per axis: up to 7 inputs)
+MAX_TABLE_POINTS = 100_000
+
+
 class LookupTable:
     """The evaluator's outputs precomputed on a grid over the inputs, interpolated linearly.
 
@@ -839,6 +843,11 @@ class LookupTable:
     def __init__(self, evaluator: Evaluator, points_per_axis: int | None = None) -> None:
         n_in = len(evaluator.input_names)
         n = points_per_axis or max(5, min(129, round(20000 ** (1.0 / n_in))))
+        if n**n_in > MAX_TABLE_POINTS:
+            raise ValueError(
+                f"a lookup table of {n} points per axis over {n_in} inputs would hold "
+                f"{n**n_in:.3g} points (at most {MAX_TABLE_POINTS}); use the exact engine"
+            )
         self.input_names = list(evaluator.input_names)
         self.output_names = list(evaluator.output_names)
         self.points_per_axis = n

@@ -242,3 +242,11 @@ def test_every_rule_set_the_editor_can_make_round_trips_through_fis_and_json(pre
         assert RuleSet.from_json(rs.to_json()).to_dict() == rs.to_dict()
         again = parse_fis(format_fis(rs))
         assert again.to_dict() == {**rs.to_dict(), "description": again.description}
+
+
+def test_a_lookup_table_over_many_inputs_is_refused_not_built():
+    from stewart_gui.core.fuzzy import compile_ruleset
+
+    ev = compile_ruleset(_many_inputs(9))
+    with pytest.raises(ValueError, match="lookup table .* 9 inputs"):
+        ev.lookup_table()
