@@ -3,8 +3,8 @@
 Each campaign mutates real files (the shipped presets, the test .fis files) with a seeded
 generator and reads every result the way the app does: parse, then ``validate()`` with the
 coverage check, then, for a valid set, compile and evaluate once. The only exception allowed
-is the reader's own error type (RuleSetError, FisError); every read is timed and its peak
-memory traced. A short campaign runs by default; 8,000 files per reader under ``slow``.
+is the reader's own error type (RuleSetError, FisError); every read's CPU time is measured (the
+machine may be shared: wall time would count the waits) and its peak memory traced. A short campaign runs by default; 8,000 files per reader under ``slow``.
 """
 
 from __future__ import annotations
@@ -182,7 +182,7 @@ def run_campaign(reader, own_error, seeds: list[str], n: int, seed: int) -> Camp
         for _ in range(n):
             text = mutator(rng.choice(seeds), rng)
             tracemalloc.reset_peak()
-            t0 = time.perf_counter()
+            t0 = time.process_time()  # CPU time: on a shared machine wall time includes waits
             try:
                 rs = reader(text)
             except own_error as exc:
@@ -200,7 +200,7 @@ def run_campaign(reader, own_error, seeds: list[str], n: int, seed: int) -> Camp
                         result.compiled += 1
                 except Exception as exc:  # noqa: BLE001
                     result.unexpected.append(f"after read: {type(exc).__name__}: {exc!s:.80}")
-            result.slowest_s = max(result.slowest_s, time.perf_counter() - t0)
+            result.slowest_s = max(result.slowest_s, time.process_time() - t0)
             result.peak_bytes = max(result.peak_bytes, tracemalloc.get_traced_memory()[1])
             result.files += 1
     finally:
@@ -211,7 +211,7 @@ def run_campaign(reader, own_error, seeds: list[str], n: int, seed: int) -> Camp
 def _check(c: Campaign) -> None:
     print(
         f"{c.files} files: {c.refused} refused, {c.readable} readable, {c.compiled} compiled; "
-        f"unexpected {len(c.unexpected)}; slowest {c.slowest_s:.3f} s; "
+        f"unexpected {len(c.unexpected)}; slowest {c.slowest_s:.3f} s CPU; "
         f"peak {c.peak_bytes / 2**20:.1f} MB"
     )
     assert c.unexpected == []
