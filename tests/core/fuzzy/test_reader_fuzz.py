@@ -4,7 +4,8 @@ Each campaign mutates real files (the shipped presets, the test .fis files) with
 generator and reads every result the way the app does: parse, then ``validate()`` with the
 coverage check, then, for a valid set, compile and evaluate once. The only exception allowed
 is the reader's own error type (RuleSetError, FisError); every read's CPU time is measured (the
-machine may be shared: wall time would count the waits) and its peak memory traced. A short campaign runs by default; 8,000 files per reader under ``slow``.
+machine may be shared: wall time would count the waits) and its peak memory traced. A short
+campaign runs by default; 8,000 files per reader under ``slow``.
 """
 
 from __future__ import annotations
