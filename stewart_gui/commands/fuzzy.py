@@ -17,6 +17,8 @@ import argparse
 import json
 import math
 import re
+import sys
+import warnings
 
 from stewart_gui.core.fuzzy.model import SIGNALS
 
@@ -85,7 +87,14 @@ def _load(args: argparse.Namespace):
     from stewart_gui.core.fuzzy import Binding, EditRefused, InputBinding, load_ruleset
     from stewart_gui.core.fuzzy.edits import SetBinding
 
-    rs = load_ruleset(args.source)
+    from stewart_gui.core.fuzzy import FisWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FisWarning)
+        rs = load_ruleset(args.source)
+    for w in caught:
+        if issubclass(w.category, FisWarning):
+            print(f"warning: {w.message}", file=sys.stderr)
     if not (args.mode or args.bind or args.out or args.limit is not None):
         return rs
     base = rs.binding

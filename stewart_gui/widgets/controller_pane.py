@@ -8,6 +8,7 @@ Edits go to the session at once (the running loop uses them); "Save as…" write
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 from PySide6.QtCore import QTimer
@@ -168,8 +169,12 @@ class ControllerPane(QWidget):
         before = (settings.controller, settings.ruleset_json)
         edited = bool(before[1])
         self._keep_history = edited
+        from stewart_gui.core.fuzzy import FisWarning
+
         try:
-            self.session.set_controller(name_or_path)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", FisWarning)
+                self.session.set_controller(name_or_path)
         except (OSError, ValueError) as exc:
             self.show_message(f"Not loaded: {exc}", error=True)
             self._sync()
@@ -177,11 +182,13 @@ class ControllerPane(QWidget):
         finally:
             self._keep_history = False
         label = self.combo.currentText() or name_or_path
+        notes = [str(w.message) for w in caught if issubclass(w.category, FisWarning)]
+        note = f" — note: {'; '.join(notes)}" if notes else ""
         if edited:
             self.editor.undo_stack.push(_Switch(self, before, (name_or_path, "")))
-            self.show_message(f"Controller: {label} (Undo brings your edited rule set back)")
+            self.show_message(f"Controller: {label} (Undo brings your edited rule set back){note}")
         else:
-            self.show_message(f"Controller: {label}")
+            self.show_message(f"Controller: {label}{note}")
         return True
 
     def _restore(self, name: str, ruleset_json: str) -> None:

@@ -227,3 +227,9 @@ def test_saving_clears_the_modified_mark(window, tmp_path):
     assert pane.editor.modified_label.text() == "● modified"
     assert pane.save(tmp_path / "mine.json")
     assert pane.editor.modified_label.text() == ""
+
+
+def test_a_fis_read_with_a_warning_says_so_when_loaded(window):
+    pane = window.panes["dock_controller"]
+    assert pane.choose(str(DATA / "quirks" / "repeated_mf_index.fis"))
+    assert "note:" in pane.message.text() and "in the order they come" in pane.message.text()

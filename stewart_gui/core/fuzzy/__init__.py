@@ -1,17 +1,19 @@
 """Fuzzy control: the rule-set model, the paper's presets, the compiled engine, .fis files.
 
-- ``RuleSet`` (model.py): inputs/outputs (``Variable`` with ``Term`` s), ``Rule`` s,
-  ``InferenceSettings``, an optional controller ``Binding``; edit methods (``move_vertex``,
-  ``set_params``, ``add_term``, ``remove_term``, ``rename_term``, ``set_range``, ``add_rule``,
-  ``replace_rule``, ``remove_rule``, ``set_setting``, ``set_gain``) apply or raise
-  ``EditRefused`` with the reason; ``changed`` (psygnal) follows each edit; ``validate()``
-  and ``coverage_gaps()``; ``to_json()`` / ``RuleSet.from_json()`` / ``load`` / ``save``.
+- ``RuleSet`` (model.py): a Mamdani or Sugeno system: inputs/outputs (``Variable`` with
+  ``Term`` s), ``Rule`` s, ``InferenceSettings`` (``kind``), an optional controller
+  ``Binding``; edits are command objects in ``edits.py`` (``apply``, ``inverse``,
+  ``description``; the ``move_vertex``/``set_params``/... methods are shorthands) that apply
+  or raise ``EditRefused`` with the reason; ``changed`` (psygnal) follows each edit;
+  ``validate()`` and ``coverage_gaps()``; ``to_json()`` / ``RuleSet.from_json()`` / ``load``
+  / ``save``.
 - ``preset_names()``: every shipped rule set (the paper's four, ``PRESET_NAMES``, then the
   others in ``resources/presets``, e.g. tuned-pd); ``load_preset(name)`` for any of them;
   ``load_ruleset(name_or_path)`` also reads .json and .fis files.
 - ``compile_ruleset(rs)`` -> ``Evaluator``: ``evaluate``, ``evaluate_many``, ``infer`` (firing
   strengths, memberships, term cuts, aggregated sets, defaulted outputs), ``lookup_table``.
-- ``read_fis`` / ``write_fis`` / ``parse_fis`` / ``format_fis``; ``to_skfuzzy(rs)``.
+- ``read_fis`` / ``write_fis`` / ``parse_fis`` / ``format_fis`` (``FisError``,
+  ``FisWarning``); ``to_skfuzzy(rs)`` (Mamdani only).
 - ``SHAPES`` and ``shapes.evaluate_mf`` for drawing terms.
 
 Import-light on purpose (numpy and psygnal only): scikit-fuzzy is imported only by
@@ -21,7 +23,14 @@ Import-light on purpose (numpy and psygnal only): scikit-fuzzy is imported only 
 from __future__ import annotations
 
 from stewart_gui.core.fuzzy.engine import Evaluator, Inference, LookupTable, compile_ruleset
-from stewart_gui.core.fuzzy.fis import FisError, format_fis, parse_fis, read_fis, write_fis
+from stewart_gui.core.fuzzy.fis import (
+    FisError,
+    FisWarning,
+    format_fis,
+    parse_fis,
+    read_fis,
+    write_fis,
+)
 from stewart_gui.core.fuzzy.model import (
     Binding,
     Clause,
@@ -63,6 +72,7 @@ __all__ = [
     "EditRefused",
     "Evaluator",
     "FisError",
+    "FisWarning",
     "Inference",
     "InferenceSettings",
     "InputBinding",

@@ -120,3 +120,11 @@ def test_a_bad_binding_option_is_refused_with_the_reason(tmp_path):
     result = run_cli("fuzzy", "check", str(TIPPER), "--mode", "two-axis", "--bind", "food=rate")
     assert result.returncode != 0 and "Traceback" not in result.stderr
     assert "binding" in result.stderr
+
+
+def test_check_prints_fis_warnings_in_one_line_each():
+    path = Path(__file__).parent / "data" / "quirks" / "repeated_mf_index.fis"
+    result = run_cli("fuzzy", "check", str(path))
+    assert result.returncode == 0, result.stderr
+    assert "warning: [Input1] (line 16): MF lines numbered [1, 2, 2]" in result.stderr
+    assert "Traceback" not in result.stderr and "FisWarning" not in result.stderr
