@@ -84,10 +84,8 @@ def _number(text: str, what: str) -> float:
 def _load(args: argparse.Namespace):
     """The rule set, with the binding options applied (refused with the reason)."""
     from stewart_gui.cli import CommandError
-    from stewart_gui.core.fuzzy import Binding, EditRefused, InputBinding, load_ruleset
+    from stewart_gui.core.fuzzy import Binding, EditRefused, FisWarning, InputBinding, load_ruleset
     from stewart_gui.core.fuzzy.edits import SetBinding
-
-    from stewart_gui.core.fuzzy import FisWarning
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", FisWarning)
