@@ -211,6 +211,7 @@ class VariableEditor(QGroupBox):
             for spin, value in zip(self.param_spins, t.params):
                 spin.blockSignals(True)
                 spin.setValue(float(value))
+                spin.setToolTip(f"{spin.toolTip().split(' = ')[0]} = {value!r}")
                 spin.blockSignals(False)
             return
         while self.params_row.count():
@@ -227,20 +228,28 @@ class VariableEditor(QGroupBox):
             else SHAPES[t.shape].param_names
         )
         self.params_row.addWidget(QLabel(f"{name}:"))
+        lo, hi = self.editor.ruleset.variable(self.name).range
+        reach = max(1e6, 10 * max(abs(lo), abs(hi), *(abs(p) for p in t.params)))
         for i, (pname, value) in enumerate(zip(names, t.params)):
             self.params_row.addWidget(QLabel(pname))
             spin = _number_spin(self, f"spin_param_{self.name}_{i}", float(value))
-            spin.valueChanged.connect(self._on_param_edited)
+            spin.setRange(-reach, reach)
+            spin.setValue(float(value))
+            spin.setToolTip(f"{pname} = {value!r}")
+            spin.valueChanged.connect(lambda v, i=i: self._on_param_edited(i, v))
             self.params_row.addWidget(spin)
             self.param_spins.append(spin)
         self.params_row.addStretch(1)
 
-    def _on_param_edited(self) -> None:
+    def _on_param_edited(self, index: int, value: float) -> None:
+        """One parameter typed: only it changes (the others keep their exact values, which
+        the fields may show rounded)."""
         from stewart_gui.core.fuzzy.edits import SetParams
 
         term = self.term_combo.currentText()
         if term:
-            params = [s.value() for s in self.param_spins]
+            params = list(self.editor.ruleset.variable(self.name).term(term).params)
+            params[index] = float(value)
             if not self.editor.apply(SetParams(self.name, term, params)):
                 self._refresh_params()  # back to the values in force
 

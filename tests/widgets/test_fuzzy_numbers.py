@@ -233,3 +233,12 @@ def test_a_fis_read_with_a_warning_says_so_when_loaded(window):
     pane = window.panes["dock_controller"]
     assert pane.choose(str(DATA / "quirks" / "repeated_mf_index.fis"))
     assert "note:" in pane.message.text() and "in the order they come" in pane.message.text()
+
+
+def test_typing_one_parameter_keeps_the_others_exact(qtbot):
+    rs = load_preset("fuzzy-pd")
+    rs.set_params("x", "Z", [-60.123456789, 0.0, 60.0])
+    ed = _editor(qtbot, rs)
+    var = _select(ed, "x", "Z")
+    var.param_spins[1].setValue(1.5)
+    assert ed.ruleset.variable("x").term("Z").params == [-60.123456789, 1.5, 60.0]

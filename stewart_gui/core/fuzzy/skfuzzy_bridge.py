@@ -47,6 +47,10 @@ def _skfuzzy_mf(shape: str, p: list[float], x: np.ndarray) -> np.ndarray:
         return np.abs(fuzz.sigmf(x, p[1], p[0]) - fuzz.sigmf(x, p[3], p[2]))
     if shape == "psigmoid":
         return fuzz.psigmf(x, p[1], p[0], p[3], p[2])
+    if shape in ("lins", "linz"):  # no skfuzzy generator: the same samples, computed here
+        from stewart_gui.core.fuzzy.shapes import evaluate_mf
+
+        return evaluate_mf(shape, p, x)
     raise ValueError(f"scikit-fuzzy has no generator for the {shape!r} shape")
 
 
