@@ -146,7 +146,7 @@ class VariableEditor(QGroupBox):
             spin.setRange(-PARAM_LIMIT, PARAM_LIMIT)
             spin.setDecimals(4)
             spin.setKeyboardTracking(False)
-            spin.valueChanged.connect(self._on_range_edited)
+            spin.valueChanged.connect(lambda v, end=end: self._on_range_edited(end, v))
         self.snap_spin = _number_spin(self, f"spin_snap_{name}", 0.0, 4)
         self.snap_spin.setRange(0.0, PARAM_LIMIT)
         self.snap_spin.setToolTip("Dragged vertices land on multiples of this step (0: off)")
@@ -299,10 +299,13 @@ class VariableEditor(QGroupBox):
         if not self.editor.apply(MoveVertex(self.name, term, index, self.snapped(x))):
             self.plot.redraw()
 
-    def _on_range_edited(self) -> None:
+    def _on_range_edited(self, end: str, value: float) -> None:
+        """One end typed: only it changes (the other keeps its exact value)."""
         from stewart_gui.core.fuzzy.edits import SetRange
 
-        if not self.editor.apply(SetRange(self.name, self.lo_spin.value(), self.hi_spin.value())):
+        lo, hi = self.editor.ruleset.variable(self.name).range
+        lo, hi = (value, hi) if end == "lo" else (lo, value)
+        if not self.editor.apply(SetRange(self.name, lo, hi)):
             self.refresh(self.editor.ruleset.variable(self.name))
 
     def _on_shape_chosen(self) -> None:
