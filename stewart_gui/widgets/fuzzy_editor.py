@@ -505,9 +505,13 @@ class RuleList(QTableWidget):
             self.setItem(i, 2, QTableWidgetItem(""))
 
     def show_firing(
-        self, strengths: np.ndarray | None, activations: np.ndarray | None = None
+        self,
+        strengths: np.ndarray | None,
+        activations: np.ndarray | None = None,
+        rule_outputs: dict[str, np.ndarray] | None = None,
     ) -> None:
-        """Each rule's firing strength (and, for a weighted rule, strength × weight)."""
+        """Each rule's firing strength (and, for a weighted rule, strength × weight; for a
+        Sugeno system, the value of the rule's output function)."""
         for i in range(self.rowCount()):
             item = self.item(i, 2)
             if item is None:
@@ -518,7 +522,13 @@ class RuleList(QTableWidget):
                 continue
             f = float(strengths[i])
             a = f if activations is None else float(activations[i])
-            item.setText(f"{f:.2f}" if abs(a - f) < 1e-12 else f"{f:.2f} → {a:.2f}")
+            text = f"{f:.2f}" if abs(a - f) < 1e-12 else f"{f:.2f} → {a:.2f}"
+            values = [
+                f"{name} {z[i]:+.3g}"
+                for name, z in (rule_outputs or {}).items()
+                if i < len(z) and z[i] == z[i]  # NaN: the rule does not name it
+            ]
+            item.setText(text + (f" · {', '.join(values)}" if values else ""))
             item.setBackground(
                 QBrush(QColor(46, 157, 87, int(30 + 200 * f)) if f > 0 else QColor(0, 0, 0, 0))
             )
@@ -1071,7 +1081,7 @@ class FuzzyEditor(QWidget):
             x, mu = result.aggregated.get(v.name, (None, None))
             ed.plot.set_aggregate(x, mu)
         if on_screen(self.rule_list):  # 25 table cells: only when someone can see them
-            self.rule_list.show_firing(result.firing, result.activation)
+            self.rule_list.show_firing(result.firing, result.activation, result.rule_outputs)
         if len(rs.inputs) >= 2:
             self.surface.set_point(point[rs.inputs[0].name], point[rs.inputs[1].name])
 

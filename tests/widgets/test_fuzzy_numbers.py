@@ -242,3 +242,13 @@ def test_typing_one_parameter_keeps_the_others_exact(qtbot):
     var = _select(ed, "x", "Z")
     var.param_spins[1].setValue(1.5)
     assert ed.ruleset.variable("x").term("Z").params == [-60.123456789, 1.5, 60.0]
+
+
+def test_the_rule_viewer_shows_each_sugeno_rules_output_value(qtbot):
+    ed = _editor(qtbot, load_preset("sugeno-pd"))
+    ed.tabs.setCurrentWidget(ed.rule_list.parentWidget())
+    ed.set_operating_point({"x": 60.0, "dx": 0.0})  # only (EPP, Z) fires: PPP, 5/3 deg
+    texts = [ed.rule_list.item(i, 2).text() for i in range(ed.rule_list.rowCount())]
+    fired = [t for t in texts if t.startswith("1.00")]
+    assert fired == ["1.00 · roll +1.67"]
+    assert ed.outputs["roll"] == pytest.approx(5.0 / 3.0, abs=1e-12)

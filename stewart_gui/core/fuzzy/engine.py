@@ -23,7 +23,7 @@ import threading
 from bisect import bisect_left, bisect_right
 from collections import OrderedDict
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -51,6 +51,9 @@ class Inference:
     memberships: dict[str, dict[str, float]]
     cuts: dict[str, dict[str, float]]
     aggregated: dict[str, tuple[np.ndarray, np.ndarray]]
+    #: Sugeno: each output's value of every rule's output function (NaN where a rule does
+    #: not name that output); empty for Mamdani
+    rule_outputs: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def _universe(lo: float, hi: float, n: int, semantics: str) -> np.ndarray:
@@ -602,12 +605,16 @@ class Evaluator:
         mu = self._memberships(values)
         firing, act = self._activation(mu)
         outputs, cuts, aggregated, defaulted = {}, {}, {}, []
+        rule_outputs: dict[str, np.ndarray] = {}
         if self.sugeno:
             result, _ = self._sugeno(values)
             for o, value, fell_back in zip(self._outputs, result, self._sugeno_defaulted(values)):
                 outputs[o.name] = value
                 z = np.array(o.values(values))[o.pair_rows]
                 w = act[o.pair_rules]
+                per_rule = np.full(self.rule_count, np.nan)
+                per_rule[o.pair_rules] = z
+                rule_outputs[o.name] = per_rule
                 order = np.argsort(z, kind="stable")
                 aggregated[o.name] = (z[order], w[order])
                 cuts[o.name] = dict(zip(o.term_names, act[o.term_rules].max(axis=1).tolist()))
@@ -624,7 +631,16 @@ class Evaluator:
         for name, terms in zip(self.input_names, self._term_names):
             memberships[name] = dict(zip(terms, mu[k : k + len(terms)]))
             k += len(terms)
-        return Inference(outputs, tuple(defaulted), firing, act[:-1], memberships, cuts, aggregated)
+        return Inference(
+            outputs,
+            tuple(defaulted),
+            firing,
+            act[:-1],
+            memberships,
+            cuts,
+            aggregated,
+            rule_outputs,
+        )
 
     def evaluate_many(self, inputs: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         """:meth:`evaluate` over arrays (broadcast together), e.g. for a control surface."""
