@@ -398,6 +398,9 @@ class Evaluator:
             and not self._negations
             and not self._always_rules
         )
+        self._pair_table = (
+            self._compile_pair_table(ruleset, offsets) if self._sugeno_direct else None
+        )
         self._fast = not self.sugeno and (
             s.semantics == "skfuzzy"
             and s.defuzzification == "centroid"
@@ -443,6 +446,26 @@ class Evaluator:
             else:
                 self._rules_by_slot[plain[0]].append(rule)
 
+    def _compile_pair_table(self, ruleset: RuleSet, offsets: dict) -> list[dict] | None:
+        """For a two-input system whose every rule ANDs one term of each input: per term of
+        the first input, {term slot of the second: [(weight, output term row)]}, so that only
+        the rules whose two memberships are both above zero are visited. None otherwise."""
+        if len(ruleset.inputs) != 2:
+            return None
+        first = [offsets[(ruleset.inputs[0].name, t)] for t in ruleset.inputs[0].term_names()]
+        table: list[dict] = [{} for _ in first]
+        row = {t: k for k, t in enumerate(self._outputs[0].term_names)}
+        a, b = ruleset.inputs[0].name, ruleset.inputs[1].name
+        for r in ruleset.rules:
+            names = [c.variable for c in r.antecedents]
+            if len(r.antecedents) != 2 or sorted(names) != sorted([a, b]) or a == b:
+                return None
+            ca, cb = sorted(r.antecedents, key=lambda c: c.variable != a)
+            hits = table[offsets[(a, ca.term)]].setdefault(offsets[(b, cb.term)], [])
+            hits.extend((r.weight, row[c.label]) for c in r.consequents)
+        self._split = len(first)
+        return table
+
     def _cuts(self, mu: list[float]) -> list[list[float]]:
         """Each output term's accumulated activation (max over the rules naming it)."""
         cuts = [[0.0] * len(o.term_names) for o in self._outputs]
@@ -461,7 +484,24 @@ class Evaluator:
         den = [0.0] * len(outs)
         zs = [o.values(values) for o in outs]
         mu = self._memberships(values)
-        if self._sugeno_direct:  # one output, plain AND rules: accumulate as they fire
+        if self._pair_table is not None:  # two inputs, one term of each per rule
+            z, n0, d0 = zs[0], 0.0, 0.0
+            split, table = self._split, self._pair_table
+            use_min = self.settings.and_op == "min"
+            second = [(j, m) for j, m in enumerate(mu[split:], split) if m > 0.0]
+            for i, m_a in enumerate(mu[:split]):
+                if m_a > 0.0:
+                    hits_a = table[i]
+                    for j, m_b in second:
+                        hits = hits_a.get(j)
+                        if hits is not None:
+                            f = (m_a if m_a < m_b else m_b) if use_min else m_a * m_b
+                            for weight, k in hits:
+                                a = f * weight
+                                n0 += a * z[k]
+                                d0 += a
+            num[0], den[0] = n0, d0
+        elif self._sugeno_direct:  # one output, plain AND rules: accumulate as they fire
             z, n0, d0 = zs[0], 0.0, 0.0
             by_slot = self._rules_by_slot
             for j, m in enumerate(mu):

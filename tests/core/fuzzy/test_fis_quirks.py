@@ -264,3 +264,15 @@ def test_a_negated_sugeno_output_is_refused_naming_the_line():
     text = (DATA / "sugeno" / "zero_order.fis").read_text().replace("2 0, 2 (0.5)", "2 0, -2 (0.5)")
     with pytest.raises(FisError, match="line 43: a Sugeno output cannot be negated"):
         parse_fis(text)
+
+
+@pytest.mark.parametrize("and_op", ["prod", "min"])
+@pytest.mark.parametrize("defuzz", ["wtaver", "wtsum"])
+def test_sugeno_pd_agrees_with_the_independent_evaluator(and_op, defuzz):
+    from stewart_gui.core.fuzzy import load_preset
+
+    rs = load_preset("sugeno-pd")
+    rs.set_setting("and_op", and_op)
+    rs.set_setting("defuzzification", defuzz)
+    assert compile_ruleset(rs)._pair_table is not None  # the two-input fast path
+    assert _worst(format_fis(rs), rs, n=400) <= 1e-9
