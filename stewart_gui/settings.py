@@ -101,6 +101,10 @@ class Settings:
         A manually fixed plate outline (four [x, y] points), None to detect it.
     setpoint_mm : list
         The set point [x, y] in mm from the plate centre.
+    plots_shown : list
+        The plots the Plots pane shows (names in ``widgets.plots_pane.PLOT_CHOICES``).
+    welcome_dismissed : bool
+        The first-run welcome was closed for good.
     """
 
     schema_version: int = SCHEMA_VERSION
@@ -119,6 +123,8 @@ class Settings:
     board: BoardChoice = field(default_factory=BoardChoice)
     sim: SimSettings = field(default_factory=SimSettings)
     history_s: float = 60.0
+    plots_shown: list = field(default_factory=lambda: ["error", "tilt", "trajectory"])
+    welcome_dismissed: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -149,6 +155,7 @@ class Settings:
             ("plate_corners_px", lambda v: v is None or _points(v, 4)),
             ("plate_size_mm", _positive),
             ("history_s", _positive),
+            ("plots_shown", lambda v: all(isinstance(n, str) for n in v)),
             (
                 "pid_gains",
                 lambda v: (

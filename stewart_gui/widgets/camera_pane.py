@@ -9,7 +9,6 @@ from __future__ import annotations
 from PySide6.QtCore import QTimer
 from PySide6.QtWidgets import (
     QComboBox,
-    QHBoxLayout,
     QLabel,
     QPushButton,
     QVBoxLayout,
@@ -17,6 +16,7 @@ from PySide6.QtWidgets import (
 )
 
 from stewart_gui.widgets.camera_view import CameraView
+from stewart_gui.widgets.reflow import FlowRow
 from stewart_gui.widgets.style import on_screen
 
 STAGE_LABELS = {
@@ -40,7 +40,7 @@ class CameraPane(QWidget):
         self.session = session
         layout = QVBoxLayout(self)
         layout.setContentsMargins(2, 2, 2, 2)
-        bar = QHBoxLayout()
+        bar = FlowRow()
         bar.addWidget(QLabel("Show"))
         self.stage_combo = QComboBox(self)
         self.stage_combo.setObjectName("combo_stage")

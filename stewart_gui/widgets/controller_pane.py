@@ -25,6 +25,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from stewart_gui.widgets.reflow import FlowRow
 from stewart_gui.widgets.style import on_screen
 
 PRESET_LABELS = {
@@ -63,7 +64,7 @@ class ControllerPane(QWidget):
         self.session = session
         layout = QVBoxLayout(self)
         layout.setContentsMargins(4, 4, 4, 4)
-        row = QHBoxLayout()
+        row = FlowRow()
         row.addWidget(QLabel("Controller"))
         self.combo = QComboBox(self)
         self.combo.setObjectName("combo_controller")
@@ -115,12 +116,13 @@ class ControllerPane(QWidget):
 
         page = QWidget(self.stack)
         form = QFormLayout(page)
-        form.addRow(
-            QLabel(
-                "PID on the position error, per axis (the baseline the paper's "
-                "fuzzy controllers are compared with)."
-            )
+        note = QLabel(
+            "PID on the position error, per axis (the baseline the paper's "
+            "fuzzy controllers are compared with).",
+            page,
         )
+        note.setWordWrap(True)
+        form.addRow(note)
         defaults = PIDController()
         self.pid_spins: dict[str, QDoubleSpinBox] = {}
         for key, label in (("kp", "kp (°/mm)"), ("ki", "ki (°/(mm·s))"), ("kd", "kd (°/(mm/s))")):

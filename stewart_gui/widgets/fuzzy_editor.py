@@ -38,7 +38,11 @@ from PySide6.QtWidgets import (
 )
 
 from stewart_gui.widgets.membership_plot import MembershipPlot
+from stewart_gui.widgets.reflow import FlowRow
 from stewart_gui.widgets.style import on_screen
+
+#: The variables' column beside the rules is at least this wide (else they go above the rules).
+VARIABLES_MIN_PX = 280
 
 NO_TERM = "—"
 SURFACE_POINTS = 41
@@ -75,7 +79,7 @@ class VariableEditor(QGroupBox):
         self.plot = MembershipPlot(self)
         self.plot.setObjectName(f"membership_plot_{name}")
         layout.addWidget(self.plot)
-        tools = QHBoxLayout()
+        tools = FlowRow()
         self.term_combo = QComboBox(self)
         self.term_combo.setObjectName(f"combo_term_{name}")
         self.shape_combo = QComboBox(self)
@@ -107,7 +111,7 @@ class VariableEditor(QGroupBox):
             tools.addWidget(b)
         tools.addStretch(1)
         layout.addLayout(tools)
-        range_row = QHBoxLayout()
+        range_row = FlowRow()
         range_row.addWidget(QLabel("Range"))
         range_row.addWidget(self.lo_spin)
         range_row.addWidget(QLabel("to"))
@@ -269,6 +273,26 @@ class RuleGrid(QTableWidget):
                     lambda _i, ta=ta, tb=tb, cb=combo: self.set_cell(ta, tb, cb.currentText())
                 )
                 self.setCellWidget(r, c, combo)
+        self._fit_cells()
+
+    def _fit_cells(self) -> None:
+        """At least as wide as every cell's term and every header's title needs."""
+        cells = [
+            self.cellWidget(r, c) for r in range(self.rowCount()) for c in range(self.columnCount())
+        ]
+        if not cells:
+            return
+        header = self.horizontalHeader()
+        fm = header.fontMetrics()
+        titles = [self.horizontalHeaderItem(c).text() for c in range(self.columnCount())]
+        column = max(
+            max(cell.sizeHint().width() for cell in cells),
+            max(fm.horizontalAdvance(t) for t in titles) + 12,
+        )
+        header.setMinimumSectionSize(column)
+        self.verticalHeader().setMinimumSectionSize(max(c.sizeHint().height() for c in cells))
+        width = self.verticalHeader().sizeHint().width() + column * self.columnCount()
+        self.setMinimumWidth(width + 2 * self.frameWidth() + 2)
 
     def find(self, ta: str, tb: str) -> tuple[int | None, str | None]:
         """(index of the AND rule on exactly this pair, its term for the grid's output)."""
@@ -647,9 +671,21 @@ class FuzzyEditor(QWidget):
         splitter.addWidget(self.tabs)
         splitter.setSizes([520, 420])
         layout.addWidget(splitter, 1)
+        self.splitter = splitter
 
         self.variable_editors: dict[str, VariableEditor] = {}
         self._install(ruleset.to_dict(), notify=False, keep_object=ruleset)
+
+    def resizeEvent(self, event) -> None:
+        """Variables beside the rules when there is room, above them when the pane is narrow."""
+        super().resizeEvent(event)
+        needed = (
+            VARIABLES_MIN_PX + self.tabs.minimumSizeHint().width() + self.splitter.handleWidth()
+        )
+        side_by_side = event.size().width() >= needed
+        orientation = Qt.Orientation.Horizontal if side_by_side else Qt.Orientation.Vertical
+        if self.splitter.orientation() != orientation:
+            self.splitter.setOrientation(orientation)
 
     # ------------------------------------------------------------------ edits
     def edit(self, label: str, method: str, *args) -> bool:

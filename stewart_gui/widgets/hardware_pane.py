@@ -15,9 +15,7 @@ from PySide6.QtWidgets import (
     QComboBox,
     QDoubleSpinBox,
     QFileDialog,
-    QGridLayout,
     QGroupBox,
-    QHBoxLayout,
     QHeaderView,
     QLabel,
     QLineEdit,
@@ -30,6 +28,7 @@ from PySide6.QtWidgets import (
 )
 
 from stewart_gui.widgets.main_window import BOARDS, SOURCES
+from stewart_gui.widgets.reflow import FlowRow
 from stewart_gui.widgets.style import on_screen
 
 BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 250000, 500000, 1000000)
@@ -52,7 +51,7 @@ class HardwarePane(QWidget):
         layout.setContentsMargins(4, 4, 4, 4)
 
         src_box = QGroupBox("Frame source", self)
-        src = QGridLayout(src_box)
+        src = QVBoxLayout(src_box)
         self.source_kind = QComboBox(src_box)
         self.source_kind.setObjectName("combo_hw_source")
         for key, label in SOURCES:
@@ -72,21 +71,27 @@ class HardwarePane(QWidget):
         apply_src = QPushButton("Open", src_box)
         apply_src.setObjectName("button_open_source")
         apply_src.clicked.connect(self._on_open_source)
-        src.addWidget(self.source_kind, 0, 0)
-        src.addWidget(QLabel("Camera"), 0, 1)
-        src.addWidget(self.camera_index, 0, 2)
-        src.addWidget(self.find_cameras, 0, 3)
-        src.addWidget(self.video_path, 1, 0, 1, 3)
-        src.addWidget(browse, 1, 3)
-        src.addWidget(apply_src, 2, 3)
+        # Rows that wrap on a narrow pane (nothing is cut off at its edge).
+        row = FlowRow()
+        for widget in (self.source_kind, QLabel("Camera"), self.camera_index, self.find_cameras):
+            row.addWidget(widget)
+        src.addLayout(row)
+        row = FlowRow()
+        self.video_path.setMinimumWidth(160)
+        row.addWidget(self.video_path, 1)
+        row.addWidget(browse)
+        row.addWidget(apply_src)
+        src.addLayout(row)
         self.cameras_label = QLabel(src_box)
         self.cameras_label.setObjectName("label_cameras")
+        self.cameras_label.setWordWrap(True)
         self._camera_search: tuple[threading.Thread, dict] | None = None
         self._camera_timer = QTimer(self)
         self._camera_timer.setObjectName("camera_search_timer")
         self._camera_timer.timeout.connect(self._collect_cameras)
-        src.addWidget(self.cameras_label, 2, 0, 1, 3)
-        src.addWidget(QLabel("Plate side"), 3, 0, Qt.AlignmentFlag.AlignRight)
+        src.addWidget(self.cameras_label)
+        row = FlowRow()
+        row.addWidget(QLabel("Plate side"))
         self.plate_size = QDoubleSpinBox(src_box)
         self.plate_size.setObjectName("spin_plate_size")
         self.plate_size.setRange(50.0, 2000.0)
@@ -95,11 +100,12 @@ class HardwarePane(QWidget):
         self.plate_size.setValue(session.settings.plate_size_mm)
         self.plate_size.setToolTip("The plate's real size: it sets the image-to-millimetre scale")
         self.plate_size.valueChanged.connect(session.set_plate_size)
-        src.addWidget(self.plate_size, 3, 1)
+        row.addWidget(self.plate_size)
+        src.addLayout(row)
         layout.addWidget(src_box)
 
         board_box = QGroupBox("Servo board", self)
-        board = QGridLayout(board_box)
+        board = QVBoxLayout(board_box)
         self.board_kind = QComboBox(board_box)
         self.board_kind.setObjectName("combo_hw_board")
         for key, label in BOARDS:
@@ -121,19 +127,24 @@ class HardwarePane(QWidget):
         self.disconnect_button = QPushButton("Disconnect", board_box)
         self.disconnect_button.setObjectName("button_disconnect")
         self.disconnect_button.clicked.connect(session.disconnect_board)
-        board.addWidget(self.board_kind, 0, 0)
-        board.addWidget(self.port_combo, 0, 1)
-        board.addWidget(refresh, 0, 2)
-        board.addWidget(QLabel("Baud"), 1, 0, Qt.AlignmentFlag.AlignRight)
-        board.addWidget(self.baud_combo, 1, 1)
-        buttons = QHBoxLayout()
-        buttons.addWidget(self.connect_button)
-        buttons.addWidget(self.disconnect_button)
-        board.addLayout(buttons, 1, 2)
+        row = FlowRow()
+        row.addWidget(self.board_kind)
+        row.addWidget(self.port_combo, 1)
+        row.addWidget(refresh)
+        board.addLayout(row)
+        row = FlowRow()
+        for widget in (
+            QLabel("Baud"),
+            self.baud_combo,
+            self.connect_button,
+            self.disconnect_button,
+        ):
+            row.addWidget(widget)
+        board.addLayout(row)
         self.link_label = QLabel(board_box)
         self.link_label.setObjectName("label_link")
         self.link_label.setWordWrap(True)
-        board.addWidget(self.link_label, 2, 0, 1, 3)
+        board.addWidget(self.link_label)
         layout.addWidget(board_box)
 
         cal_box = QGroupBox("Servo calibration", self)
@@ -165,7 +176,7 @@ class HardwarePane(QWidget):
             6 * 24 + self.cal_table.horizontalHeader().sizeHint().height() + 4
         )
         cal.addWidget(self.cal_table)
-        jog = QHBoxLayout()
+        jog = FlowRow()
         jog.addWidget(QLabel("Move servo"))
         self.jog_servo = QSpinBox(cal_box)
         self.jog_servo.setObjectName("spin_jog_servo")
@@ -175,6 +186,7 @@ class HardwarePane(QWidget):
         self.jog_slider.setObjectName("slider_jog")
         self.jog_slider.setRange(-300, 300)  # tenths of a degree about level
         self.jog_slider.valueChanged.connect(self._on_jog)
+        self.jog_slider.setMinimumWidth(120)
         jog.addWidget(self.jog_slider, 1)
         self.jog_label = QLabel("+0.0°", cal_box)
         jog.addWidget(self.jog_label)

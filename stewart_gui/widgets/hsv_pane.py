@@ -24,6 +24,7 @@ from PySide6.QtWidgets import (
 )
 from superqt import QLabeledRangeSlider
 
+from stewart_gui.widgets.reflow import FlowRow
 from stewart_gui.widgets.style import on_screen
 
 HUE_MAX = 179
@@ -51,6 +52,7 @@ class HsvPane(QWidget):
         self.hue_strip = QLabel(self)
         self.hue_strip.setObjectName("label_hue_strip")
         self.hue_strip.setFixedHeight(14)
+        self.hue_strip.setMinimumWidth(2 * LABEL_MARGIN_PX + 40)  # the pixmap scales to any width
         self.hue_strip.setScaledContents(True)
         self.hue_strip.setContentsMargins(LABEL_MARGIN_PX, 0, LABEL_MARGIN_PX, 0)
         form.addRow("", self.hue_strip)
@@ -71,11 +73,12 @@ class HsvPane(QWidget):
             slider.valueChanged.connect(self._on_slider_moved)
             self.sliders[key] = slider
             form.addRow(label, slider)
-        self.wrap_box = QCheckBox("Hue wraps through red (accept hues outside the handles)", self)
+        self.wrap_box = QCheckBox("Hue wraps through red", self)
+        self.wrap_box.setToolTip("Accept the hues outside the two handles (a red ball's range)")
         self.wrap_box.setObjectName("check_hue_wraps")
         self.wrap_box.toggled.connect(self._on_slider_moved)
-        form.addRow("", self.wrap_box)
         layout.addLayout(form)
+        layout.addWidget(self.wrap_box)
 
         row = QHBoxLayout()
         self.swatch = QLabel(self)
@@ -95,11 +98,11 @@ class HsvPane(QWidget):
         self.mask_view = QLabel("No frame yet", self)
         self.mask_view.setObjectName("label_mask_preview")
         self.mask_view.setAlignment(Qt.AlignmentFlag.AlignCenter)
-        self.mask_view.setMinimumSize(200, 150)
+        self.mask_view.setMinimumSize(120, 90)
         self.mask_view.setStyleSheet("background: #111; color: #888;")
-        layout.addWidget(self.mask_view, 1)
+        layout.insertWidget(0, self.mask_view, 1)  # first: in view on a short screen too
 
-        prof = QHBoxLayout()
+        prof = FlowRow()
         prof.addWidget(QLabel("Profile"))
         self.profile_combo = QComboBox(self)
         self.profile_combo.setObjectName("combo_hsv_profile")

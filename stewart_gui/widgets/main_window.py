@@ -46,6 +46,8 @@ MESSAGES_KEPT = 50
 
 #: Panes tabbed behind another in the default layout: built when first shown.
 LAZY_PANES = ("dock_hsv", "dock_hardware", "dock_simulator")
+#: Screens smaller than this open the window maximised (a laptop's): every pixel is needed.
+SMALL_SCREEN = (1600, 1000)
 
 SOURCES = [("sim", "Simulator camera"), ("camera", "Camera"), ("video", "Video file")]
 BOARDS = [
@@ -82,6 +84,7 @@ class MainWindow(QMainWindow):
         self.docks: dict[str, QDockWidget] = {}
         self.panes = _Panes(self)
         self._closing = False
+        self._sized = self._restored = False
         self.setDockNestingEnabled(True)
         self._build_toolbar()
         self._build_status_bar()
@@ -218,30 +221,48 @@ class MainWindow(QMainWindow):
                 dock.visibilityChanged.connect(lambda shown, n=name: self._on_dock_shown(n, shown))
             else:
                 self.panes.build(name)
-        # Two columns: what the camera sees above the platform's panes; the controller above
-        # the plots.
+        self._arrange_default()
+
+    def _arrange_default(self) -> None:
+        """The default layout, for a laptop's screen as much as a big one: on the left the camera
+        and its colour mask side by side (the mask can be watched while clicking the ball) above
+        the platform's panes (tabbed); on the right the controller above the plots."""
         d = self.docks
         self.splitDockWidget(d["dock_camera"], d["dock_controller"], Qt.Orientation.Horizontal)
         self.splitDockWidget(d["dock_camera"], d["dock_platform"], Qt.Orientation.Vertical)
+        self.splitDockWidget(d["dock_camera"], d["dock_hsv"], Qt.Orientation.Horizontal)
         self.splitDockWidget(d["dock_controller"], d["dock_plots"], Qt.Orientation.Vertical)
-        self.tabifyDockWidget(d["dock_camera"], d["dock_hsv"])
         self.tabifyDockWidget(d["dock_platform"], d["dock_hardware"])
         self.tabifyDockWidget(d["dock_hardware"], d["dock_simulator"])
-        d["dock_camera"].raise_()
         d["dock_platform"].raise_()
+        self._size_docks()
+
+    def _size_docks(self) -> None:
+        """Share the window between the docks in proportion to its size."""
+        d = self.docks
+        w, h = max(self.width(), 800), max(self.height(), 500)
+        left = int(w * 0.48)
         self.resizeDocks(
-            [d["dock_camera"], d["dock_controller"]], [620, 880], Qt.Orientation.Horizontal
+            [d["dock_camera"], d["dock_controller"]],
+            [left // 2, w - left],
+            Qt.Orientation.Horizontal,
+        )
+        self.resizeDocks([d["dock_hsv"]], [left - left // 2], Qt.Orientation.Horizontal)
+        self.resizeDocks(
+            [d["dock_camera"], d["dock_platform"]],
+            [int(h * 0.5), int(h * 0.5)],
+            Qt.Orientation.Vertical,
         )
         self.resizeDocks(
-            [d["dock_camera"], d["dock_platform"]], [500, 400], Qt.Orientation.Vertical
-        )
-        self.resizeDocks(
-            [d["dock_controller"], d["dock_plots"]], [520, 380], Qt.Orientation.Vertical
+            [d["dock_controller"], d["dock_plots"]],
+            [int(h * 0.56), int(h * 0.44)],
+            Qt.Orientation.Vertical,
         )
 
     def _on_dock_shown(self, name: str, shown: bool) -> None:
-        if shown:
-            self.panes.build(name)
+        if shown and name not in self.panes:
+            # After the window is on screen (a pane shown at launch must not delay it).
+            QTimer.singleShot(0, lambda: self.panes.build(name))
 
     def _build_pane(self, name: str) -> QWidget:
         title = dict((n, t) for n, t, _a in PANES)[name]
@@ -276,14 +297,26 @@ class MainWindow(QMainWindow):
         self._default_state = self.saveState()
 
     def _fit_to_screen(self) -> None:
-        """A first size: 1500 x 950, or nine tenths of a smaller screen (a restored layout
-        replaces it)."""
+        """A first size: 1500 x 950, or maximised on a smaller screen (a laptop's); a restored
+        layout replaces it."""
         screen = self.screen().availableGeometry() if self.screen() else None
         width, height = 1500, 950
         if screen is not None:
-            width = min(width, int(screen.width() * 0.9))
-            height = min(height, int(screen.height() * 0.9))
+            width = min(width, screen.width())
+            height = min(height, screen.height())
         self.resize(width, height)
+        if screen is not None and (
+            screen.width() < SMALL_SCREEN[0] or screen.height() < SMALL_SCREEN[1]
+        ):
+            self.setWindowState(Qt.WindowState.WindowMaximized)
+
+    def resizeEvent(self, event) -> None:
+        super().resizeEvent(event)
+        if not self._sized and self.isVisible():
+            # The first size the window really gets (maximised, restored): share it out.
+            self._sized = True
+            if not self._restored:
+                self._size_docks()
 
     # ------------------------------------------------------------------ layout
     def restore_layout(self) -> bool:
@@ -294,7 +327,8 @@ class MainWindow(QMainWindow):
         geometry, state = saved
         ok_geometry = self.restoreGeometry(QByteArray(geometry))
         ok_state = self.restoreState(QByteArray(state))
-        return bool(ok_geometry and ok_state)
+        self._restored = bool(ok_geometry and ok_state)
+        return self._restored
 
     def save_all(self) -> None:
         """Write the settings and the window layout (both atomically)."""
@@ -310,6 +344,8 @@ class MainWindow(QMainWindow):
         self.restoreState(self._default_state)
         for dock in self.docks.values():
             dock.show()
+        self.docks["dock_platform"].raise_()
+        self._size_docks()
 
     # ------------------------------------------------------------------- slots
     def _sync_device_combos(self) -> None:

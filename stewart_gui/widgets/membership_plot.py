@@ -17,6 +17,7 @@ from PySide6.QtWidgets import QWidget
 from stewart_gui.widgets.style import TERM_COLOURS
 
 _SAMPLES = 301
+LABEL_Y = 1.42  # the term names hang from here, above the handles at μ = 1
 
 
 def _colour(i: int) -> tuple[int, int, int]:
@@ -43,7 +44,8 @@ class MembershipPlot(pg.PlotWidget):
         self.setMenuEnabled(False)
         self.hideButtons()
         self.showGrid(x=True, y=True, alpha=0.2)
-        self.setYRange(-0.02, 1.2, padding=0)
+        # Room above the peaks (μ = 1) for the term names, clear of the vertex handles.
+        self.setYRange(-0.02, LABEL_Y + 0.02, padding=0)
         self.getPlotItem().getViewBox().setMouseEnabled(x=False, y=False)
         self.getAxis("left").setTicks([[(0, "0"), (0.5, "0.5"), (1, "1")]])
         self.setMinimumHeight(130)
@@ -145,7 +147,11 @@ class MembershipPlot(pg.PlotWidget):
             handle.blockSignals(False)
         label = self._labels[self._variable.term_names().index(name)]
         i = int(np.argmax(y))
-        label.setPos(float(np.clip(self._x[i], lo, hi)), 1.19)
+        x = float(np.clip(self._x[i], lo, hi))
+        # A name at either end of the range is kept inside the plot rather than centred on it.
+        edge = 0.04 * (hi - lo)
+        label.setAnchor((0.0 if x <= lo + edge else 1.0 if x >= hi - edge else 0.5, 0.0))
+        label.setPos(x, LABEL_Y)
 
     def _restyle(self) -> None:
         for i, (name, curve) in enumerate(self.curves.items()):

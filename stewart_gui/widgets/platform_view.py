@@ -47,6 +47,7 @@ class PlatformView(QWidget):
         self.caption = QLabel(self)
         self.caption.setObjectName("platform_caption")
         self.caption.setAlignment(Qt.AlignmentFlag.AlignCenter)
+        self.caption.setWordWrap(True)  # a narrow pane: the servo angles go to a second line
         layout.addWidget(self.caption)
 
         self.top = self.canvas.addPlot(row=0, col=0, title="Top (x right, y up)")

@@ -17,16 +17,29 @@ from PySide6.QtCore import QTimer
 from PySide6.QtWidgets import (
     QDoubleSpinBox,
     QFileDialog,
-    QHBoxLayout,
     QLabel,
+    QMenu,
     QPushButton,
+    QToolButton,
     QVBoxLayout,
     QWidget,
 )
 
+from stewart_gui.widgets.reflow import ElidedLabel, FlowRow
 from stewart_gui.widgets.style import AXIS_X, AXIS_Y, SERVO_COLOURS, SETPOINT, TRAIL, on_screen
 
 REFRESH_MS = 30  # a little over 30 Hz, so that jitter does not take it under
+#: The plots one can show, in their order down the pane: (name, menu label).
+PLOT_CHOICES = [
+    ("error", "Error and distance"),
+    ("rate", "Velocity"),
+    ("tilt", "Tilt, commanded and actual"),
+    ("servos", "Servo angles"),
+    ("timing", "Loop timing"),
+    ("trajectory", "Ball on the plate"),
+]
+#: Each time plot shown gets at least this height: a plot squeezed flatter is unreadable.
+PLOT_MIN_HEIGHT_PX = 110
 MAX_POINTS = 900
 ACTUAL_SAMPLES = 8192
 
@@ -48,11 +61,29 @@ class PlotsPane(QWidget):
         self.session = session
         layout = QVBoxLayout(self)
         layout.setContentsMargins(2, 2, 2, 2)
-        bar = QHBoxLayout()
+        bar = FlowRow()
         self.pause_button = QPushButton("Pause", self)
         self.pause_button.setObjectName("button_pause_plots")
         self.pause_button.setCheckable(True)
+        self.pause_button.toggled.connect(self._on_pause_toggled)
         bar.addWidget(self.pause_button)
+        self.choose_button = QToolButton(self)
+        self.choose_button.setObjectName("button_choose_plots")
+        self.choose_button.setText("Plots")
+        self.choose_button.setToolTip("Choose the plots to show")
+        self.choose_button.setPopupMode(QToolButton.ToolButtonPopupMode.InstantPopup)
+        menu = QMenu(self.choose_button)
+        self.plot_actions = {}
+        shown = set(session.settings.plots_shown)
+        for name, text in PLOT_CHOICES:
+            action = menu.addAction(text)
+            action.setObjectName(f"action_plot_{name}")
+            action.setCheckable(True)
+            action.setChecked(name in shown)
+            action.toggled.connect(self._on_plots_chosen)
+            self.plot_actions[name] = action
+        self.choose_button.setMenu(menu)
+        bar.addWidget(self.choose_button)
         bar.addWidget(QLabel("History"))
         self.history_spin = QDoubleSpinBox(self)
         self.history_spin.setObjectName("spin_history")
@@ -71,10 +102,10 @@ class PlotsPane(QWidget):
             button.setObjectName(name)
             button.clicked.connect(slot)
             bar.addWidget(button)
-        bar.addStretch(1)
-        self.info = QLabel(self)
+        self.info = ElidedLabel("", self)
         self.info.setObjectName("label_plots_info")
-        bar.addWidget(self.info)
+        self.info.setMinimumWidth(150)
+        bar.addWidget(self.info, 1)
         layout.addLayout(bar)
 
         self.canvas = pg.GraphicsLayoutWidget(self)
@@ -83,6 +114,7 @@ class PlotsPane(QWidget):
         layout.addWidget(self.canvas, 1)
         self.plots: dict[str, pg.PlotItem] = {}
         self.curves: dict[str, pg.PlotDataItem] = {}
+        self._plot_of: dict[str, str] = {}  # curve's field -> its plot
         specs = [
             (
                 "error",
@@ -129,8 +161,8 @@ class PlotsPane(QWidget):
             "timing": (0, 40),
         }
         first = None
-        for row, (name, label, curves) in enumerate(specs):
-            plot = self.canvas.addPlot(row=row, col=0)
+        for name, label, curves in specs:
+            plot = pg.PlotItem()
             plot.setYRange(*y_ranges[name], padding=0)
             plot.enableAutoRange(y=False)
             plot.setLabel("left", label)
@@ -147,19 +179,17 @@ class PlotsPane(QWidget):
                 first = plot
             else:
                 plot.setXLink(first)
-            if row < len(specs) - 1:
-                plot.getAxis("bottom").setStyle(showValues=False)
             for field, legend, colour, dash in curves:
                 curve = pg.PlotCurveItem(
                     pen=_pen(colour, dash=dash), name=legend, skipFiniteCheck=True
                 )
                 plot.addItem(curve)
                 self.curves[field] = curve
+                self._plot_of[field] = name
             self.plots[name] = plot
-        self.plots["timing"].setLabel("bottom", "time before now (s)")
         first.setXRange(-session.settings.history_s, 0, padding=0)
 
-        traj = self.canvas.addPlot(row=0, col=1, rowspan=len(specs))
+        traj = pg.PlotItem()
         traj.setAspectLocked(True)
         traj.showGrid(x=True, y=True, alpha=0.2)
         traj.setLabel("bottom", "x (mm)")
@@ -180,8 +210,8 @@ class PlotsPane(QWidget):
         )
         self.setpoint_path = traj.plot(pen=_pen((40, 160, 40), 1, dash=True))
         self.plots["trajectory"] = traj
-        self.canvas.ci.layout.setColumnStretchFactor(0, 3)
-        self.canvas.ci.layout.setColumnStretchFactor(1, 2)
+        self._placed: list[str] = []
+        self._place_plots()
 
         # The simulator's actual tilt is not in the loop's telemetry: sampled here.
         self._actual = np.full((ACTUAL_SAMPLES, 3), np.nan)
@@ -191,10 +221,64 @@ class PlotsPane(QWidget):
         self._timer.timeout.connect(self._on_refresh)
         self._timer.start(REFRESH_MS)
 
+    # ---------------------------------------------------------------- choice
+    @property
+    def shown_plots(self) -> list[str]:
+        """The plots on show, in the pane's order."""
+        return [name for name, _text in PLOT_CHOICES if self.plot_actions[name].isChecked()]
+
+    def show_plots(self, names) -> None:
+        """Show these plots (names from PLOT_CHOICES), hide the others."""
+        for name, action in self.plot_actions.items():
+            action.blockSignals(True)
+            action.setChecked(name in names)
+            action.blockSignals(False)
+        self._on_plots_chosen()
+
+    def _on_plots_chosen(self, *_args) -> None:
+        self.session.settings.plots_shown = self.shown_plots
+        self._place_plots()
+
+    def _place_plots(self) -> None:
+        """Time plots down the left column (one time axis, labelled on the lowest), the ball's
+        path on the right; each at a height that can be read (the pane scrolls if need be)."""
+        layout = self.canvas.ci
+        for name in self._placed:
+            layout.removeItem(self.plots[name])
+        shown = self.shown_plots
+        times = [n for n in shown if n != "trajectory"]
+        for row, name in enumerate(times):
+            plot = self.plots[name]
+            layout.addItem(plot, row=row, col=0)
+            last = row == len(times) - 1
+            axis = plot.getAxis("bottom")
+            axis.setStyle(showValues=last)
+            if last:
+                axis.setLabel("time before now (s)")
+            axis.showLabel(last)
+        if "trajectory" in shown:
+            layout.addItem(
+                self.plots["trajectory"], row=0, col=1 if times else 0, rowspan=max(1, len(times))
+            )
+        self._placed = shown
+        both = bool(times) and "trajectory" in shown
+        layout.layout.setColumnStretchFactor(0, 3 if both or times else 0)
+        layout.layout.setColumnStretchFactor(1, 2 if both else 0)
+        self.canvas.setMinimumHeight(PLOT_MIN_HEIGHT_PX * max(1, len(times)) + 30)
+        self.canvas.setVisible(bool(shown))
+
     # ---------------------------------------------------------------- refresh
     @property
     def paused(self) -> bool:
         return self.pause_button.isChecked()
+
+    def _on_pause_toggled(self, paused: bool) -> None:
+        self.pause_button.setText("Resume" if paused else "Pause")
+        self.pause_button.setToolTip(
+            "The plots are frozen; Resume follows the run again"
+            if paused
+            else "Freeze the plots (the run goes on and is still recorded)"
+        )
 
     def _on_refresh(self) -> None:
         if on_screen(self) and not self.paused and self.session.running:
@@ -211,7 +295,10 @@ class PlotsPane(QWidget):
         step = max(1, len(t) // MAX_POINTS)
         pick = slice(len(t) - 1 - (len(t) - 1) // step * step, None, step)  # keeps the newest
         rel = t[pick] - now
+        shown = set(self._placed)
         for field, curve in self.curves.items():
+            if self._plot_of[field] not in shown:
+                continue
             if field == "distance_mm":
                 y = np.hypot(tel["error_x_mm"][pick], tel["error_y_mm"][pick])
             elif field.endswith("actual_deg"):

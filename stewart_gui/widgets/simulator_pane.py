@@ -25,22 +25,25 @@ from PySide6.QtWidgets import (
     QProgressBar,
     QPushButton,
     QSpinBox,
+    QStyle,
     QTableWidget,
     QTableWidgetItem,
     QVBoxLayout,
     QWidget,
 )
 
+from stewart_gui.widgets.reflow import FlowRow
 from stewart_gui.widgets.style import on_screen
 
+# Two-line titles, so seven columns fit a laptop's pane without cutting one.
 METRIC_COLUMNS = [
-    ("start", "Start mm"),
+    ("start", "Start\nmm"),
     ("state", "End"),
-    ("settling_time_s", "Settled s"),
-    ("band_peak_mm", "Peak mm"),
-    ("band_rms_mm", "RMS mm"),
-    ("overshoot_pct", "Overshoot %"),
-    ("tracking_rms_mm", "Track RMS mm"),
+    ("settling_time_s", "Settled\ns"),
+    ("band_peak_mm", "Peak\nmm"),
+    ("band_rms_mm", "RMS\nmm"),
+    ("overshoot_pct", "Over-\nshoot %"),
+    ("tracking_rms_mm", "Track\nRMS mm"),
 ]
 
 
@@ -119,7 +122,7 @@ class SimulatorPane(QWidget):
         half = session.settings.plate_size_mm / 2
         corner = half - 30.0
 
-        top = QHBoxLayout()
+        top = FlowRow()
         place_box = QGroupBox("Ball", self)
         place = QGridLayout(place_box)
         self.clicker = PlateClicker(place_box, half_mm=half, on_click=self.place_ball)
@@ -203,7 +206,7 @@ class SimulatorPane(QWidget):
 
         exp_box = QGroupBox("Experiment (the paper's protocol, headless)", self)
         exp = QVBoxLayout(exp_box)
-        row = QHBoxLayout()
+        row = FlowRow()
         row.addWidget(QLabel("From"))
         self.start_combo = QComboBox(exp_box)
         self.start_combo.setObjectName("combo_experiment_start")
@@ -228,7 +231,16 @@ class SimulatorPane(QWidget):
         self.table = QTableWidget(0, len(METRIC_COLUMNS), exp_box)
         self.table.setObjectName("table_metrics")
         self.table.setHorizontalHeaderLabels([c[1] for c in METRIC_COLUMNS])
-        self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
+        header = self.table.horizontalHeader()
+        header.setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
+        margin = header.style().pixelMetric(QStyle.PixelMetric.PM_HeaderMargin, None, header)
+        header.setMinimumSectionSize(
+            max(
+                header.fontMetrics().horizontalAdvance(line) + 2 * margin + 2
+                for _key, title in METRIC_COLUMNS
+                for line in title.split("\n")
+            )
+        )
         exp.addWidget(self.table, 1)
         self.message = QLabel(exp_box)
         self.message.setObjectName("label_simulator_message")

@@ -150,7 +150,7 @@ def test_profiles_save_load_and_refuse_damage(window):
 
 
 def test_mask_preview_updates_with_the_camera_pane_hidden(window, qtbot):
-    window.docks["dock_hsv"].raise_()  # tabbed over the camera pane
+    window.docks["dock_camera"].hide()  # (by default the two are side by side)
     from stewart_gui.widgets.style import on_screen
 
     qtbot.waitUntil(lambda: not on_screen(window.panes["dock_camera"]), timeout=2000)
