@@ -6,7 +6,9 @@
   pane visible, at the 95th percentile: one refresh is the run of pane timer callbacks that the
   event loop executes back to back (pauses under 0.5 ms between them count as one block);
 - how often the plots redraw;
-- the loop's rate with the window open beside the same session's loop headless.
+- the loop's rate with the window open beside the same session's loop headless;
+- idle cost: the CPU the window takes with the loop stopped (the camera preview live, nothing
+  moving), shown and minimised, against the issue's budget of 15 % of a core.
 """
 
 from __future__ import annotations
@@ -30,6 +32,26 @@ app = QApplication([])
 from stewart_gui.app import dispose, show_window
 w = show_window(sys.argv[1]); app.processEvents()
 print(time.time()); app.processEvents(); w.close(); dispose(w)
+"""
+_IDLE = """
+import sys, time
+from PySide6.QtWidgets import QApplication
+app = QApplication([])
+from stewart_gui.app import dispose, show_window
+w = show_window(sys.argv[1])
+def spin(seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        app.processEvents()
+        time.sleep(0.002)
+spin(3.0)  # devices open, the preview starts and settles
+if sys.argv[2] == "minimised":
+    w.showMinimized()
+    spin(0.5)
+c0, t0 = time.process_time(), time.perf_counter()
+spin(float(sys.argv[3]))
+print((time.process_time() - c0) / (time.perf_counter() - t0))
+w.close(); dispose(w)
 """
 _LAUNCH_BARE = """
 import time
@@ -59,6 +81,20 @@ def _launch_s(script: str, config: str) -> float:
         check=True,
     ).stdout
     return float(out.strip().splitlines()[-1]) - start
+
+
+def _idle_cpu_fraction(config: str, state: str, seconds: float) -> float:
+    """CPU time per second of wall time of a window left alone (``state``: "shown" or
+    "minimised"), in its own process so nothing else is counted."""
+    out = subprocess.run(
+        [sys.executable, "-c", _IDLE, config, state, str(seconds)],
+        capture_output=True,
+        text=True,
+        env=_env(),
+        timeout=120,
+        check=True,
+    ).stdout
+    return float(out.strip().splitlines()[-1])
 
 
 def _app():
@@ -148,6 +184,21 @@ def run(quick: bool) -> list[BenchRow]:
             extra={"runs": repeat},
         )
     )
+
+    with tempfile.TemporaryDirectory() as tmp:
+        for state in ("shown", "minimised"):
+            fraction = _idle_cpu_fraction(str(Path(tmp) / state), state, 4.0 if quick else 10.0)
+            rows.append(
+                BenchRow(
+                    "gui",
+                    f"idle CPU per second, window {state}",
+                    fraction * 1e6,
+                    reference_us=0.15e6,
+                    reference_name="the issue's budget: 15 % of a core",
+                    target="≤ 15 % of a core (ratio ≥ 1), loop stopped, preview live",
+                    extra={"% of a core": round(100 * fraction, 1)},
+                )
+            )
 
     app = _app()
     with tempfile.TemporaryDirectory() as tmp:

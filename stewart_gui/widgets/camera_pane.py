@@ -6,6 +6,7 @@ signal per frame); a frame that has not changed is not drawn again.
 
 from __future__ import annotations
 
+import numpy as np
 from PySide6.QtCore import QTimer
 from PySide6.QtWidgets import (
     QComboBox,
@@ -16,8 +17,12 @@ from PySide6.QtWidgets import (
 )
 
 from stewart_gui.widgets.camera_view import CameraView
+from stewart_gui.widgets.pacing import Pacer
 from stewart_gui.widgets.reflow import FlowRow
 from stewart_gui.widgets.style import on_screen
+
+#: A ball or corner moving less than this between refreshes has not moved (sensor noise).
+MOVED_PX = 1.5
 
 STAGE_LABELS = {
     "raw": "Raw",
@@ -28,7 +33,6 @@ STAGE_LABELS = {
     "gray": "Grayscale",
     "contours": "Contours",
 }
-REFRESH_MS = 33
 
 
 class CameraPane(QWidget):
@@ -38,6 +42,7 @@ class CameraPane(QWidget):
         super().__init__(parent)
         self.setObjectName("camera_pane")
         self.session = session
+        self.changed = False  # the last refresh showed something new
         layout = QVBoxLayout(self)
         layout.setContentsMargins(2, 2, 2, 2)
         bar = FlowRow()
@@ -82,7 +87,22 @@ class CameraPane(QWidget):
         self._timer = QTimer(self)
         self._timer.setObjectName("camera_timer")
         self._timer.timeout.connect(self._on_refresh)
-        self._timer.start(REFRESH_MS)
+        # Full rate while the picture changes; slower when it is still or out of sight.
+        self.pacer = Pacer(self._timer)
+        self._shown_state = None
+        for signal in (
+            session.hsv_changed,
+            session.devices_changed,
+            session.ball_placed,
+            session.state_changed,
+            self.view.ball_clicked,
+            self.view.setpoint_clicked,
+            self.view.corners_edited,
+            self.stage_combo.activated,
+            self.outline_button.toggled,
+        ):
+            signal.connect(self.pacer.wake)
+        self._timer.start()
 
     @property
     def stage(self) -> str:
@@ -114,6 +134,7 @@ class CameraPane(QWidget):
             )
         else:
             text = det.status
+        self.changed = self._moved(det)
         self.view.set_detection(
             ball_px=det.ball_px,
             ball_radius_px=det.ball_radius_px,
@@ -123,9 +144,34 @@ class CameraPane(QWidget):
         )
         return True
 
+    def _moved(self, det) -> bool:
+        """Whether this detection shows something a user would see change: another stage or
+        status, the ball or a plate corner moved by more than a pixel or two (the noise of a
+        ball at rest is not a change)."""
+        ball = None if det.ball_px is None else np.asarray(det.ball_px, float)
+        corners = None if det.plate_corners_px is None else np.asarray(det.plate_corners_px, float)
+        last = self._shown_state
+        state = (self.stage, det.status, ball, corners)
+        if last is None or last[:2] != state[:2]:
+            self._shown_state = state
+            return True
+        for now, then in ((ball, last[2]), (corners, last[3])):
+            if (now is None) != (then is None):
+                self._shown_state = state
+                return True
+            if now is not None and (
+                now.shape != then.shape or float(np.abs(now - then).max()) > MOVED_PX
+            ):
+                self._shown_state = state
+                return True
+        return False
+
     def _on_refresh(self) -> None:
-        if on_screen(self):
-            self.refresh()
+        if not on_screen(self):
+            self.pacer.unseen()
+            return
+        drew = self.refresh()
+        self.pacer.drew(drew and self.changed)
 
     def _on_ball_clicked(self, x: float, y: float, additive: bool) -> None:
         self.session.learn_colour(x, y, additive)

@@ -179,9 +179,11 @@ class HsvPane(QWidget):
     def _on_refresh(self) -> None:
         if not on_screen(self):
             return
-        # The camera pane may be hidden (it shares a tab with this one): fetch a frame too.
-        self.session.poll_view(keep_stages=False)
         frame = self.session.last_frame
+        if frame is None or frame is self._masked_frame:
+            # No new frame from the camera pane (hidden, or slowed as nothing moves): fetch one.
+            self.session.poll_view(keep_stages=False)
+            frame = self.session.last_frame
         if frame is None or frame is self._masked_frame:
             return
         self._masked_frame = frame

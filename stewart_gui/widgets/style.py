@@ -47,6 +47,11 @@ TERM_COLOURS = [
 
 
 def on_screen(widget) -> bool:
-    """True when some of ``widget`` can be seen: a pane in a dock tabbed behind another is
-    "visible" to Qt but has nothing on screen, and need not redraw."""
-    return widget.isVisible() and not widget.visibleRegion().isEmpty()
+    """True when some of ``widget`` can be seen: a pane in a dock tabbed behind another, or in a
+    minimised window, is "visible" to Qt but has nothing on screen, and need not redraw."""
+    if not widget.isVisible() or widget.window().isMinimized():
+        return False
+    handle = widget.window().windowHandle()
+    if handle is not None and not handle.isExposed():
+        return False
+    return not widget.visibleRegion().isEmpty()
