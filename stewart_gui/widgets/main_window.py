@@ -97,6 +97,9 @@ class MainWindow(QMainWindow):
         self._build_docks(pane_factories)
         self._build_menus()
         self._fit_to_screen()
+        self.welcome = None
+        if not session.settings.welcome_dismissed:
+            self._build_welcome()
 
         session.state_changed.connect(self._on_state_changed)
         self._on_state_changed(session.state, session.reason)
@@ -296,6 +299,43 @@ class MainWindow(QMainWindow):
         reset.triggered.connect(self._on_reset_layout)
         self._default_state = self.saveState()
 
+    def _build_welcome(self) -> None:
+        """The first-run card: what to do first, over the window (not a dialog)."""
+        from stewart_gui.widgets.welcome import WelcomeCard
+
+        self.welcome = WelcomeCard(self)
+        self.welcome.corner_asked.connect(self._on_welcome_corner)
+        self.welcome.start_asked.connect(self.action_start.trigger)
+        self.welcome.dismissed.connect(self._on_welcome_dismissed)
+        self.welcome.show()
+        self._place_welcome()
+
+    def _place_welcome(self) -> None:
+        if self.welcome is not None:
+            bar = self.statusBar()
+            area = self.rect().adjusted(0, 0, 0, -bar.height() if bar.isVisible() else 0)
+            self.welcome.place(area)
+
+    def _on_welcome_corner(self) -> None:
+        from stewart_gui.core.experiment import corner_starts
+
+        x, y = corner_starts(self.session.settings.plate_size_mm)[0]
+        if not self.session.place_ball(x, y):
+            self.statusBar().showMessage(
+                "The simulator is not in use: put the real ball on the plate by hand", 6000
+            )
+
+    def _on_welcome_dismissed(self, forever: bool) -> None:
+        if forever:
+            self.session.settings.welcome_dismissed = True
+            try:
+                self.session.save()
+            except OSError as exc:  # kept in memory; saved again on close
+                self.statusBar().showMessage(f"Settings not saved: {exc}", 6000)
+        self.welcome.hide()
+        self.welcome.deleteLater()
+        self.welcome = None
+
     def _fit_to_screen(self) -> None:
         """A first size: 1500 x 950, or maximised on a smaller screen (a laptop's); a restored
         layout replaces it."""
@@ -312,6 +352,9 @@ class MainWindow(QMainWindow):
 
     def resizeEvent(self, event) -> None:
         super().resizeEvent(event)
+        self._place_welcome()
+        if self.welcome is not None:
+            QTimer.singleShot(0, self._place_welcome)  # once the status bar has its height
         if not self._sized and self.isVisible():
             # The first size the window really gets (maximised, restored): share it out.
             self._sized = True

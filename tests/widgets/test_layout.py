@@ -67,6 +67,8 @@ def test_nothing_is_clipped_at_laptop_sizes(window, qtbot, size):
     window.resize(*size)
     qtbot.waitUntil(lambda: window.size().width() == size[0])
     qtbot.waitUntil(lambda: "dock_hsv" in window.panes)
+    if window.welcome is not None:  # the first-run card (tested on its own) would cover panes
+        window.welcome.dismissed.emit(False)
     problems = []
     for view in _every_view(window, qtbot):
         problems += [f"{view}: {p}" for p in clipped_widgets(window)]
