@@ -747,10 +747,14 @@ class Station:
         if isinstance(status, dict):
             return f"simulator — {'connected' if status.get('connected') else 'disconnected'}"
         c = status.counters
+        link = "connected" if status.connected else "disconnected"
+        if status.kind == "sim":
+            return f"simulator — {link}; {c.sent} pulse commands taken"
+        # Only our firmware acknowledges commands: a count of 0 acks elsewhere would be untrue.
+        acked = f"acked {c.acknowledged}, " if status.kind == "firmware" else ""
         text = (
-            f"{status.kind} on {status.port} — "
-            f"{'connected' if status.connected else 'disconnected'}; sent {c.sent}, "
-            f"acked {c.acknowledged}, errors {c.errors}, reconnects {c.reconnects}"
+            f"{status.kind} on {status.port} — {link}; sent {c.sent}, "
+            f"{acked}errors {c.errors}, reconnects {c.reconnects}"
         )
         return text + (f"; last error: {status.last_error}" if status.last_error else "")
 

@@ -6,6 +6,9 @@ signal per frame); a frame that has not changed is not drawn again.
 
 from __future__ import annotations
 
+import time
+from collections import deque
+
 import numpy as np
 from PySide6.QtCore import QTimer
 from PySide6.QtWidgets import (
@@ -20,6 +23,12 @@ from stewart_gui.widgets.camera_view import CameraView
 from stewart_gui.widgets.pacing import Pacer
 from stewart_gui.widgets.reflow import FlowRow
 from stewart_gui.widgets.style import on_screen
+
+CLICK_HINT = (
+    "Click the ball to learn its colour (shift-click adds to it); "
+    "right-click to put the set point there."
+)
+HAND_FIXED = "Outline fixed by hand; 'Detect plate' finds it again. "
 
 #: A ball or corner moving less than this between refreshes has not moved (sensor noise).
 MOVED_PX = 1.5
@@ -43,6 +52,7 @@ class CameraPane(QWidget):
         self.setObjectName("camera_pane")
         self.session = session
         self.changed = False  # the last refresh showed something new
+        self._drawn_at: deque[float] = deque(maxlen=120)  # when frames were drawn
         layout = QVBoxLayout(self)
         layout.setContentsMargins(2, 2, 2, 2)
         bar = FlowRow()
@@ -68,11 +78,8 @@ class CameraPane(QWidget):
         layout.addLayout(bar)
         self.view = CameraView(self)
         layout.addWidget(self.view, 1)
-        self.hint = QLabel(
-            "Click the ball to learn its colour (shift-click adds to it); "
-            "right-click to put the set point there.",
-            self,
-        )
+        fixed = self.session.settings.plate_corners_px is not None
+        self.hint = QLabel((HAND_FIXED if fixed else "") + CLICK_HINT, self)
         self.hint.setObjectName("label_camera_hint")
         self.hint.setStyleSheet("color: #666;")
         self.hint.setWordWrap(True)
@@ -135,6 +142,7 @@ class CameraPane(QWidget):
         else:
             text = det.status
         self.changed = self._moved(det)
+        self._drawn_at.append(time.monotonic())
         self.view.set_detection(
             ball_px=det.ball_px,
             ball_radius_px=det.ball_radius_px,
@@ -190,7 +198,7 @@ class CameraPane(QWidget):
             self.view.end_outline_edit()
             if corners is not None:
                 self.session.set_plate_corners(corners)
-            self.hint.setText("Outline fixed by hand; 'Detect plate' finds it again.")
+            self.hint.setText(HAND_FIXED + CLICK_HINT)
 
     def _on_corners_edited(self, corners: list) -> None:
         self.session.set_plate_corners(corners)
@@ -202,6 +210,15 @@ class CameraPane(QWidget):
             self.outline_button.blockSignals(False)
             self.view.end_outline_edit()
         self.session.set_plate_corners(None)
+        self.hint.setText("The plate's outline is detected in every frame again. " + CLICK_HINT)
+
+    def preview_fps(self, window_s: float = 2.0) -> float | None:
+        """Frames drawn per second over the last ``window_s`` (None: none drawn in that time)."""
+        now = time.monotonic()
+        recent = [t for t in self._drawn_at if now - t <= window_s]
+        if len(recent) < 2:
+            return None
+        return (len(recent) - 1) / (recent[-1] - recent[0]) if recent[-1] > recent[0] else None
 
     def shutdown(self) -> None:
         self._timer.stop()

@@ -436,7 +436,13 @@ class MainWindow(QMainWindow):
 
     def _on_status_tick(self) -> None:
         rates = self.session.rates()
-        self.fps_label.setText(_fmt("camera", rates.get("fps"), "fps"))
+        fps = rates.get("fps")
+        if fps is None and not self.session.running and "dock_camera" in self.panes:
+            # The loop is stopped but the preview is live: say how fast it is drawn.
+            preview = self.panes["dock_camera"].preview_fps()
+            self.fps_label.setText(_fmt("preview", preview, "fps"))
+        else:
+            self.fps_label.setText(_fmt("camera", fps, "fps"))
         self.rate_label.setText(_fmt("loop", rates.get("loop_hz"), "Hz"))
         self.latency_label.setText(_fmt("latency", rates.get("latency_ms"), "ms"))
 

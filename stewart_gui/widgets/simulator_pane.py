@@ -47,6 +47,26 @@ METRIC_COLUMNS = [
 ]
 
 
+def run_outcome(result) -> str:
+    """How a run ended, in words: "settled", "did not settle", or why it stopped early."""
+    if result.state != "idle":
+        return result.reason or result.state
+    return "settled" if result.metrics.settled else "did not settle"
+
+
+def result_cells(result) -> list[str]:
+    """One run's row of the metrics table, in METRIC_COLUMNS' order."""
+    d = result.to_dict()
+    values = {"start": "({:+.0f}, {:+.0f})".format(*result.start_mm), "state": run_outcome(result)}
+    cells = []
+    for key, _label in METRIC_COLUMNS:
+        value = values.get(key, d.get(key))
+        if isinstance(value, float):
+            value = "—" if not np.isfinite(value) else f"{value:.2f}"
+        cells.append("—" if value is None else str(value))
+    return cells
+
+
 class _Cancelled(Exception):
     """Raised inside a run's controller to end it when the user cancels."""
 
@@ -303,6 +323,7 @@ class SimulatorPane(QWidget):
         if self._worker is not None:
             done = len(self._results) + min(self._run_fraction, 1.0)
             self.progress.setValue(round(100 * done))
+            self._add_rows()  # each run's row as soon as it ends
             if not self._worker.is_alive():
                 self._worker.join()
                 self._worker = None
@@ -384,18 +405,7 @@ class SimulatorPane(QWidget):
         self.run_button.setEnabled(True)
         self.cancel_button.setEnabled(False)
         self.progress.setValue(100 * len(self._results))
-        self.table.setRowCount(len(self._results))
-        for row, result in enumerate(self._results):
-            d = result.to_dict()
-            values = {
-                "start": "({:+.0f}, {:+.0f})".format(*result.start_mm),
-                "state": result.reason if result.state != "idle" else "ran",
-            }
-            for col, (key, _label) in enumerate(METRIC_COLUMNS):
-                value = values.get(key, d.get(key))
-                if isinstance(value, float):
-                    value = "—" if not np.isfinite(value) else f"{value:.2f}"
-                self.table.setItem(row, col, QTableWidgetItem("—" if value is None else str(value)))
+        self._add_rows()
         if self._error:
             text = f"Failed: {self._error}"
         elif self._cancel.is_set():
@@ -403,6 +413,14 @@ class SimulatorPane(QWidget):
         else:
             text = f"{len(self._results)} run(s) done"
         self.message.setText(text)
+
+    def _add_rows(self) -> None:
+        """Rows for the runs that have ended and are not in the table yet."""
+        results = list(self._results)  # (the worker appends to it)
+        for row in range(self.table.rowCount(), len(results)):
+            self.table.insertRow(row)
+            for col, text in enumerate(result_cells(results[row])):
+                self.table.setItem(row, col, QTableWidgetItem(text))
 
     @property
     def experiment_running(self) -> bool:

@@ -31,9 +31,9 @@ def test_the_first_run_shows_a_card_that_does_not_block_the_window(qtbot, config
     qtbot.waitUntil(lambda: card.geometry().bottom() < win.statusBar().geometry().top())
     assert win.rect().contains(card.geometry())
     assert [p for p in clipped_widgets(card)] == []
-    # Its buttons do what they say: the ball goes to a corner, Start starts.
+    # "Put the ball in a corner" does.
     qtbot.mouseClick(card.findChild(object, "button_welcome_corner"), _left())
-    x, y = win.session.rig.ball_mm
+    x, y = win.session.simulator.ball_mm
     assert abs(x) > 90 and abs(y) > 90
     win.close()
 
