@@ -136,7 +136,7 @@ class CameraPane(QWidget):
         self.view.set_setpoint_px(det.mm_to_px(sp[0], sp[1]))
         if det.ball_mm is not None:
             text = (
-                f"ball {det.ball_mm[0]:+6.1f}, {det.ball_mm[1]:+6.1f} mm   "
+                f"ball {det.ball_mm[0]:+6.1f}, {det.ball_mm[1]:+6.1f} mm\n"  # two lines: narrow views
                 f"confidence {det.confidence:.2f}"
             )
         else:

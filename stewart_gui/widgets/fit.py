@@ -21,6 +21,7 @@ from PySide6.QtWidgets import (
     QLabel,
     QStyle,
     QStyleOptionComboBox,
+    QTableWidget,
     QWidget,
 )
 
@@ -119,8 +120,28 @@ def _header_problems(header: QHeaderView) -> list[str]:
     return problems
 
 
+def _item_problems(table: QTableWidget) -> list[str]:
+    """Cells whose text is wider than their column, with no tooltip holding it (the view
+    elides such text: the tooltip is where the rest can be read)."""
+    problems = []
+    fm = table.fontMetrics()
+    viewport = table.viewport().rect()
+    for row in range(table.rowCount()):
+        for col in range(table.columnCount()):
+            item = table.item(row, col)
+            if item is None or not item.text() or table.cellWidget(row, col) is not None:
+                continue
+            if not table.visualItemRect(item).intersects(viewport):
+                continue
+            needed = fm.horizontalAdvance(item.text()) + 8
+            if table.columnWidth(col) < needed and item.text() not in item.toolTip():
+                problems.append(f"cell ({row}, {col}) {item.text()!r} is cut, with no tooltip")
+    return problems
+
+
 def clipped_widgets(root: QWidget) -> list[str]:
-    """One line per visible button, label, combo box or header whose text does not fit."""
+    """One line per visible button, label, combo box, header or table cell whose text does
+    not fit (a cell may be elided when its tooltip holds the whole text)."""
     problems = []
     for widget in [root, *root.findChildren(QWidget)]:
         if not widget.isVisible():
@@ -129,6 +150,8 @@ def clipped_widgets(root: QWidget) -> list[str]:
         seen = widget.viewport() if isinstance(widget, QAbstractScrollArea) else widget
         if seen.visibleRegion().isEmpty():
             continue
+        if isinstance(widget, QTableWidget):
+            problems += [f"{_name(widget)}: {p}" for p in _item_problems(widget)]
         if isinstance(widget, QHeaderView):
             problems += [f"{_name(widget.parentWidget())}: {p}" for p in _header_problems(widget)]
             continue
@@ -142,16 +165,15 @@ def clipped_widgets(root: QWidget) -> list[str]:
 
 def _main(argv: list[str]) -> int:
     """Show the window at WIDTHxHEIGHT for a moment and print the widgets that do not fit."""
+    import json
+    import os
     import tempfile
     import time
+    from pathlib import Path
 
     from PySide6.QtWidgets import QApplication
 
     from stewart_gui.app import build_window, dispose
-
-    import json
-    import os
-    from pathlib import Path
 
     width, height = (int(v) for v in (argv[0] if argv else "1366x768").split("x"))
     with tempfile.TemporaryDirectory() as tmp:
@@ -164,6 +186,8 @@ def _main(argv: list[str]) -> int:
         window = build_window(tmp)
         window.resize(width, height)
         window.show()
+        if window.welcome is not None:  # the first-run card covers part of the panes
+            window.welcome.dismissed.emit(False)
         end = time.monotonic() + 1.5
         while time.monotonic() < end:  # (QApplication.quit() would close the window)
             app.processEvents()

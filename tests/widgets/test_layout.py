@@ -196,3 +196,17 @@ def test_a_flow_row_wraps_instead_of_cutting(qtbot):
     box.resize(one_line + 100, 200)
     _settle(qtbot)
     assert len({b.geometry().top() for b in buttons}) == 1
+
+
+def test_a_cut_table_cell_passes_only_with_its_text_in_the_tooltip(qtbot):
+    from PySide6.QtWidgets import QTableWidgetItem
+
+    table = QTableWidget(1, 1)
+    text = "IF x is ENG AND dx is ENG THEN roll is PNG"
+    item = QTableWidgetItem(text)
+    table.setItem(0, 0, item)
+    table.setColumnWidth(0, 60)
+    _shown(qtbot, table, 200)
+    assert any("is cut" in p for p in clipped_widgets(table))
+    item.setToolTip(text)
+    assert clipped_widgets(table) == []
