@@ -70,12 +70,24 @@ def main() -> int:
         window.show()
         session = window.session
         _spin(app, 0.5)
+        shots = {}
+        # A laptop's screen, first run: the welcome card says what to do.
+        window.resize(1366, 768)
+        _spin(app, 1.0)
+        shots["first-run-1366x768.png"] = window.grab()
+        window.welcome.dismissed.emit(False)
+        window.resize(1600, 1000)
         window.panes["dock_plots"].history_spin.setValue(8.0)
-        session.rig.place_ball(110.0, 95.0)
+        session.place_ball(110.0, 95.0)
         session.start()
         _spin(app, 3.0)  # the ball is on its way to the centre
-        shots = {}
         shots["main-window.png"] = window.grab()
+        for size in ((1366, 768), (1024, 700)):
+            window.resize(*size)
+            _spin(app, 1.0)
+            shots[f"main-window-{size[0]}x{size[1]}.png"] = window.grab()
+        window.resize(1600, 1000)
+        _spin(app, 0.5)
         controller = window.panes["dock_controller"]
         controller.editor.tabs.setCurrentWidget(controller.editor.surface_page)
         _spin(app, 0.5)
