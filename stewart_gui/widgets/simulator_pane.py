@@ -24,6 +24,7 @@ from PySide6.QtWidgets import (
     QLabel,
     QProgressBar,
     QPushButton,
+    QSizePolicy,
     QSpinBox,
     QStyle,
     QTableWidget,
@@ -182,6 +183,7 @@ class SimulatorPane(QWidget):
             b.clicked.connect(lambda _c=False, dx=dx, dy=dy: self.push(dx, dy))
             pushes.addWidget(b)
         place.addLayout(pushes, 4, 0, 1, 3)
+        place_box.setSizePolicy(QSizePolicy.Policy.Preferred, QSizePolicy.Policy.Expanding)
         top.addWidget(place_box)
 
         rig_box = QGroupBox("Rig", self)
@@ -221,6 +223,7 @@ class SimulatorPane(QWidget):
         self.servo_speed.valueChanged.connect(self._on_rig_edited)
         self.ball_combo.activated.connect(self._on_rig_edited)
         self.rim_box.toggled.connect(self._on_rig_edited)
+        rig_box.setSizePolicy(QSizePolicy.Policy.Preferred, QSizePolicy.Policy.Expanding)
         top.addWidget(rig_box, 1)
         layout.addLayout(top)
 
@@ -417,10 +420,18 @@ class SimulatorPane(QWidget):
     def _add_rows(self) -> None:
         """Rows for the runs that have ended and are not in the table yet."""
         results = list(self._results)  # (the worker appends to it)
+        keys = [key for key, _title in METRIC_COLUMNS]
         for row in range(self.table.rowCount(), len(results)):
             self.table.insertRow(row)
             for col, text in enumerate(result_cells(results[row])):
                 self.table.setItem(row, col, QTableWidgetItem(text))
+            m = results[row].metrics
+            if np.isfinite(m.band_peak_mm) and np.isclose(m.band_peak_mm, m.band_rms_mm):
+                for key in ("band_peak_mm", "band_rms_mm"):
+                    self.table.item(row, keys.index(key)).setToolTip(
+                        "The ball came to rest: over the steady window its distance from the "
+                        "set point did not change, so the largest and the RMS distance agree"
+                    )
 
     @property
     def experiment_running(self) -> bool:
