@@ -686,6 +686,9 @@ class FuzzyEditor(QWidget):
         orientation = Qt.Orientation.Horizontal if side_by_side else Qt.Orientation.Vertical
         if self.splitter.orientation() != orientation:
             self.splitter.setOrientation(orientation)
+            # Above each other, the variables' plots get a little more than half the height.
+            length = event.size().width() if side_by_side else event.size().height()
+            self.splitter.setSizes([int(length * 0.55), int(length * 0.45)])
 
     # ------------------------------------------------------------------ edits
     def edit(self, label: str, method: str, *args) -> bool:
