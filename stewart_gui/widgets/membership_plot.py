@@ -17,7 +17,7 @@ from PySide6.QtWidgets import QWidget
 from stewart_gui.widgets.style import TERM_COLOURS
 
 _SAMPLES = 301
-LABEL_Y = 1.42  # the term names hang from here, above the handles at μ = 1
+LABEL_Y = 1.55  # the term names hang from here, clear above the handles at μ = 1
 
 
 def _colour(i: int) -> tuple[int, int, int]:

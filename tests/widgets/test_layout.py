@@ -210,3 +210,24 @@ def test_a_cut_table_cell_passes_only_with_its_text_in_the_tooltip(qtbot):
     assert any("is cut" in p for p in clipped_widgets(table))
     item.setToolTip(text)
     assert clipped_widgets(table) == []
+
+
+@pytest.mark.parametrize("size", LAPTOP_SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
+def test_term_names_clear_of_the_handles_and_inside_their_plot(window, qtbot, size):
+    window.resize(*size)
+    _settle(qtbot)
+    editor = window.panes["dock_controller"].editor
+    checked = 0
+    for variable_editor in editor.variable_editors.values():
+        plot = variable_editor.plot
+        plot.grab()  # painted once: text items place themselves (fixed pixel size) as they paint
+        for label in plot._labels:
+            label.updateTextPos()
+        view = plot.getPlotItem().getViewBox().sceneBoundingRect()
+        handles = [h.sceneBoundingRect() for h in plot.handles.values()]
+        for label in plot._labels:
+            box = label.sceneBoundingRect()
+            assert view.contains(box), label.toPlainText()  # not cut by the plot's edge
+            assert not any(box.intersects(h) for h in handles), label.toPlainText()
+            checked += 1
+    assert checked >= 10  # the Fuzzy PD's inputs and outputs have five terms each
