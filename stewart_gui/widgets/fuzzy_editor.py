@@ -147,12 +147,12 @@ class VariableEditor(QGroupBox):
         self.lo_spin, self.hi_spin = QDoubleSpinBox(self), QDoubleSpinBox(self)
         for spin, end in ((self.lo_spin, "lo"), (self.hi_spin, "hi")):
             spin.setObjectName(f"spin_range_{end}_{name}")
-            spin.setRange(-PARAM_LIMIT, PARAM_LIMIT)
+            spin.setRange(-1e6, 1e6)  # widened in refresh() for a variable beyond it
             spin.setDecimals(4)
             spin.setKeyboardTracking(False)
             spin.valueChanged.connect(lambda v, end=end: self._on_range_edited(end, v))
         self.snap_spin = _number_spin(self, f"spin_snap_{name}", 0.0, 4)
-        self.snap_spin.setRange(0.0, PARAM_LIMIT)
+        self.snap_spin.setRange(0.0, 1e6)
         self.snap_spin.setToolTip("Dragged vertices land on multiples of this step (0: off)")
         tools.addWidget(QLabel("Term"))
         tools.addWidget(self.term_combo)
@@ -173,8 +173,7 @@ class VariableEditor(QGroupBox):
         self.value_label.setObjectName(f"label_value_{name}")
         range_row.addWidget(self.value_label)
         layout.addLayout(range_row)
-        self.params_row = QHBoxLayout()
-        self.params_row.setContentsMargins(0, 0, 0, 0)
+        self.params_row = FlowRow()
         layout.addLayout(self.params_row)
         self.param_spins: list[QDoubleSpinBox] = []
         self._params_for: tuple[str, str] | None = None
@@ -266,8 +265,11 @@ class VariableEditor(QGroupBox):
         self.term_combo.addItems(variable.term_names())
         if current in variable.term_names():
             self.term_combo.setCurrentText(current)
+        reach = max(1e6, 10 * max(abs(variable.range[0]), abs(variable.range[1])))
         for spin, value in ((self.lo_spin, variable.range[0]), (self.hi_spin, variable.range[1])):
             spin.blockSignals(True)
+            if spin.maximum() < reach:
+                spin.setRange(-reach, reach)
             spin.setValue(value)
             spin.blockSignals(False)
         shapes = self._shape_names()
@@ -804,8 +806,7 @@ class FuzzyEditor(QWidget):
         self.message.setWordWrap(True)
         bar.addWidget(self.message, 1)
         layout.addLayout(bar)
-        self.controller_row = QHBoxLayout()
-        self.controller_row.setContentsMargins(0, 0, 0, 0)
+        self.controller_row = FlowRow()
         layout.addLayout(self.controller_row)
         self.gain_spins: dict[str, QDoubleSpinBox] = {}
 

@@ -247,6 +247,9 @@ def test_typing_one_parameter_keeps_the_others_exact(qtbot):
 def test_the_rule_viewer_shows_each_sugeno_rules_output_value(qtbot):
     ed = _editor(qtbot, load_preset("sugeno-pd"))
     ed.tabs.setCurrentWidget(ed.rule_list.parentWidget())
+    from stewart_gui.widgets.style import on_screen
+
+    qtbot.waitUntil(lambda: on_screen(ed.rule_list))  # the viewer draws only what is seen
     ed.set_operating_point({"x": 60.0, "dx": 0.0})  # only (EPP, Z) fires: PPP, 5/3 deg
     texts = [ed.rule_list.item(i, 2).text() for i in range(ed.rule_list.rowCount())]
     fired = [t for t in texts if t.startswith("1.00")]
