@@ -14,7 +14,6 @@ the geometry or the plate changes.
 from __future__ import annotations
 
 import dataclasses
-import threading
 import traceback
 from pathlib import Path
 from typing import Any
@@ -100,7 +99,7 @@ class Station:
         self._ruleset: Any = None
         self._ruleset_loaded = False
         self._pipeline: Any = None
-        self._lock = threading.Lock()
+        self.job: Any = None  # the experiment running in its own process, if any
 
     def _say(self, text: str, timeout_ms: int = 6000) -> None:
         self.message.emit(text, timeout_ms)
@@ -854,6 +853,56 @@ class Station:
             return {}
         return dict(last.get("x") or last.get("xy") or {})
 
+    # ------------------------------------------------------------ experiments
+    def experiment_plan(
+        self,
+        starts,
+        *,
+        duration_s: float,
+        trajectory: dict | None = None,
+        tune: dict | None = None,
+    ):
+        """An experiment (or tuning) plan on the simulator as the settings configure it, with
+        the current controller: plain data for :meth:`start_experiment`.
+
+        Raises ValueError when a condition is impossible (checked here, before a process starts).
+        """
+        from stewart_gui.core.experiment import ExperimentConfig, check_start
+        from stewart_gui.core.experiment_process import ExperimentPlan
+
+        sim = self.settings.sim
+        config = ExperimentConfig(
+            duration_s=float(duration_s),
+            seed=sim.seed,
+            fps=sim.fps,
+            latency_frames=sim.latency_frames,
+            servo_speed_s_per_60deg=sim.servo_s_per_60deg,
+            ball=sim.ball,
+            rim=sim.rim,
+            noise_sigma=sim.noise_sigma,
+            estimator=self.settings.estimator,
+        )
+        checked = [list(check_start(s, config)) for s in starts]
+        return ExperimentPlan(
+            controller=self.controller_spec(),
+            config=dataclasses.asdict(config),
+            starts=checked,
+            trajectory=trajectory,
+            tune=tune,
+        )
+
+    def start_experiment(self, plan):
+        """Run ``plan`` in its own process (the live loop is not touched) and return the
+        :class:`~stewart_gui.core.experiment_process.ExperimentJob` to poll; one at a time."""
+        from stewart_gui.core.experiment_process import ExperimentJob
+
+        if self.job is not None and not self.job.finished:
+            raise ValueError("an experiment is running: cancel it first")
+        if self.job is not None:
+            self.job.close()
+        self.job = ExperimentJob(plan)
+        return self.job
+
     # -------------------------------------------------------------- lifecycle
     def save(self) -> None:
         """Write the settings to :attr:`config_dir`."""
@@ -864,5 +913,8 @@ class Station:
         settings_io.save_settings(self.config_dir, self.settings)
 
     def shutdown(self) -> None:
-        """Stop the loop and release the camera, the board and the simulator."""
+        """End a running experiment; stop the loop; release the camera, board and simulator."""
+        if self.job is not None:
+            self.job.close(timeout_s=1.0)
+            self.job = None
         self._close_devices(keep_simulator=False)

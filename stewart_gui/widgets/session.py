@@ -77,6 +77,9 @@ FORWARDED = (
     "rates",
     "current_pose",
     "controller_inputs",
+    "experiment_plan",
+    "start_experiment",
+    "job",
     "save",
     "shutdown",
 )

@@ -1,14 +1,12 @@
 """The Simulator pane: place and push the ball, set the rig's imperfections, run experiments.
 
-Experiments run headless (their own simulator and clock, as fast as the CPU allows) on a worker
-thread; the pane polls its progress on a timer and fills the metrics table when it is done. The
-live rig is not touched by an experiment. Cancel (or closing the window) sets an event that the
-experiment's controller checks on every tick, so a long run ends within one tick.
+Experiments and tuning run headless in their own process (their own simulator and clock, as fast
+as the CPU allows), so the live loop keeps its rate; the pane polls the job on a timer and adds a
+row to the table as each run (or tuning evaluation) ends. The live rig is not touched by an
+experiment. Cancel (or closing the window) ends the job within a few ticks; the rows done stay.
 """
 
 from __future__ import annotations
-
-import threading
 
 import numpy as np
 import pyqtgraph as pg
@@ -42,40 +40,18 @@ METRIC_COLUMNS = [
     ("overshoot_pct", "Overshoot %"),
     ("tracking_rms_mm", "Track RMS mm"),
 ]
-
-
-class _Cancelled(Exception):
-    """Raised inside a run's controller to end it when the user cancels."""
-
-    def __str__(self) -> str:
-        return "cancelled"
-
-
-class _WatchedController:
-    """A controller that reports the simulated time and stops its run when cancelled.
-
-    The loop turns the exception into a fault, which ends ``run_experiment`` at once.
-    """
-
-    def __init__(self, inner, cancel: threading.Event, on_time) -> None:
-        self._inner, self._cancel, self._on_time = inner, cancel, on_time
-
-    @property
-    def output_limit_deg(self):
-        return self._inner.output_limit_deg
-
-    @output_limit_deg.setter
-    def output_limit_deg(self, value) -> None:
-        self._inner.output_limit_deg = value
-
-    def reset(self) -> None:
-        self._inner.reset()
-
-    def update(self, state, setpoint_mm, dt_s):
-        if self._cancel.is_set():
-            raise _Cancelled
-        self._on_time(state.t_s)
-        return self._inner.update(state, setpoint_mm, dt_s)
+#: The table's columns while tuning: one row per evaluation of the tuner.
+TUNE_COLUMNS = [
+    ("evaluation", "Evaluation"),
+    ("cost", "Cost"),
+    ("error_gain", "Error gain"),
+    ("rate_gain", "Rate gain"),
+    ("output_limit_deg", "Limit °"),
+    ("error_warp", "Error warp"),
+    ("rate_warp", "Rate warp"),
+]
+#: Evaluations of the tuner run from the pane (each is four corner runs).
+TUNE_EVALUATIONS = 20
 
 
 class PlateClicker(pg.PlotWidget):
@@ -207,7 +183,14 @@ class SimulatorPane(QWidget):
         row.addWidget(QLabel("From"))
         self.start_combo = QComboBox(exp_box)
         self.start_combo.setObjectName("combo_experiment_start")
-        self.start_combo.addItems(["four corners", "one corner", "circle (80 mm, 8 s)"])
+        self.start_combo.addItems(
+            [
+                "four corners",
+                "one corner",
+                "circle (80 mm, 8 s)",
+                f"tune the fuzzy PD ({TUNE_EVALUATIONS} evaluations)",
+            ]
+        )
         row.addWidget(self.start_combo)
         row.addWidget(QLabel("for"))
         self.duration = self._spin(exp_box, "spin_duration", 1, 120, 10, " s", 0)
@@ -221,6 +204,12 @@ class SimulatorPane(QWidget):
         self.cancel_button.setEnabled(False)
         self.cancel_button.clicked.connect(self.cancel_experiment)
         row.addWidget(self.cancel_button)
+        self.use_tuned_button = QPushButton("Use tuned", exp_box)
+        self.use_tuned_button.setObjectName("button_use_tuned")
+        self.use_tuned_button.setToolTip("Use the tuned rule set for the live loop")
+        self.use_tuned_button.setEnabled(False)
+        self.use_tuned_button.clicked.connect(self.use_tuned)
+        row.addWidget(self.use_tuned_button)
         exp.addLayout(row)
         self.progress = QProgressBar(exp_box)
         self.progress.setObjectName("progress_experiment")
@@ -236,12 +225,10 @@ class SimulatorPane(QWidget):
         exp.addWidget(self.message)
         layout.addWidget(exp_box, 1)
 
-        self._worker: threading.Thread | None = None
-        self._results: list = []
+        self._job = None  # the ExperimentJob running in its own process
         self._planned = 0
-        self._error = ""
-        self._cancel = threading.Event()
-        self._run_fraction = 0.0  # of the current run's simulated time, set by the worker
+        self._tuning = False
+        self._tuned: dict | None = None  # the tuned rule set (a dict) when tuning ended
         self._timer = QTimer(self)
         self._timer.setObjectName("simulator_timer")
         self._timer.timeout.connect(self._on_refresh)
@@ -288,118 +275,137 @@ class SimulatorPane(QWidget):
         if on_screen(self) and sim is not None:
             x, y = sim.ball_mm
             self.clicker.ball.setData([x], [y])
-        if self._worker is not None:
-            done = len(self._results) + min(self._run_fraction, 1.0)
-            self.progress.setValue(round(100 * done))
-            if not self._worker.is_alive():
-                self._worker.join()
-                self._worker = None
-                self._show_results()
+        if self._job is not None:
+            self._poll_job()
 
     # --------------------------------------------------------------- experiments
     def run_experiment(self) -> bool:
-        """Start the chosen experiment on a worker thread; False if one is running."""
-        if self._worker is not None:
+        """Start the chosen experiment (or tuning) in its own process; False if one runs."""
+        if self._job is not None:
             return False
-        from stewart_gui.core.experiment import ExperimentConfig, circle, corner_starts
+        from stewart_gui.core.experiment import corner_starts
 
-        sim = self.session.settings.sim
-        config = ExperimentConfig(
-            duration_s=float(self.duration.value()),
-            seed=sim.seed,
-            fps=sim.fps,
-            latency_frames=sim.latency_frames,
-            servo_speed_s_per_60deg=sim.servo_s_per_60deg,
-            ball=sim.ball,
-            rim=sim.rim,
-            noise_sigma=sim.noise_sigma,
-            estimator=self.session.settings.estimator,
-        )
         choice = self.start_combo.currentIndex()
         starts = list(corner_starts(self.session.settings.plate_size_mm))
-        trajectory = None
+        trajectory = tune = None
         if choice == 1:
             starts = starts[:1]
         elif choice == 2:
-            trajectory = circle()
+            trajectory = {"kind": "circle", "size_mm": 80.0, "period_s": 8.0}
             starts = [(80.0, 0.0)]
-        self._cancel.clear()
-        duration_s = config.duration_s
-
-        def on_time(t_s: float) -> None:
-            self._run_fraction = t_s / duration_s
-
-        def make():
-            return _WatchedController(self.session.make_controller(), self._cancel, on_time)
-
-        self._results, self._planned, self._error = [], len(starts), ""
-        self._run_fraction = 0.0
-        self.progress.setRange(0, 100 * len(starts))
-        self.progress.setValue(0)
+        elif choice == 3:
+            tune = {"maxiter": TUNE_EVALUATIONS, "track": False}
+        try:
+            plan = self.session.experiment_plan(
+                starts, duration_s=float(self.duration.value()), trajectory=trajectory, tune=tune
+            )
+            self._job = self.session.start_experiment(plan)
+        except (ValueError, OSError) as exc:
+            self.message.setText(f"Not started: {exc}")
+            return False
+        self._tuning = tune is not None
+        self._tuned = None
+        self._planned = TUNE_EVALUATIONS if self._tuning else len(starts)
+        columns = TUNE_COLUMNS if self._tuning else METRIC_COLUMNS
+        self.table.setColumnCount(len(columns))
+        self.table.setHorizontalHeaderLabels([c[1] for c in columns])
         self.table.setRowCount(0)
+        self.progress.setRange(0, 100)
+        self.progress.setValue(0)
         self.run_button.setEnabled(False)
         self.cancel_button.setEnabled(True)
-        self.message.setText(f"Running {len(starts)} run(s) of {config.duration_s:g} s…")
-        self._worker = threading.Thread(
-            target=self._work,
-            name="experiment",
-            daemon=True,
-            args=(make, starts, config, trajectory),
+        self.use_tuned_button.setEnabled(False)
+        what = (
+            "tuning evaluation(s)" if self._tuning else f"run(s) of {plan.config['duration_s']:g} s"
         )
-        self._worker.start()
+        self.message.setText(f"Running {self._planned} {what} in a separate process…")
         return True
 
-    def _work(self, make, starts, config, trajectory) -> None:
-        from stewart_gui.core.experiment import run_experiment
+    def _poll_job(self) -> None:
+        job = self._job
+        for message in job.poll():
+            if message["type"] == "row":
+                self._add_row(message)
+        self.progress.setValue(round(100 * job.fraction))
+        if job.finished:
+            self._job = None
+            self._finish(job)
 
-        try:
-            for start in starts:
-                if self._cancel.is_set():  # between runs
-                    return
-                self._run_fraction = 0.0
-                result = run_experiment(make, start, config, trajectory=trajectory)
-                if self._cancel.is_set():
-                    return
-                self._results.append(result)
-        except Exception as exc:  # reported in the pane, never a traceback in the GUI
-            self._error = str(exc)
+    def _add_row(self, row: dict) -> None:
+        if self._tuning:
+            from stewart_gui.core.experiment import TUNE_PARAMS
 
-    def cancel_experiment(self) -> None:
-        """Ask the running experiment to stop (it ends within one tick); the runs done are kept."""
-        self._cancel.set()
+            values = {"evaluation": row["evaluation"], "cost": row["cost"]}
+            values.update(zip(TUNE_PARAMS, row["params"]))
+            columns = TUNE_COLUMNS
+        else:
+            values = dict(row)
+            values["start"] = "({:+.0f}, {:+.0f})".format(*row["start_mm"])
+            values["state"] = _ending(row)
+            columns = METRIC_COLUMNS
+        r = self.table.rowCount()
+        self.table.insertRow(r)
+        for col, (key, _label) in enumerate(columns):
+            value = values.get(key)
+            if isinstance(value, float):
+                value = "—" if not np.isfinite(value) else f"{value:.2f}"
+            self.table.setItem(r, col, QTableWidgetItem("—" if value is None else str(value)))
 
-    def _show_results(self) -> None:
+    def _finish(self, job) -> None:
         self.run_button.setEnabled(True)
         self.cancel_button.setEnabled(False)
-        self.progress.setValue(100 * len(self._results))
-        self.table.setRowCount(len(self._results))
-        for row, result in enumerate(self._results):
-            d = result.to_dict()
-            values = {
-                "start": "({:+.0f}, {:+.0f})".format(*result.start_mm),
-                "state": result.reason if result.state != "idle" else "ran",
-            }
-            for col, (key, _label) in enumerate(METRIC_COLUMNS):
-                value = values.get(key, d.get(key))
-                if isinstance(value, float):
-                    value = "—" if not np.isfinite(value) else f"{value:.2f}"
-                self.table.setItem(row, col, QTableWidgetItem("—" if value is None else str(value)))
-        if self._error:
-            text = f"Failed: {self._error}"
-        elif self._cancel.is_set():
-            text = f"Cancelled after {len(self._results)} of {self._planned} run(s)"
+        result = job.result or {}
+        done = len(job.rows)
+        unit = "evaluation(s)" if self._tuning else "run(s)"
+        if result.get("error"):
+            text = f"Failed: {result['error']}"
+        elif result.get("cancelled"):
+            text = f"Cancelled after {done} of {self._planned} {unit}"
         else:
-            text = f"{len(self._results)} run(s) done"
+            text = f"{done} {unit} done"
+        if self._tuning and result.get("ruleset"):
+            self._tuned = result["ruleset"]
+            self.use_tuned_button.setEnabled(True)
+            text += f"; best cost {result['best_cost']:.2f} (Use tuned to fly it)"
+        self.progress.setValue(100 if not result.get("cancelled") else self.progress.value())
         self.message.setText(text)
+
+    def use_tuned(self) -> None:
+        """Fly the tuned rule set on the live loop (kept in the settings, undone by choosing a
+        preset again)."""
+        if self._tuned is None:
+            return
+        from stewart_gui.core.fuzzy import RuleSet
+
+        tuned = RuleSet.from_dict(self._tuned).to_json()
+        try:
+            self.session.set_controller(self.session.settings.controller, tuned)
+        except (ValueError, OSError) as exc:
+            self.message.setText(f"The tuned rule set is not used: {exc}")
+            return
+        self.message.setText(f"Using {self._tuned.get('name', 'the tuned rule set')}")
+
+    def cancel_experiment(self) -> None:
+        """Ask the running experiment to stop (it ends within a few ticks); the rows stay."""
+        if self._job is not None:
+            self._job.cancel()
 
     @property
     def experiment_running(self) -> bool:
-        return self._worker is not None
+        return self._job is not None
 
     def shutdown(self) -> None:
-        """Cancel a running experiment and wait briefly for it (one tick, normally)."""
+        """End a running experiment (it is given a moment, then its process is ended)."""
         self._timer.stop()
-        self._cancel.set()
-        if self._worker is not None:
-            self._worker.join(timeout=1.0)  # daemon: a stuck run cannot hold the window open
-            self._worker = None
+        if self._job is not None:
+            self._job.close(timeout_s=1.0)
+            self._job = None
+
+
+def _ending(row: dict) -> str:
+    """How a run ended, in words: settled, not settled, ball lost, or the loop's reason."""
+    if row.get("state") != "idle":
+        return str(row.get("reason") or row.get("state"))
+    if row.get("ball_lost"):
+        return "ball lost"
+    return "settled" if row.get("settled") else "not settled"
