@@ -23,8 +23,6 @@ from pathlib import Path
 from typing import Any
 
 SCHEMA_VERSION = 1
-SOURCE_KINDS = ("sim", "camera", "video")
-BOARD_KINDS = ("sim", "firmware", "maestro", "ssc32")
 PID_KEYS = ("kp", "ki", "kd")
 ENV_VAR = "STEWART_GUI_CONFIG_DIR"
 SETTINGS_FILE = "settings.json"
@@ -45,7 +43,8 @@ def config_dir(override: str | os.PathLike | None = None) -> Path:
 
 @dataclass
 class SourceChoice:
-    """Where frames come from: ``kind`` is ``"sim"``, ``"camera"`` or ``"video"``."""
+    """Where frames come from: ``kind`` is a name in ``core.registry.SOURCES`` (``"sim"``,
+    ``"camera"``, ``"video"``)."""
 
     kind: str = "sim"
     camera_index: int = 0
@@ -54,7 +53,8 @@ class SourceChoice:
 
 @dataclass
 class BoardChoice:
-    """Which servo board: ``kind`` is ``"sim"``, ``"firmware"``, ``"maestro"`` or ``"ssc32"``."""
+    """Which servo board: ``kind`` is a name in ``core.registry.BOARDS`` (``"sim"``,
+    ``"firmware"``, ``"maestro"``, ``"ssc32"``)."""
 
     kind: str = "sim"
     port: str = ""
@@ -130,14 +130,16 @@ class Settings:
         positive numbers, the right number of points), so a hand-edited file cannot leave the
         window unusable.
         """
+        from stewart_gui.core.boards import BOARDS  # the registries: one table per kind
         from stewart_gui.core.control import ESTIMATORS
+        from stewart_gui.core.registry import SOURCES
         from stewart_gui.core.sim.plant import BALLS
 
         defaults = Settings()
         checks = [
-            ("source.kind", lambda v: v in SOURCE_KINDS),
+            ("source.kind", lambda v: v in SOURCES),
             ("source.camera_index", lambda v: v >= 0),
-            ("board.kind", lambda v: v in BOARD_KINDS),
+            ("board.kind", lambda v: v in BOARDS),
             ("board.baud", lambda v: v > 0),
             ("sim.ball", lambda v: v in BALLS),
             ("sim.noise_sigma", lambda v: _finite(v) and v >= 0),

@@ -8,7 +8,8 @@ import sys
 from tests.support import REPO_ROOT, run_cli
 
 
-def test_core_is_qt_free_by_import_linter_contract():
+def test_architecture_contracts_hold_by_import_linter():
+    # The core is Qt-free; the widgets reach devices, the loop and experiments via the station.
     lint = subprocess.run(
         [
             sys.executable,
@@ -21,7 +22,7 @@ def test_core_is_qt_free_by_import_linter_contract():
         timeout=120,
     )
     assert lint.returncode == 0, lint.stdout + lint.stderr
-    assert "1 kept, 0 broken" in lint.stdout
+    assert "2 kept, 0 broken" in lint.stdout
 
 
 def test_resources_found_from_checkout():

@@ -50,6 +50,48 @@ def load_ruleset(name_or_path: str, edited_json: str):
     return ruleset
 
 
+def source_choices() -> list[tuple[str, str]]:
+    """(name, label) of each frame source kind (``core.registry.SOURCES``)."""
+    from stewart_gui.core.registry import SOURCES
+
+    return SOURCES.choices()
+
+
+def board_choices() -> list[tuple[str, str]]:
+    """(name, label) of each board kind (``core.registry.BOARDS``, filled by the drivers)."""
+    from stewart_gui.core.boards import BOARDS
+
+    return BOARDS.choices()
+
+
+def controller_choices() -> list[tuple[str, str]]:
+    """(name, label) of each shipped controller: the presets and "pid"."""
+    from stewart_gui.core.registry import controller_choices as choices
+
+    return choices()
+
+
+def ball_choices() -> list[str]:
+    """The simulated balls, by name."""
+    from stewart_gui.core.registry import ball_choices as choices
+
+    return choices()
+
+
+def serial_ports():
+    """The serial ports there now (``PortInfo``: ``device``, ``description``, likely board)."""
+    from stewart_gui.core.boards import list_serial_ports
+
+    return list_serial_ports()
+
+
+def cameras(max_index: int = 8):
+    """The cameras that open now (``core.sources.enumerate_cameras``)."""
+    from stewart_gui.core.sources import enumerate_cameras
+
+    return enumerate_cameras(max_index)
+
+
 class Station:
     """The application's model: settings, devices, vision, controller and loop.
 

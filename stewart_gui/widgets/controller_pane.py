@@ -25,15 +25,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from stewart_gui.core.station import controller_choices
 from stewart_gui.widgets.style import on_screen
-
-PRESET_LABELS = {
-    "fuzzy1": "Fuzzy 1",
-    "fuzzy2": "Fuzzy 2",
-    "fuzzy3": "Fuzzy 3",
-    "fuzzy-pd": "Fuzzy PD",
-    "tuned-pd": "Tuned PD",
-}
 
 
 class _Switch(QUndoCommand):
@@ -67,11 +60,8 @@ class ControllerPane(QWidget):
         row.addWidget(QLabel("Controller"))
         self.combo = QComboBox(self)
         self.combo.setObjectName("combo_controller")
-        from stewart_gui.core.fuzzy import preset_names
-
-        for name in preset_names():
-            self.combo.addItem(PRESET_LABELS.get(name, name), name)
-        self.combo.addItem("PID", "pid")
+        for name, label in controller_choices():  # the shipped presets, then PID
+            self.combo.addItem(label, name)
         self.combo.setMinimumWidth(140)
         self.combo.activated.connect(self._on_controller_chosen)
         row.addWidget(self.combo)

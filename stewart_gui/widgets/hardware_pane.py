@@ -29,7 +29,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from stewart_gui.widgets.main_window import BOARDS, SOURCES
+from stewart_gui.core.station import board_choices, source_choices
 from stewart_gui.widgets.style import on_screen
 
 BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 250000, 500000, 1000000)
@@ -55,7 +55,7 @@ class HardwarePane(QWidget):
         src = QGridLayout(src_box)
         self.source_kind = QComboBox(src_box)
         self.source_kind.setObjectName("combo_hw_source")
-        for key, label in SOURCES:
+        for key, label in source_choices():
             self.source_kind.addItem(label, key)
         self.camera_index = QSpinBox(src_box)
         self.camera_index.setObjectName("spin_camera_index")
@@ -102,7 +102,7 @@ class HardwarePane(QWidget):
         board = QGridLayout(board_box)
         self.board_kind = QComboBox(board_box)
         self.board_kind.setObjectName("combo_hw_board")
-        for key, label in BOARDS:
+        for key, label in board_choices():
             self.board_kind.addItem(label, key)
         self.port_combo = QComboBox(board_box)
         self.port_combo.setObjectName("combo_port")
@@ -234,10 +234,10 @@ class HardwarePane(QWidget):
 
     def refresh_ports(self) -> list:
         """List the serial ports again (likely boards first, with what they look like)."""
-        from stewart_gui.core.boards import list_serial_ports
+        from stewart_gui.core.station import serial_ports
 
         current = self.port_combo.currentText()
-        ports = sorted(list_serial_ports(), key=lambda p: (not p.likely, p.device))
+        ports = sorted(serial_ports(), key=lambda p: (not p.likely, p.device))
         self.port_combo.clear()
         for p in ports:
             self.port_combo.addItem(p.device)
@@ -261,13 +261,13 @@ class HardwarePane(QWidget):
             return False
         if self._camera_search is not None:
             return False
-        from stewart_gui.core.sources import enumerate_cameras
+        from stewart_gui.core.station import cameras
 
         result: dict = {}
 
         def work() -> None:
             try:
-                result["found"] = enumerate_cameras()
+                result["found"] = cameras()
             except Exception as exc:  # shown in the pane, never a traceback
                 result["error"] = str(exc)
 

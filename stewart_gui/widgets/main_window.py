@@ -28,32 +28,21 @@ from PySide6.QtWidgets import (
 )
 
 from stewart_gui import settings as settings_io
+from stewart_gui.core.station import board_choices, source_choices
+from stewart_gui.widgets.panes import PANE_REGISTRY
 from stewart_gui.widgets.session import Session
 from stewart_gui.widgets.style import ESTOP_STYLE, STATE_COLOURS
 
-#: (objectName, title, default area) of every pane, in the order they are built.
+#: (objectName, title, default area) of every pane, in the order they are built (the panes'
+#: registry, widgets/panes.py).
 PANES: list[tuple[str, str, Qt.DockWidgetArea]] = [
-    ("dock_camera", "Camera", Qt.DockWidgetArea.LeftDockWidgetArea),
-    ("dock_hsv", "Colour (HSV)", Qt.DockWidgetArea.LeftDockWidgetArea),
-    ("dock_controller", "Controller", Qt.DockWidgetArea.LeftDockWidgetArea),
-    ("dock_plots", "Plots", Qt.DockWidgetArea.LeftDockWidgetArea),
-    ("dock_platform", "Platform", Qt.DockWidgetArea.LeftDockWidgetArea),
-    ("dock_hardware", "Hardware", Qt.DockWidgetArea.LeftDockWidgetArea),
-    ("dock_simulator", "Simulator", Qt.DockWidgetArea.LeftDockWidgetArea),
+    (e.name, e.label, Qt.DockWidgetArea.LeftDockWidgetArea) for e in PANE_REGISTRY
 ]
 
 MESSAGES_KEPT = 50
 
 #: Panes tabbed behind another in the default layout: built when first shown.
-LAZY_PANES = ("dock_hsv", "dock_hardware", "dock_simulator")
-
-SOURCES = [("sim", "Simulator camera"), ("camera", "Camera"), ("video", "Video file")]
-BOARDS = [
-    ("sim", "Simulator"),
-    ("firmware", "Our firmware"),
-    ("maestro", "Pololu Maestro"),
-    ("ssc32", "Lynxmotion SSC-32"),
-]
+LAZY_PANES = tuple(e.name for e in PANE_REGISTRY if e.details.get("lazy"))
 
 
 class MainWindow(QMainWindow):
@@ -147,13 +136,13 @@ class MainWindow(QMainWindow):
         bar.addWidget(QLabel(" Source "))
         self.source_combo = QComboBox(self)
         self.source_combo.setObjectName("combo_source")
-        for key, label in SOURCES:
+        for key, label in source_choices():
             self.source_combo.addItem(label, key)
         bar.addWidget(self.source_combo)
         bar.addWidget(QLabel("  Board "))
         self.board_combo = QComboBox(self)
         self.board_combo.setObjectName("combo_board")
-        for key, label in BOARDS:
+        for key, label in board_choices():
             self.board_combo.addItem(label, key)
         bar.addWidget(self.board_combo)
         self._sync_device_combos()

@@ -151,9 +151,9 @@ class SimulatorPane(QWidget):
         )
         self.ball_combo = QComboBox(rig_box)
         self.ball_combo.setObjectName("combo_ball")
-        from stewart_gui.core.sim import BALLS
+        from stewart_gui.core.station import ball_choices
 
-        self.ball_combo.addItems(list(BALLS))
+        self.ball_combo.addItems(ball_choices())
         self.ball_combo.setCurrentText(sim.ball)
         self.rim_box = QCheckBox("Rim", rig_box)
         self.rim_box.setObjectName("check_rim")

@@ -48,7 +48,8 @@ def test_window_balances_the_ball_on_the_simulator(running, qtbot):
 def test_escape_levels_the_platform_and_stops_the_loop(running, qtbot):
     session = running.session
     qtbot.waitUntil(lambda: len(session.telemetry().get("t_s", [])) >= 5, timeout=5000)
-    assert max(map(abs, session.simulator.tilt_deg)) > 0.2  # tilting toward the far-off ball
+    # Tilting toward the far-off ball (the servos take a moment to get there on a busy machine).
+    qtbot.waitUntil(lambda: max(map(abs, session.simulator.tilt_deg)) > 0.2, timeout=5000)
     qtbot.keyClick(running.panes["dock_controller"], Qt.Key.Key_Escape)
     qtbot.waitUntil(lambda: session.state == "E-STOP", timeout=3000)
     assert not session.loop._thread.is_alive()

@@ -20,8 +20,6 @@ from a worker, or at a slow rate). Other kinds (the simulator) plug in with
 
 from __future__ import annotations
 
-import importlib
-
 from collections.abc import Callable
 
 from stewart_gui.core.boards.base import (
@@ -38,29 +36,30 @@ from stewart_gui.core.boards.firmware import FirmwareBoard
 from stewart_gui.core.boards.maestro import MaestroBoard
 from stewart_gui.core.boards.ports import PortInfo, list_serial_ports
 from stewart_gui.core.boards.ssc32 import Ssc32Board
+from stewart_gui.core.registry import BOARDS
 
-# kind -> factory(port_or_url, baud, **options) returning an unconnected ServoBoard.
+# kind -> factory(port_or_url, baud, **options) returning an unconnected ServoBoard: the one
+# table of board kinds (core.registry.BOARDS), in the order the GUI lists them. The simulator is
+# registered by its package when imported, on first use (it brings pymunk, which a serial-only
+# user need not import).
 BoardFactory = Callable[..., ServoBoard]
-_KINDS: dict[str, BoardFactory] = {
-    "firmware": FirmwareBoard,
-    "maestro": MaestroBoard,
-    "ssc32": Ssc32Board,
-}
+BOARDS.register("sim", "Simulator", module="stewart_gui.core.sim", description="no hardware")
+BOARDS.register(
+    "firmware", "Our firmware", FirmwareBoard, description="an Arduino with firmware/stewart_servo"
+)
+BOARDS.register("maestro", "Pololu Maestro", MaestroBoard, description="Pololu Mini Maestro")
+BOARDS.register("ssc32", "Lynxmotion SSC-32", Ssc32Board, description="Lynxmotion SSC-32(U)")
 
 
-# Kinds whose package registers them when imported, loaded on first use (the simulator brings
-# pymunk, which a serial-only user need not import).
-_LAZY_KINDS = {"sim": "stewart_gui.core.sim"}
-
-
-def register_board(kind: str, factory: BoardFactory) -> None:
-    """Make ``open_board(kind, ...)`` call ``factory(port_or_url, baud, **options)``."""
-    _KINDS[kind] = factory
+def register_board(kind: str, factory: BoardFactory, label: str | None = None) -> None:
+    """Make ``open_board(kind, ...)`` call ``factory(port_or_url, baud, **options)`` (and the GUI
+    list it as ``label``)."""
+    BOARDS.register(kind, label, factory)
 
 
 def board_kinds() -> list[str]:
     """The kinds :func:`open_board` knows, sorted."""
-    return sorted(set(_KINDS) | set(_LAZY_KINDS))
+    return sorted(BOARDS.names())
 
 
 def open_board(kind: str, port_or_url: str, baud: int | None = None, **options) -> ServoBoard:
@@ -70,11 +69,9 @@ def open_board(kind: str, port_or_url: str, baud: int | None = None, **options) 
     board). ``baud=None`` means the driver's default (firmware and Maestro 115200, SSC-32 9600).
     Raises ValueError for an unknown kind.
     """
-    if kind not in _KINDS and kind in _LAZY_KINDS:
-        importlib.import_module(_LAZY_KINDS[kind])
     try:
-        factory = _KINDS[kind]
-    except KeyError:
+        factory = BOARDS.factory(kind)
+    except ValueError:
         raise ValueError(
             f"unknown board kind {kind!r}; known: {', '.join(board_kinds())}"
         ) from None

@@ -173,8 +173,8 @@ def test_registry_is_extendable_and_names_unknown_kinds():
         assert open_board("test-kind", "sim://", 9600, seed=1) == "b"
         assert made == [("sim://", 9600, {"seed": 1})]
     finally:
-        from stewart_gui.core.boards import _KINDS
+        from stewart_gui.core.boards import BOARDS
 
-        _KINDS.pop("test-kind")
+        BOARDS.unregister("test-kind")
     with pytest.raises(ValueError, match="unknown board kind 'nope'"):
         open_board("nope", "loop://")
