@@ -11,6 +11,7 @@ Tick periods are the wall-clock gaps between the loop's ``tick_done`` events.
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 
@@ -131,7 +132,11 @@ def run(quick: bool) -> list[BenchRow]:
     finally:
         for cls, name, original in originals:
             setattr(cls, name, original)
-    extra = {"experiment running throughout": still_running, "experiment runs done": rows_done}
+    extra = {
+        "experiment running throughout": still_running,
+        "experiment runs done": rows_done,
+        "load average (1 min)": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
+    }
     rows += _row("window + experiment", rate, periods, nominal, headless_hz, extra)
 
     calls = sorted((a, b) for a, b in record if t_start <= a and b <= t_end)

@@ -18,6 +18,7 @@ import math
 import multiprocessing
 import os
 import queue as queue_module
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -108,12 +109,19 @@ def _metrics_row(index: int, result) -> dict:
 
 
 def _lower_priority() -> None:
-    """The job yields to the live loop and the GUI (POSIX nice; elsewhere it runs as is)."""
+    """The job yields to the live loop and the GUI: the lowest priority (POSIX nice 19; on
+    Windows, below-normal priority class). On a free core it runs as fast as ever."""
     if hasattr(os, "nice"):
         try:
-            os.nice(10)
+            os.nice(19)
         except OSError:
             pass
+    elif sys.platform == "win32":  # pragma: no cover - not on the CI's Linux
+        import ctypes
+
+        below_normal = 0x4000
+        kernel32 = ctypes.windll.kernel32  # type: ignore[attr-defined]
+        kernel32.SetPriorityClass(kernel32.GetCurrentProcess(), below_normal)
 
 
 def run_plan(plan: dict, send, cancel) -> None:

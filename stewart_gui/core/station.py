@@ -14,6 +14,7 @@ the geometry or the plate changes.
 from __future__ import annotations
 
 import dataclasses
+import sys
 import traceback
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,10 @@ from stewart_gui.core.rig import sim_config as make_sim_config
 
 #: Telemetry kept by the live loop: the longest history the plots offer (about 10 MB at 60 Hz).
 TELEMETRY_S = 600.0
+#: How soon another thread (the GUI's) hands the interpreter lock to the live loop once its
+#: tick is due: CPython's default is 5 ms, a third of a 60 Hz frame. Measured by
+#: ``stewart-gui bench station``.
+SWITCH_INTERVAL_S = 0.001
 
 
 def load_ruleset(name_or_path: str, edited_json: str):
@@ -670,6 +675,8 @@ class Station:
             return
         self.preview_source = None  # the loop reads the source now
         self._shown_frame = None
+        if sys.getswitchinterval() > SWITCH_INTERVAL_S:
+            sys.setswitchinterval(SWITCH_INTERVAL_S)
         self.loop.start()
         if after in ("fault", "e-stop"):
             self._say(f"Running again after {after.upper()}", 4000)
