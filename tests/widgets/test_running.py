@@ -160,7 +160,7 @@ def test_progress_advances_within_a_run_and_cancel_stops_it(window, qtbot):
     cancel = pane.findChild(type(pane.run_button), "button_cancel_experiment")
     assert cancel.isEnabled()
     # Part of the first run's simulated minute is done: the bar moved before any run finished.
-    qtbot.waitUntil(lambda: 0 < pane.progress.value() and not pane._results, timeout=20000)
+    qtbot.waitUntil(lambda: 0 < pane.progress.value() and pane.table.rowCount() == 0, timeout=20000)
     cancel.click()
     qtbot.waitUntil(lambda: not pane.experiment_running, timeout=5000)
     assert "Cancelled" in pane.message.text()
@@ -168,16 +168,49 @@ def test_progress_advances_within_a_run_and_cancel_stops_it(window, qtbot):
     assert pane.run_button.isEnabled() and not cancel.isEnabled()
 
 
+def test_rows_come_as_each_run_ends_and_the_runs_done_stay_after_cancel(window, qtbot):
+    pane = window.panes["dock_simulator"]
+    pane.start_combo.setCurrentIndex(0)  # four corners
+    pane.duration.setValue(8)
+    assert pane.run_experiment()
+    qtbot.waitUntil(lambda: pane.table.rowCount() >= 1, timeout=30000)
+    assert pane.experiment_running  # a row before the end: the first run's
+    pane.cancel_experiment()
+    qtbot.waitUntil(lambda: not pane.experiment_running, timeout=5000)
+    rows = pane.table.rowCount()
+    assert 1 <= rows < 4
+    assert f"Cancelled after {rows} of 4 run(s)" in pane.message.text()
+    ending = pane.table.item(0, 1).text()
+    assert ending in ("settled", "not settled", "ball lost")  # what happened, never "ran"
+
+
+def test_the_live_loop_keeps_running_while_an_experiment_runs_in_another_process(running, qtbot):
+    import os
+
+    pane = running.panes["dock_simulator"]
+    session = running.session
+    pane.start_combo.setCurrentIndex(1)  # one corner
+    pane.duration.setValue(3)
+    assert pane.run_experiment()
+    job = session.station.job
+    assert job.pid is not None and job.pid != os.getpid()  # its own interpreter
+    ticks = session.loop.ticks
+    qtbot.waitUntil(lambda: not pane.experiment_running, timeout=60000)
+    assert pane.table.rowCount() == 1
+    assert session.state == "RUNNING" and session.loop.ticks > ticks
+    session.stop()
+
+
 def test_closing_the_window_cancels_a_running_experiment(window, qtbot):
     pane = window.panes["dock_simulator"]
     pane.start_combo.setCurrentIndex(0)
     pane.duration.setValue(60)
     assert pane.run_experiment()
-    worker = pane._worker
+    job = pane._job
     qtbot.waitUntil(lambda: pane.progress.value() > 0, timeout=20000)
     window.close()
-    assert not worker.is_alive()
-    assert len(pane._results) < 4  # not run to the end: cancelled
+    assert not job.alive
+    assert len(job.rows) < 4  # not run to the end: cancelled
 
 
 def test_calibration_edits_apply_or_are_refused(window):
