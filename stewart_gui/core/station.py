@@ -792,8 +792,6 @@ class Station:
             status = board.read_status()
         except Exception as exc:  # an unplugged board must not break the pane
             return f"status unavailable: {exc}"
-        if isinstance(status, dict):
-            return f"simulator — {'connected' if status.get('connected') else 'disconnected'}"
         c = status.counters
         text = (
             f"{status.kind} on {status.port} — "
