@@ -679,7 +679,8 @@ class Station:
             sys.setswitchinterval(SWITCH_INTERVAL_S)
         self.loop.start()
         if after in ("fault", "e-stop"):
-            self._say(f"Running again after {after.upper()}", 4000)
+            cleared = "emergency stop" if after == "e-stop" else "fault"
+            self._say(f"Running again: the {cleared} is cleared", 4000)
 
     def stop(self) -> None:
         """Stop the loop; the platform holds where it is."""

@@ -55,7 +55,7 @@ def test_restart_after_estop_is_running_and_says_so(station):
     station.start()
     assert _wait(lambda: station.running)
     assert station.states[-1][0] == "RUNNING"
-    assert "Running again after E-STOP" in station.messages
+    assert "Running again: the emergency stop is cleared" in station.messages
     station.stop()
 
 
