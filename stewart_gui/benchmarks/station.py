@@ -6,19 +6,24 @@ own process, as the Simulator pane runs it): loop rate ≥ 95 % of the same loop
 within 3 ms of the nominal period, and the GUI thread's work per refresh p95 ≤ 8 ms (one refresh
 is the run of pane timer callbacks the event loop executes back to back, as in the ``gui`` group).
 
-Tick periods are the wall-clock gaps between the loop's ``tick_done`` events.
+Tick periods are the wall-clock gaps between the loop's ``tick_done`` events. The window is also
+measured before the experiment starts, so what the experiment costs the loop is its own row; and
+after, with the same experiment on a thread of the GUI's process, as the Simulator pane ran it
+before (the reference for what the separate process buys).
 """
 
 from __future__ import annotations
 
 import os
 import tempfile
+import threading
 import time
 
 import numpy as np
 
 from stewart_gui.benchmarks import BenchRow
 from stewart_gui.benchmarks.gui import _app, _spin, _timed_callbacks
+from stewart_gui.core.experiment_process import run_plan
 
 #: The experiment kept running beside the live loop: four corners of this many simulated seconds.
 EXPERIMENT_S = 120.0
@@ -117,6 +122,7 @@ def run(quick: bool) -> list[BenchRow]:
             pane.start_combo.setCurrentIndex(0)  # four corners
             pane.duration.setValue(EXPERIMENT_S)
             _start(station, spin)
+            alone_hz, alone_periods = _measure(station, seconds, spin)
             if not pane.run_experiment():
                 raise RuntimeError("the experiment did not start: " + pane.message.text())
             spin(1.5)  # the job's interpreter starts and imports
@@ -127,6 +133,19 @@ def run(quick: bool) -> list[BenchRow]:
             job = station.job
             still_running = job is not None and not job.finished
             rows_done = len(job.rows) if job is not None else 0
+            pane.cancel_experiment()
+            spin(0.5)
+            # As it was before: the same experiment on a thread of the GUI's own process.
+            cancel = threading.Event()
+            plan = station.experiment_plan(job.plan.starts, duration_s=EXPERIMENT_S).to_dict()
+            worker = threading.Thread(
+                target=run_plan, args=(plan, lambda _m: None, cancel), daemon=True
+            )
+            worker.start()
+            spin(0.5)
+            thread_hz, thread_periods = _measure(station, seconds, spin)
+            cancel.set()
+            worker.join(5.0)
             window.close()
             dispose(window)
     finally:
@@ -137,7 +156,16 @@ def run(quick: bool) -> list[BenchRow]:
         "experiment runs done": rows_done,
         "load average (1 min)": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
     }
+    rows += _row("window, no experiment", alone_hz, alone_periods, nominal, headless_hz, {})
     rows += _row("window + experiment", rate, periods, nominal, headless_hz, extra)
+    rows += _row(
+        "window + experiment on a thread (before)",
+        thread_hz,
+        thread_periods,
+        nominal,
+        headless_hz,
+        {},
+    )
 
     calls = sorted((a, b) for a, b in record if t_start <= a and b <= t_end)
     blocks: list[list[float]] = []
