@@ -241,16 +241,13 @@ class Station:
             raise ValueError("the PID controller has no rule set to edit")
         from stewart_gui.core.control import FuzzyController
 
-        before = ruleset.to_json()
-        result = edit.apply(ruleset)
+        result = edit.apply(ruleset)  # in place (the editor shows this very object)
         edited = result if result is not None and hasattr(result, "to_json") else ruleset
         try:
             controller = FuzzyController(edited)  # the one compile of this edit
         except ValueError:
-            if edited is ruleset:  # put it back as it was
-                from stewart_gui.core.fuzzy import RuleSet
-
-                self._ruleset = RuleSet.from_json(before)
+            if edited is ruleset:  # undo it in place, so the rule set is as it was
+                edit.inverse().apply(ruleset)
             raise
         self._ruleset = edited
         self.settings.ruleset_json = edited.to_json()
