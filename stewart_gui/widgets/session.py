@@ -12,10 +12,10 @@ from pathlib import Path
 
 from PySide6.QtCore import QObject, Qt, QThread, Signal
 
-from stewart_gui.core.station import TELEMETRY_S, Station, load_ruleset
+from stewart_gui.core.station import TELEMETRY_S, Station
 from stewart_gui.settings import Settings
 
-__all__ = ["FORWARDED", "TELEMETRY_S", "Session", "load_ruleset"]
+__all__ = ["FORWARDED", "TELEMETRY_S", "Session"]
 
 #: The station's attributes and methods the widgets use through the session.
 FORWARDED = (

@@ -279,3 +279,24 @@ def test_finding_cameras_is_refused_while_the_loop_runs(running):
     assert not hardware._on_find_cameras()
     assert "Stop the loop" in hardware.cameras_label.text()
     assert not hardware.finding_cameras
+
+
+@pytest.mark.slow
+def test_tuning_from_the_pane_reports_each_evaluation_and_flies_the_result(
+    window, qtbot, monkeypatch
+):
+    from stewart_gui.widgets import simulator_pane
+
+    monkeypatch.setattr(simulator_pane, "TUNE_EVALUATIONS", 2)
+    pane = window.panes["dock_simulator"]
+    pane.start_combo.setCurrentIndex(3)  # tune the fuzzy PD
+    pane.duration.setValue(1)
+    assert pane.run_experiment()
+    assert pane.table.horizontalHeaderItem(0).text() == "Evaluation"
+    qtbot.waitUntil(lambda: not pane.experiment_running, timeout=120000)
+    assert pane.table.rowCount() >= 1 and pane.table.item(0, 0).text() == "1"
+    assert "best cost" in pane.message.text() and pane.use_tuned_button.isEnabled()
+    before = window.session.loop.controller
+    pane.use_tuned_button.click()
+    assert window.session.ruleset.name.endswith("(tuned)")
+    assert window.session.loop.controller is not before
