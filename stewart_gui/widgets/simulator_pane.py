@@ -22,23 +22,27 @@ from PySide6.QtWidgets import (
     QLabel,
     QProgressBar,
     QPushButton,
+    QSizePolicy,
     QSpinBox,
+    QStyle,
     QTableWidget,
     QTableWidgetItem,
     QVBoxLayout,
     QWidget,
 )
 
+from stewart_gui.widgets.reflow import FlowRow
 from stewart_gui.widgets.style import on_screen
 
+# Two-line titles, so seven columns fit a laptop's pane without cutting one.
 METRIC_COLUMNS = [
-    ("start", "Start mm"),
+    ("start", "Start\nmm"),
     ("state", "End"),
-    ("settling_time_s", "Settled s"),
-    ("band_peak_mm", "Peak mm"),
-    ("band_rms_mm", "RMS mm"),
-    ("overshoot_pct", "Overshoot %"),
-    ("tracking_rms_mm", "Track RMS mm"),
+    ("settling_time_s", "Settled\ns"),
+    ("band_peak_mm", "Peak\nmm"),
+    ("band_rms_mm", "RMS\nmm"),
+    ("overshoot_pct", "Over-\nshoot %"),
+    ("tracking_rms_mm", "Track\nRMS mm"),
 ]
 #: The table's columns while tuning: one row per evaluation of the tuner.
 TUNE_COLUMNS = [
@@ -95,7 +99,7 @@ class SimulatorPane(QWidget):
         half = session.settings.plate_size_mm / 2
         corner = half - 30.0
 
-        top = QHBoxLayout()
+        top = FlowRow()
         place_box = QGroupBox("Ball", self)
         place = QGridLayout(place_box)
         self.clicker = PlateClicker(place_box, half_mm=half, on_click=self.place_ball)
@@ -135,6 +139,7 @@ class SimulatorPane(QWidget):
             b.clicked.connect(lambda _c=False, dx=dx, dy=dy: self.push(dx, dy))
             pushes.addWidget(b)
         place.addLayout(pushes, 4, 0, 1, 3)
+        place_box.setSizePolicy(QSizePolicy.Policy.Preferred, QSizePolicy.Policy.Expanding)
         top.addWidget(place_box)
 
         rig_box = QGroupBox("Rig", self)
@@ -174,12 +179,13 @@ class SimulatorPane(QWidget):
         self.servo_speed.valueChanged.connect(self._on_rig_edited)
         self.ball_combo.activated.connect(self._on_rig_edited)
         self.rim_box.toggled.connect(self._on_rig_edited)
+        rig_box.setSizePolicy(QSizePolicy.Policy.Preferred, QSizePolicy.Policy.Expanding)
         top.addWidget(rig_box, 1)
         layout.addLayout(top)
 
         exp_box = QGroupBox("Experiment (the paper's protocol, headless)", self)
         exp = QVBoxLayout(exp_box)
-        row = QHBoxLayout()
+        row = FlowRow()
         row.addWidget(QLabel("From"))
         self.start_combo = QComboBox(exp_box)
         self.start_combo.setObjectName("combo_experiment_start")
@@ -217,7 +223,16 @@ class SimulatorPane(QWidget):
         self.table = QTableWidget(0, len(METRIC_COLUMNS), exp_box)
         self.table.setObjectName("table_metrics")
         self.table.setHorizontalHeaderLabels([c[1] for c in METRIC_COLUMNS])
-        self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
+        header = self.table.horizontalHeader()
+        header.setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
+        margin = header.style().pixelMetric(QStyle.PixelMetric.PM_HeaderMargin, None, header)
+        header.setMinimumSectionSize(
+            max(
+                header.fontMetrics().horizontalAdvance(line) + 2 * margin + 2
+                for _key, title in METRIC_COLUMNS
+                for line in title.split("\n")
+            )
+        )
         exp.addWidget(self.table, 1)
         self.message = QLabel(exp_box)
         self.message.setObjectName("label_simulator_message")
@@ -350,6 +365,14 @@ class SimulatorPane(QWidget):
             if isinstance(value, float):
                 value = "—" if not np.isfinite(value) else f"{value:.2f}"
             self.table.setItem(r, col, QTableWidgetItem("—" if value is None else str(value)))
+        peak, rms = values.get("band_peak_mm"), values.get("band_rms_mm")
+        if not self._tuning and _finite(peak) and _finite(rms) and np.isclose(peak, rms):
+            keys = [key for key, _title in columns]
+            for key in ("band_peak_mm", "band_rms_mm"):
+                self.table.item(r, keys.index(key)).setToolTip(
+                    "The ball came to rest: over the steady window its distance from the "
+                    "set point did not change, so the largest and the RMS distance agree"
+                )
 
     def _finish(self, job) -> None:
         self.run_button.setEnabled(True)
@@ -402,10 +425,15 @@ class SimulatorPane(QWidget):
             self._job = None
 
 
+def _finite(value) -> bool:
+    return isinstance(value, (int, float)) and bool(np.isfinite(value))
+
+
 def _ending(row: dict) -> str:
-    """How a run ended, in words: settled, not settled, ball lost, or the loop's reason."""
+    """How a run ended, in words: "settled", "did not settle", "ball lost", or why it stopped
+    early (the loop's reason)."""
     if row.get("state") != "idle":
         return str(row.get("reason") or row.get("state"))
     if row.get("ball_lost"):
         return "ball lost"
-    return "settled" if row.get("settled") else "not settled"
+    return "settled" if row.get("settled") else "did not settle"

@@ -181,7 +181,7 @@ def test_rows_come_as_each_run_ends_and_the_runs_done_stay_after_cancel(window, 
     assert 1 <= rows < 4
     assert f"Cancelled after {rows} of 4 run(s)" in pane.message.text()
     ending = pane.table.item(0, 1).text()
-    assert ending in ("settled", "not settled", "ball lost")  # what happened, never "ran"
+    assert ending in ("settled", "did not settle", "ball lost")  # what happened, never "ran"
 
 
 def test_the_live_loop_keeps_running_while_an_experiment_runs_in_another_process(running, qtbot):
