@@ -125,7 +125,12 @@ def run(quick: bool) -> list[BenchRow]:
             alone_hz, alone_periods = _measure(station, seconds, spin)
             if not pane.run_experiment():
                 raise RuntimeError("the experiment did not start: " + pane.message.text())
-            spin(1.5)  # the job's interpreter starts and imports
+            # Measured once the job runs (its interpreter's start and imports are not the
+            # experiment's steady cost): its first progress message, read by the pane's timer.
+            job = station.job
+            deadline = time.perf_counter() + 30.0
+            while job.fraction == 0.0 and not job.finished and time.perf_counter() < deadline:
+                spin(0.1)
             record.clear()
             t_start = time.perf_counter()
             rate, periods = _measure(station, seconds, spin)
