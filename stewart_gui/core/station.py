@@ -14,7 +14,7 @@ the geometry or the plate changes.
 from __future__ import annotations
 
 import dataclasses
-import threading
+import sys
 import traceback
 from pathlib import Path
 from typing import Any
@@ -28,6 +28,10 @@ from stewart_gui.core.rig import sim_config as make_sim_config
 
 #: Telemetry kept by the live loop: the longest history the plots offer (about 10 MB at 60 Hz).
 TELEMETRY_S = 600.0
+#: How soon another thread (the GUI's) hands the interpreter lock to the live loop once its
+#: tick is due: CPython's default is 5 ms, a third of a 60 Hz frame. Measured by
+#: ``stewart-gui bench station``.
+SWITCH_INTERVAL_S = 0.001
 
 
 def load_ruleset(name_or_path: str, edited_json: str):
@@ -49,6 +53,48 @@ def load_ruleset(name_or_path: str, edited_json: str):
     if errors:
         raise ValueError(f"{name_or_path}: {errors[0].message}")
     return ruleset
+
+
+def source_choices() -> list[tuple[str, str]]:
+    """(name, label) of each frame source kind (``core.registry.SOURCES``)."""
+    from stewart_gui.core.registry import SOURCES
+
+    return SOURCES.choices()
+
+
+def board_choices() -> list[tuple[str, str]]:
+    """(name, label) of each board kind (``core.registry.BOARDS``, filled by the drivers)."""
+    from stewart_gui.core.boards import BOARDS
+
+    return BOARDS.choices()
+
+
+def controller_choices() -> list[tuple[str, str]]:
+    """(name, label) of each shipped controller: the presets and "pid"."""
+    from stewart_gui.core.registry import controller_choices as choices
+
+    return choices()
+
+
+def ball_choices() -> list[str]:
+    """The simulated balls, by name."""
+    from stewart_gui.core.registry import ball_choices as choices
+
+    return choices()
+
+
+def serial_ports():
+    """The serial ports there now (``PortInfo``: ``device``, ``description``, likely board)."""
+    from stewart_gui.core.boards import list_serial_ports
+
+    return list_serial_ports()
+
+
+def cameras(max_index: int = 8):
+    """The cameras that open now (``core.sources.enumerate_cameras``)."""
+    from stewart_gui.core.sources import enumerate_cameras
+
+    return enumerate_cameras(max_index)
 
 
 class Station:
@@ -100,7 +146,7 @@ class Station:
         self._ruleset: Any = None
         self._ruleset_loaded = False
         self._pipeline: Any = None
-        self._lock = threading.Lock()
+        self.job: Any = None  # the experiment running in its own process, if any
 
     def _say(self, text: str, timeout_ms: int = 6000) -> None:
         self.message.emit(text, timeout_ms)
@@ -195,16 +241,13 @@ class Station:
             raise ValueError("the PID controller has no rule set to edit")
         from stewart_gui.core.control import FuzzyController
 
-        before = ruleset.to_json()
-        result = edit.apply(ruleset)
+        result = edit.apply(ruleset)  # in place (the editor shows this very object)
         edited = result if result is not None and hasattr(result, "to_json") else ruleset
         try:
             controller = FuzzyController(edited)  # the one compile of this edit
         except ValueError:
-            if edited is ruleset:  # put it back as it was
-                from stewart_gui.core.fuzzy import RuleSet
-
-                self._ruleset = RuleSet.from_json(before)
+            if edited is ruleset:  # undo it in place, so the rule set is as it was
+                edit.inverse().apply(ruleset)
             raise
         self._ruleset = edited
         self.settings.ruleset_json = edited.to_json()
@@ -629,9 +672,12 @@ class Station:
             return
         self.preview_source = None  # the loop reads the source now
         self._shown_frame = None
+        if sys.getswitchinterval() > SWITCH_INTERVAL_S:
+            sys.setswitchinterval(SWITCH_INTERVAL_S)
         self.loop.start()
         if after in ("fault", "e-stop"):
-            self._say(f"Running again after {after.upper()}", 4000)
+            cleared = "emergency stop" if after == "e-stop" else "fault"
+            self._say(f"Running again: the {cleared} is cleared", 4000)
 
     def stop(self) -> None:
         """Stop the loop; the platform holds where it is."""
@@ -744,8 +790,6 @@ class Station:
             status = board.read_status()
         except Exception as exc:  # an unplugged board must not break the pane
             return f"status unavailable: {exc}"
-        if isinstance(status, dict):
-            return f"simulator — {'connected' if status.get('connected') else 'disconnected'}"
         c = status.counters
         link = "connected" if status.connected else "disconnected"
         if status.kind == "sim":
@@ -858,6 +902,56 @@ class Station:
             return {}
         return dict(last.get("x") or last.get("xy") or {})
 
+    # ------------------------------------------------------------ experiments
+    def experiment_plan(
+        self,
+        starts,
+        *,
+        duration_s: float,
+        trajectory: dict | None = None,
+        tune: dict | None = None,
+    ):
+        """An experiment (or tuning) plan on the simulator as the settings configure it, with
+        the current controller: plain data for :meth:`start_experiment`.
+
+        Raises ValueError when a condition is impossible (checked here, before a process starts).
+        """
+        from stewart_gui.core.experiment import ExperimentConfig, check_start
+        from stewart_gui.core.experiment_process import ExperimentPlan
+
+        sim = self.settings.sim
+        config = ExperimentConfig(
+            duration_s=float(duration_s),
+            seed=sim.seed,
+            fps=sim.fps,
+            latency_frames=sim.latency_frames,
+            servo_speed_s_per_60deg=sim.servo_s_per_60deg,
+            ball=sim.ball,
+            rim=sim.rim,
+            noise_sigma=sim.noise_sigma,
+            estimator=self.settings.estimator,
+        )
+        checked = [list(check_start(s, config)) for s in starts]
+        return ExperimentPlan(
+            controller=self.controller_spec(),
+            config=dataclasses.asdict(config),
+            starts=checked,
+            trajectory=trajectory,
+            tune=tune,
+        )
+
+    def start_experiment(self, plan):
+        """Run ``plan`` in its own process (the live loop is not touched) and return the
+        :class:`~stewart_gui.core.experiment_process.ExperimentJob` to poll; one at a time."""
+        from stewart_gui.core.experiment_process import ExperimentJob
+
+        if self.job is not None and not self.job.finished:
+            raise ValueError("an experiment is running: cancel it first")
+        if self.job is not None:
+            self.job.close()
+        self.job = ExperimentJob(plan)
+        return self.job
+
     # -------------------------------------------------------------- lifecycle
     def save(self) -> None:
         """Write the settings to :attr:`config_dir`."""
@@ -868,5 +962,8 @@ class Station:
         settings_io.save_settings(self.config_dir, self.settings)
 
     def shutdown(self) -> None:
-        """Stop the loop and release the camera, the board and the simulator."""
+        """End a running experiment; stop the loop; release the camera, board and simulator."""
+        if self.job is not None:
+            self.job.close(timeout_s=1.0)
+            self.job = None
         self._close_devices(keep_simulator=False)
