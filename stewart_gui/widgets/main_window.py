@@ -28,33 +28,24 @@ from PySide6.QtWidgets import (
 )
 
 from stewart_gui import settings as settings_io
+from stewart_gui.core.station import board_choices, source_choices
 from stewart_gui.widgets.estop import HEARTBEAT_TIMEOUT_S, EstopGuard
+from stewart_gui.widgets.panes import PANE_REGISTRY
 from stewart_gui.widgets.session import Session
 from stewart_gui.widgets.style import ESTOP_STYLE, STATE_COLOURS
 
-#: (objectName, title, default area) of every pane, in the order they are built.
+#: (objectName, title, default area) of every pane, in the order they are built (the panes'
+#: registry, widgets/panes.py).
 PANES: list[tuple[str, str, Qt.DockWidgetArea]] = [
-    ("dock_camera", "Camera", Qt.DockWidgetArea.LeftDockWidgetArea),
-    ("dock_hsv", "Colour (HSV)", Qt.DockWidgetArea.LeftDockWidgetArea),
-    ("dock_controller", "Controller", Qt.DockWidgetArea.LeftDockWidgetArea),
-    ("dock_plots", "Plots", Qt.DockWidgetArea.LeftDockWidgetArea),
-    ("dock_platform", "Platform", Qt.DockWidgetArea.LeftDockWidgetArea),
-    ("dock_hardware", "Hardware", Qt.DockWidgetArea.LeftDockWidgetArea),
-    ("dock_simulator", "Simulator", Qt.DockWidgetArea.LeftDockWidgetArea),
+    (e.name, e.label, Qt.DockWidgetArea.LeftDockWidgetArea) for e in PANE_REGISTRY
 ]
 
 MESSAGES_KEPT = 50
 
 #: Panes tabbed behind another in the default layout: built when first shown.
-LAZY_PANES = ("dock_hsv", "dock_hardware", "dock_simulator")
-
-SOURCES = [("sim", "Simulator camera"), ("camera", "Camera"), ("video", "Video file")]
-BOARDS = [
-    ("sim", "Simulator"),
-    ("firmware", "Our firmware"),
-    ("maestro", "Pololu Maestro"),
-    ("ssc32", "Lynxmotion SSC-32"),
-]
+LAZY_PANES = tuple(e.name for e in PANE_REGISTRY if e.details.get("lazy"))
+#: Screens smaller than this open the window maximised (a laptop's): every pixel is needed.
+SMALL_SCREEN = (1600, 1000)
 
 
 class MainWindow(QMainWindow):
@@ -83,6 +74,7 @@ class MainWindow(QMainWindow):
         self.docks: dict[str, QDockWidget] = {}
         self.panes = _Panes(self)
         self._closing = False
+        self._sized = self._restored = False
         self.setDockNestingEnabled(True)
         self._build_toolbar()
         self._build_status_bar()
@@ -103,6 +95,9 @@ class MainWindow(QMainWindow):
             button=lambda: self.findChild(QWidget, "button_estop"),
             heartbeat=self._on_heartbeat,
         )
+        self.welcome = None
+        if not session.settings.welcome_dismissed:
+            self._build_welcome()
 
         session.state_changed.connect(self._on_state_changed)
         self._on_state_changed(session.state, session.reason)
@@ -157,13 +152,13 @@ class MainWindow(QMainWindow):
         bar.addWidget(QLabel(" Source "))
         self.source_combo = QComboBox(self)
         self.source_combo.setObjectName("combo_source")
-        for key, label in SOURCES:
+        for key, label in source_choices():
             self.source_combo.addItem(label, key)
         bar.addWidget(self.source_combo)
         bar.addWidget(QLabel("  Board "))
         self.board_combo = QComboBox(self)
         self.board_combo.setObjectName("combo_board")
-        for key, label in BOARDS:
+        for key, label in board_choices():
             self.board_combo.addItem(label, key)
         bar.addWidget(self.board_combo)
         self._sync_device_combos()
@@ -228,30 +223,48 @@ class MainWindow(QMainWindow):
                 dock.visibilityChanged.connect(lambda shown, n=name: self._on_dock_shown(n, shown))
             else:
                 self.panes.build(name)
-        # Two columns: what the camera sees above the platform's panes; the controller above
-        # the plots.
+        self._arrange_default()
+
+    def _arrange_default(self) -> None:
+        """The default layout, for a laptop's screen as much as a big one: on the left the camera
+        and its colour mask side by side (the mask can be watched while clicking the ball) above
+        the platform's panes (tabbed); on the right the controller above the plots."""
         d = self.docks
         self.splitDockWidget(d["dock_camera"], d["dock_controller"], Qt.Orientation.Horizontal)
         self.splitDockWidget(d["dock_camera"], d["dock_platform"], Qt.Orientation.Vertical)
+        self.splitDockWidget(d["dock_camera"], d["dock_hsv"], Qt.Orientation.Horizontal)
         self.splitDockWidget(d["dock_controller"], d["dock_plots"], Qt.Orientation.Vertical)
-        self.tabifyDockWidget(d["dock_camera"], d["dock_hsv"])
         self.tabifyDockWidget(d["dock_platform"], d["dock_hardware"])
         self.tabifyDockWidget(d["dock_hardware"], d["dock_simulator"])
-        d["dock_camera"].raise_()
         d["dock_platform"].raise_()
+        self._size_docks()
+
+    def _size_docks(self) -> None:
+        """Share the window between the docks in proportion to its size."""
+        d = self.docks
+        w, h = max(self.width(), 800), max(self.height(), 500)
+        left = int(w * 0.48)
         self.resizeDocks(
-            [d["dock_camera"], d["dock_controller"]], [620, 880], Qt.Orientation.Horizontal
+            [d["dock_camera"], d["dock_controller"]],
+            [left // 2, w - left],
+            Qt.Orientation.Horizontal,
+        )
+        self.resizeDocks([d["dock_hsv"]], [left - left // 2], Qt.Orientation.Horizontal)
+        self.resizeDocks(
+            [d["dock_camera"], d["dock_platform"]],
+            [int(h * 0.5), int(h * 0.5)],
+            Qt.Orientation.Vertical,
         )
         self.resizeDocks(
-            [d["dock_camera"], d["dock_platform"]], [500, 400], Qt.Orientation.Vertical
-        )
-        self.resizeDocks(
-            [d["dock_controller"], d["dock_plots"]], [520, 380], Qt.Orientation.Vertical
+            [d["dock_controller"], d["dock_plots"]],
+            [int(h * 0.56), int(h * 0.44)],
+            Qt.Orientation.Vertical,
         )
 
     def _on_dock_shown(self, name: str, shown: bool) -> None:
-        if shown:
-            self.panes.build(name)
+        if shown and name not in self.panes:
+            # After the window is on screen (a pane shown at launch must not delay it).
+            QTimer.singleShot(0, lambda: self.panes.build(name))
 
     def _build_pane(self, name: str) -> QWidget:
         title = dict((n, t) for n, t, _a in PANES)[name]
@@ -285,15 +298,67 @@ class MainWindow(QMainWindow):
         reset.triggered.connect(self._on_reset_layout)
         self._default_state = self.saveState()
 
+    def _build_welcome(self) -> None:
+        """The first-run card: what to do first, over the window (not a dialog)."""
+        from stewart_gui.widgets.welcome import WelcomeCard
+
+        self.welcome = WelcomeCard(self)
+        self.welcome.corner_asked.connect(self._on_welcome_corner)
+        self.welcome.start_asked.connect(self.action_start.trigger)
+        self.welcome.dismissed.connect(self._on_welcome_dismissed)
+        self.welcome.show()
+        self._place_welcome()
+
+    def _place_welcome(self) -> None:
+        if self.welcome is not None:
+            bar = self.statusBar()
+            area = self.rect().adjusted(0, 0, 0, -bar.height() if bar.isVisible() else 0)
+            self.welcome.place(area)
+
+    def _on_welcome_corner(self) -> None:
+        from stewart_gui.core.experiment import corner_starts
+
+        x, y = corner_starts(self.session.settings.plate_size_mm)[0]
+        if not self.session.place_ball(x, y):
+            self.statusBar().showMessage(
+                "The simulator is not in use: put the real ball on the plate by hand", 6000
+            )
+
+    def _on_welcome_dismissed(self, forever: bool) -> None:
+        if forever:
+            self.session.settings.welcome_dismissed = True
+            try:
+                self.session.save()
+            except OSError as exc:  # kept in memory; saved again on close
+                self.statusBar().showMessage(f"Settings not saved: {exc}", 6000)
+        self.welcome.hide()
+        self.welcome.deleteLater()
+        self.welcome = None
+
     def _fit_to_screen(self) -> None:
-        """A first size: 1500 x 950, or nine tenths of a smaller screen (a restored layout
-        replaces it)."""
+        """A first size: 1500 x 950, or maximised on a smaller screen (a laptop's); a restored
+        layout replaces it."""
         screen = self.screen().availableGeometry() if self.screen() else None
         width, height = 1500, 950
         if screen is not None:
-            width = min(width, int(screen.width() * 0.9))
-            height = min(height, int(screen.height() * 0.9))
+            width = min(width, screen.width())
+            height = min(height, screen.height())
         self.resize(width, height)
+        if screen is not None and (
+            screen.width() < SMALL_SCREEN[0] or screen.height() < SMALL_SCREEN[1]
+        ):
+            self.setWindowState(Qt.WindowState.WindowMaximized)
+
+    def resizeEvent(self, event) -> None:
+        super().resizeEvent(event)
+        self._place_welcome()
+        if self.welcome is not None:
+            QTimer.singleShot(0, self._place_welcome)  # once the status bar has its height
+        if not self._sized and self.isVisible():
+            # The first size the window really gets (maximised, restored): share it out.
+            self._sized = True
+            if not self._restored:
+                self._size_docks()
 
     # ------------------------------------------------------------------ layout
     def restore_layout(self) -> bool:
@@ -306,7 +371,8 @@ class MainWindow(QMainWindow):
         geometry, state = saved
         ok_geometry = self.restoreGeometry(QByteArray(geometry))
         ok_state = self.restoreState(QByteArray(state))
-        return bool(ok_geometry and ok_state)
+        self._restored = bool(ok_geometry and ok_state)
+        return self._restored
 
     def save_all(self) -> None:
         """Write the settings and the window layout (both atomically)."""
@@ -322,6 +388,8 @@ class MainWindow(QMainWindow):
         self.restoreState(self._default_state)
         for dock in self.docks.values():
             dock.show()
+        self.docks["dock_platform"].raise_()
+        self._size_docks()
 
     # ------------------------------------------------------------------- slots
     def _sync_device_combos(self) -> None:
@@ -377,7 +445,13 @@ class MainWindow(QMainWindow):
 
     def _on_status_tick(self) -> None:
         rates = self.session.rates()
-        self.fps_label.setText(_fmt("camera", rates.get("fps"), "fps"))
+        fps = rates.get("fps")
+        if fps is None and not self.session.running and "dock_camera" in self.panes:
+            # The loop is stopped but the preview is live: say how fast it is drawn.
+            preview = self.panes["dock_camera"].preview_fps()
+            self.fps_label.setText(_fmt("preview", preview, "fps"))
+        else:
+            self.fps_label.setText(_fmt("camera", fps, "fps"))
         self.rate_label.setText(_fmt("loop", rates.get("loop_hz"), "Hz"))
         self.latency_label.setText(_fmt("latency", rates.get("latency_ms"), "ms"))
 
