@@ -5,6 +5,16 @@ only every few frames or when probes on its edges say it moved, and while the ba
 only a window around its last position is processed. Otherwise (the first frame, a lost ball)
 the plate is searched at half resolution first and the seed's stages run at full resolution
 around the likeliest blobs. ``keep_stages`` runs every stage over the whole frame instead.
+
+When no plate is found (or none is given) the ball is still searched over the whole frame and
+reported in pixels, with ``ball_mm`` None and the status "no plate" (the user is told to draw
+the plate's outline or to use corner markers). The ball's centre is the circle through its rim:
+a second, looser colour range around the blob takes in the rim pixels blurred with the
+background (a moving ball), and rim points inside the circle (a lamp's highlight) are left out.
+
+Optional: corner markers (:mod:`.markers`) instead of finding the plate's outline, a lens model
+(:mod:`.lens`) that corrects the plate's corners and the ball's centre (points only), and the
+camera's rotation and mirroring relative to the platform (:func:`orientation_matrix`).
 """
 
 from __future__ import annotations
@@ -16,7 +26,9 @@ from dataclasses import asdict, dataclass, field, fields
 import cv2
 import numpy as np
 
-from stewart_gui.core.vision.hsv import HsvRange
+from stewart_gui.core.vision.hsv import HUE_MAX, HsvRange
+from stewart_gui.core.vision.lens import LensModel
+from stewart_gui.core.vision.markers import MarkerLayout, find_plate_markers
 from stewart_gui.core.vision.plate import (
     PlateFit,
     PlateSmoother,
@@ -31,6 +43,10 @@ from stewart_gui.core.vision.plate import (
 
 STAGES = ("raw", "blurred", "hsv", "mask", "roi", "gray", "contours")
 PLATE_SHAPES = ("rectangle", "round")
+PLATE_POLARITIES = ("auto", "dark", "light")
+ROTATIONS_DEG = (0, 90, 180, 270)
+#: what the user is told when the plate cannot be found
+PLATE_NOT_FOUND = "plate not found: draw its outline or use markers"
 
 #: probes this far (px) inside and outside each plate edge tell whether the plate moved
 _PROBE_PX = 4.0
@@ -38,6 +54,15 @@ _PROBE_PX = 4.0
 _NEAR_PX = 24
 #: below this expected ball radius (px) the coarse half-resolution search is skipped
 _COARSE_MIN_RADIUS_PX = 8.0
+
+
+def orientation_matrix(rotation_deg: int, mirrored: bool) -> np.ndarray:
+    """Image axes (+x right, +y up) to platform axes: a turn of ``rotation_deg``
+    (counter-clockwise, a multiple of 90) after an optional mirror (image x -> -x)."""
+    k = (int(rotation_deg) // 90) % 4
+    c, s = ((1, 0), (0, 1), (-1, 0), (0, -1))[k]
+    rot = np.array([[c, -s], [s, c]], np.float64)
+    return rot @ np.diag([-1.0, 1.0]) if mirrored else rot
 
 
 @dataclass
@@ -66,6 +91,15 @@ class VisionConfig:
     tracking : process only a window around the last ball position when possible.
     plate_redetect_every : frames between plate detections while tracking.
     plate_smoothing : weight of the previous corners when a new detection barely moved.
+    plate_polarity : "dark" (plate darker than its table), "light", or "auto" (either).
+    markers : find the plate from ArUco corner markers (:mod:`.markers`) instead of its outline.
+    marker_mm, marker_inset_mm : the printed markers' size and their inset from the corners.
+    camera_rotation_deg, camera_mirrored : how the camera is mounted relative to the platform:
+        platform axes = R(rotation, counter-clockwise) @ mirror (x -> -x) @ image axes. The
+        axis check (:mod:`.axes`) measures them.
+    lens : the camera's lens model (see :mod:`.lens`), or None for an ideal lens.
+    ball_radius_px : the ball's radius in pixels when no plate gives the scale (learned from
+        the click); None accepts any round blob of the ball's colour.
     """
 
     ball: HsvRange = field(default_factory=HsvRange)
@@ -83,8 +117,33 @@ class VisionConfig:
     tracking: bool = True
     plate_redetect_every: int = 5
     plate_smoothing: float = 0.6
+    plate_polarity: str = "auto"
+    markers: bool = False
+    marker_mm: float = 30.0
+    marker_inset_mm: float = 0.0
+    camera_rotation_deg: int = 0
+    camera_mirrored: bool = False
+    lens: LensModel | None = None
+    ball_radius_px: float | None = None
 
     def __post_init__(self) -> None:
+        if self.plate_polarity not in PLATE_POLARITIES:
+            raise ValueError(
+                f"plate_polarity must be one of {PLATE_POLARITIES}, got {self.plate_polarity!r}"
+            )
+        if self.camera_rotation_deg not in ROTATIONS_DEG:
+            raise ValueError(
+                f"camera_rotation_deg must be one of {ROTATIONS_DEG}, got {self.camera_rotation_deg}"
+            )
+        self.camera_mirrored = bool(self.camera_mirrored)
+        if isinstance(self.lens, dict):
+            self.lens = LensModel.from_dict(self.lens)
+        if self.markers:
+            self.marker_layout()  # raises if the markers cannot fit
+        if self.ball_radius_px is not None and not (
+            math.isfinite(self.ball_radius_px) and self.ball_radius_px > 0
+        ):
+            raise ValueError("ball_radius_px must be positive")
         if self.plate_shape not in PLATE_SHAPES:
             raise ValueError(f"plate_shape must be one of {PLATE_SHAPES}, got {self.plate_shape!r}")
         sizes = (self.ball_diameter_mm, self.plate_width_mm, self.plate_height_mm)
@@ -106,8 +165,28 @@ class VisionConfig:
         ):
             raise ValueError("camera_focal_px must be positive")
 
+    def marker_layout(self) -> MarkerLayout:
+        """Where the corner markers sit on this plate."""
+        return MarkerLayout(
+            self.plate_width_mm,
+            self.plate_height_mm,
+            self.plate_shape,
+            self.marker_mm,
+            self.marker_inset_mm,
+        )
+
+    def orientation(self) -> np.ndarray:
+        """The 2x2 matrix taking image axes (+x right, +y up) to the platform's."""
+        return orientation_matrix(self.camera_rotation_deg, self.camera_mirrored)
+
     def to_dict(self) -> dict:
-        d = asdict(self)
+        lens = self.lens
+        self.lens = None  # asdict would deep-copy its arrays into the dict
+        try:
+            d = asdict(self)
+        finally:
+            self.lens = lens
+        d["lens"] = None if lens is None else lens.to_dict()
         d["ball"] = self.ball.to_dict()
         if self.plate_corners_px is not None:
             d["plate_corners_px"] = [list(p) for p in self.plate_corners_px]
@@ -130,9 +209,13 @@ class VisionConfig:
 class Detection:
     """What the pipeline saw in one frame.
 
-    ``ball_px`` is the sub-pixel centroid, ``ball_mm`` the ball on the plate (+x toward the
-    image's right, +y toward its top, origin at the plate centre), None when not found.
-    ``homography`` maps image pixels to plate mm. ``status`` is "ok", "no plate" or "no ball".
+    ``ball_px`` is the ball's centre as seen (sub-pixel), ``ball_mm`` the ball on the plate in
+    the platform's axes (+x right, +y up as the platform is set up, origin at the plate centre),
+    None when not found or when there is no plate to measure it on. ``plate_corners_px``,
+    ``plate_outline_px`` and ``plate_center_px`` are as seen too; ``homography`` maps
+    lens-corrected pixels (the frame's own pixels without a lens model) to plate mm.
+    ``status`` is "ok", "no plate" (the ball may still be found in pixels: see ``message``) or
+    "no ball". ``plate_source`` says where the plate came from ("outline", "markers", "given").
     ``timings_ms`` holds each stage's time; ``stages`` the stage images when asked for.
     """
 
@@ -148,6 +231,19 @@ class Detection:
     plate_outline_px: np.ndarray | None = None  # N x 2 polygon (an ellipse for a round plate)
     status: str = "no plate"
     tracked: bool = False
+    plate_source: str | None = None
+    lens: LensModel | None = None
+
+    @property
+    def plate_found(self) -> bool:
+        return self.homography is not None
+
+    @property
+    def message(self) -> str:
+        """What to tell the user about this frame ("" when all is well)."""
+        if not self.plate_found:
+            return PLATE_NOT_FOUND
+        return "" if self.status == "ok" else "no ball on the plate"
 
     def to_dict(self, decimals: int = 3) -> dict:
         """The detection as plain, JSON-able data (no images, no homography)."""
@@ -169,29 +265,35 @@ class Detection:
             "tracked": self.tracked,
             "plate_corners_px": None if corners is None else [pair(c) for c in corners],
             "plate_center_px": pair(self.plate_center_px),
+            "plate_source": self.plate_source,
         }
 
     def mm_to_px(self, x_mm: float, y_mm: float) -> tuple[float, float] | None:
         """Where a plate point appears in the image (None without a plate)."""
         if self.homography is None:
             return None
-        u, v = apply_homography(np.linalg.inv(self.homography), [(x_mm, y_mm)])[0]
-        return float(u), float(v)
+        uv = apply_homography(np.linalg.inv(self.homography), [(x_mm, y_mm)])
+        if self.lens is not None:
+            uv = self.lens.distort_px(uv)
+        return float(uv[0, 0]), float(uv[0, 1])
 
 
 @dataclass
 class _Plate:
-    corners_px: np.ndarray
-    outline_px: np.ndarray
-    homography: np.ndarray
-    center_px: tuple[float, float]
+    corners_px: np.ndarray  # as seen (TL, TR, BR, BL of the image, or of the platform: markers)
+    outline_px: np.ndarray  # as seen
+    homography: np.ndarray  # lens-corrected pixels -> platform mm
+    center_px: tuple[float, float]  # as seen
     px_per_mm: float
     camera_mm: np.ndarray | None  # camera centre in plate coordinates, if the focal is known
-    mask: np.ndarray  # plate plus a margin, 255 inside
+    mask: np.ndarray  # the ROI: plate plus a margin (unless the surround looks like the ball)
+    inner: np.ndarray | None  # the ROI eroded: where the ROI's edge does not cut a blob
     mask_half: np.ndarray  # the mask over bbox at half resolution (for the coarse search)
     probes: tuple[np.ndarray, np.ndarray, np.ndarray]  # x, y, and whether inside the plate
     bbox: tuple[int, int, int, int]  # x0, y0, x1, y1 of the mask
     dark_threshold: float | None
+    light: bool
+    source: str
 
 
 @dataclass
@@ -213,6 +315,45 @@ class _Timer:
         self.t = now
 
 
+def _kasa(points: np.ndarray) -> tuple[float, float, float] | None:
+    """Algebraic circle fit x² + y² + D x + E y + F = 0 (centre x, y and radius), or None."""
+    a = np.column_stack([points, np.ones(len(points))])
+    b = -(points**2).sum(axis=1)
+    (d, e, f), *_ = np.linalg.lstsq(a, b, rcond=None)
+    cx, cy = -d / 2, -e / 2
+    r2 = cx * cx + cy * cy - f
+    return (float(cx), float(cy), float(np.sqrt(r2))) if r2 > 0 else None
+
+
+def rim_circle(points: np.ndarray, rounds: int = 5) -> tuple[float, float, float] | None:
+    """The circle through a ball's rim points, robust to a highlight or shadow notching it
+    (points well inside the circle) and to a few stray points outside it."""
+    pts = np.asarray(points, np.float64).reshape(-1, 2)
+    if len(pts) < 8:
+        return None
+    fit = _kasa(pts)
+    for _ in range(rounds):
+        if fit is None:
+            return None
+        d = np.hypot(pts[:, 0] - fit[0], pts[:, 1] - fit[1]) - fit[2]
+        spread = float(np.median(np.abs(d))) + 0.75
+        keep = (d > -1.0) & (d < 3.0 * spread)
+        if keep.sum() < 8:
+            return fit
+        fit = _kasa(pts[keep])
+    return fit
+
+
+def _loose(ball: HsvRange) -> HsvRange:
+    """The ball's range widened for its rim (blurred with the background, less saturated)."""
+    if ball.ignores_hue:
+        return HsvRange(0, 0, int(ball.v_min * 0.85), HUE_MAX, min(255, ball.s_max + 20), 255)
+    h_min, h_max = (ball.h_min - 6) % 180, (ball.h_max + 6) % 180
+    if (ball.h_max - ball.h_min) % 180 + 12 >= HUE_MAX:
+        h_min, h_max = 0, HUE_MAX
+    return HsvRange(h_min, int(ball.s_min * 0.6), ball.v_min, h_max, ball.s_max, ball.v_max)
+
+
 class VisionPipeline:
     """Find the plate and the ball in BGR frames (see the module docstring).
 
@@ -227,6 +368,7 @@ class VisionPipeline:
     def set_config(self, config: VisionConfig) -> None:
         """Use new settings from the next frame on (the plate and ball are searched afresh)."""
         self.config = config
+        self._loose_range = _loose(config.ball)
         self._smoother = PlateSmoother(config.plate_smoothing)
         self.reset()
 
@@ -235,34 +377,81 @@ class VisionPipeline:
         self._plate: _Plate | None = None
         self._plate_age = 0
         self._last_ball: tuple[float, float] | None = None
+        self._last_radius_px: float | None = None
         self._last_step_px = 0.0
         self._smoother.reset()
 
+    # -- lens ------------------------------------------------------------------------------
+
+    def _undistort(self, points: np.ndarray) -> np.ndarray:
+        lens = self.config.lens
+        return np.asarray(points, np.float64) if lens is None else lens.undistort_px(points)
+
+    def _distort(self, points: np.ndarray) -> np.ndarray:
+        lens = self.config.lens
+        return np.asarray(points, np.float64) if lens is None else lens.distort_px(points)
+
+    def _focal_px(self) -> float | None:
+        cfg = self.config
+        if cfg.camera_focal_px is not None:
+            return cfg.camera_focal_px
+        return None if cfg.lens is None else cfg.lens.focal_px
+
     # -- plate -----------------------------------------------------------------------------
 
-    def _make_plate(self, corners: np.ndarray, shape_hw, dark_threshold) -> _Plate:
+    def _make_plate(
+        self, corners: np.ndarray, frame: np.ndarray, fit_light: bool, dark_threshold, source: str
+    ) -> _Plate:
+        """The plate from its corners in lens-corrected pixels: TL, TR, BR, BL of the image
+        (an outline: the camera's orientation applies) or of the platform (markers)."""
         cfg = self.config
-        mm = plate_corners_mm(cfg.plate_width_mm, cfg.plate_height_mm, cfg.plate_shape)
-        h = homography(corners, mm)
+        shape_hw = frame.shape[:2]
+        turn = cfg.orientation()
+        w_mm, h_mm = cfg.plate_width_mm, cfg.plate_height_mm
+        if source == "markers":
+            h = homography(corners, plate_corners_mm(w_mm, h_mm, cfg.plate_shape))
+            block = np.eye(3)
+            block[:2, :2] = np.linalg.inv(turn)
+            h_image = block @ h
+        else:
+            if cfg.camera_rotation_deg in (90, 270):
+                w_mm, h_mm = h_mm, w_mm  # the image sees the plate turned
+            h_image = homography(corners, plate_corners_mm(w_mm, h_mm, cfg.plate_shape))
+            block = np.eye(3)
+            block[:2, :2] = turn
+            h = block @ h_image
+        w_mm, h_mm = cfg.plate_width_mm, cfg.plate_height_mm
         if cfg.plate_shape == "round":
             t = np.linspace(0, 2 * np.pi, 72, endpoint=False)
-            outline_mm = np.column_stack([np.cos(t), np.sin(t)]) * cfg.plate_width_mm / 2
+            outline_mm = np.column_stack([np.cos(t), np.sin(t)]) * w_mm / 2
         else:
-            outline_mm = mm
+            c = plate_corners_mm(w_mm, h_mm)
+            if cfg.lens is not None:  # straight sides look bent: follow them with more points
+                s = np.linspace(0, 1, 8, endpoint=False)[:, None, None]
+                c = (c[None] + s * (np.roll(c, -1, axis=0) - c)[None]).transpose(1, 0, 2)
+                c = c.reshape(-1, 2)
+            outline_mm = c
         inv = np.linalg.inv(h)
-        outline = apply_homography(inv, outline_mm)
-        center = apply_homography(inv, [(0.0, 0.0)])[0]
-        area_px = cv2.contourArea(outline.astype(np.float32))
+        outline_ideal = apply_homography(inv, outline_mm)
+        center_ideal = apply_homography(inv, [(0.0, 0.0)])
+        area_px = cv2.contourArea(outline_ideal.astype(np.float32))
         area_mm = cv2.contourArea(outline_mm.astype(np.float32))
-        px_per_mm = float(np.sqrt(area_px / area_mm))
+        px_per_mm = float(np.sqrt(abs(area_px) / abs(area_mm)))
         camera = None
-        if cfg.camera_focal_px is not None:
-            camera = camera_position_mm(h, cfg.camera_focal_px, shape_hw[::-1])
+        focal = self._focal_px()
+        if focal is not None:
+            cam_image = camera_position_mm(h_image, focal, shape_hw[::-1])
+            camera = np.array([*(turn @ cam_image[:2]), cam_image[2]])
             if not camera[2] > cfg.ball_diameter_mm:
                 camera = None  # a degenerate outline; no parallax correction
+        outline = self._distort(outline_ideal)
+        center = self._distort(center_ideal)[0]
+        corners_seen = self._distort(corners)
         # The ROI is the outline grown by most of a ball radius: the ball's image overhangs
         # the plate's outline near the edges (its centre is above the plate).
         margin = max(2.0, 0.8 * self._expected_radius_px(px_per_mm, camera))
+        if cv2.contourArea(outline.astype(np.float32), oriented=True) < 0:
+            outline = outline[::-1]
         edges = np.roll(outline, -1, axis=0) - outline
         normal = np.column_stack([-edges[:, 1], edges[:, 0]])
         normal /= np.linalg.norm(normal, axis=1, keepdims=True)
@@ -270,6 +459,13 @@ class VisionPipeline:
         roi = center + (outline - center) * (1 + margin / inradius)
         mask = np.zeros(shape_hw, np.uint8)
         cv2.fillPoly(mask, [np.round(roi).astype(np.int32)], 255)
+        inner = None
+        if self._surround_like_ball(frame, mask, outline):
+            # A margin of table the ball's colour would merge with the ball: the ROI is the
+            # plate itself, and a ball cut by its edge is fitted from the rest of its rim.
+            mask[:] = 0
+            cv2.fillPoly(mask, [np.round(outline).astype(np.int32)], 255)
+            inner = cv2.erode(mask, np.ones((3, 3), np.uint8))
         rows, cols = shape_hw
         x0, y0 = np.floor(roi.min(axis=0)).astype(int) - 1
         x1, y1 = np.ceil(roi.max(axis=0)).astype(int) + 2
@@ -281,7 +477,8 @@ class VisionPipeline:
             (bw // 2, bh // 2),
             interpolation=cv2.INTER_NEAREST,
         )
-        mids = (corners + np.roll(corners, -1, axis=0)) / 2
+        ring = order_corners(corners_seen)
+        mids = (ring + np.roll(ring, -1, axis=0)) / 2
         normals = center - mids
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
 
@@ -296,18 +493,33 @@ class VisionPipeline:
         )
         xs, ys = points[ok].astype(np.intp).T
         return _Plate(
-            corners,
+            corners_seen,
             outline,
             h,
             (float(center[0]), float(center[1])),
             px_per_mm,
             camera,
             mask,
+            inner,
             mask_half,
             (xs, ys, inside[ok]),
             bbox,
             dark_threshold,
+            fit_light,
+            source,
         )
+
+    def _surround_like_ball(self, frame, roi_mask, outline) -> bool:
+        """Whether much of the ROI's margin (outside the plate) has the ball's colour."""
+        plate_only = np.zeros_like(roi_mask)
+        cv2.fillPoly(plate_only, [np.round(outline).astype(np.int32)], 255)
+        ring = cv2.subtract(roi_mask, plate_only)[::3, ::3]
+        ys, xs = np.nonzero(ring)
+        if len(xs) < 20:
+            return False
+        pixels = frame[ys * 3, xs * 3].reshape(-1, 1, 3)
+        hsv = cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV)
+        return bool(np.count_nonzero(self.config.ball.mask(hsv)) > 0.15 * len(xs))
 
     def _expected_radius_px(self, px_per_mm: float, camera_mm: np.ndarray | None) -> float:
         r_mm = self.config.ball_diameter_mm / 2
@@ -316,41 +528,69 @@ class VisionPipeline:
         return r_mm * px_per_mm * parallax
 
     def _plate_moved(self, frame: np.ndarray) -> bool:
-        """Probe just inside and outside each edge's middle: still dark inside, light out?"""
+        """Probe just inside and outside each edge's middle: still plate inside, table out?"""
         plate = self._plate
+        if plate.dark_threshold is None:
+            return False
         xs, ys, inside = plate.probes
         grey = frame[ys, xs].astype(np.float32) @ np.array([0.114, 0.587, 0.299], np.float32)
-        return bool(np.any((grey < plate.dark_threshold) != inside))
+        plate_like = (grey > plate.dark_threshold) if plate.light else (grey < plate.dark_threshold)
+        return bool(np.any(plate_like != inside))
 
     def _update_plate(self, frame: np.ndarray, timer: _Timer) -> None:
         cfg = self.config
         if cfg.plate_corners_px is not None:
             if self._plate is None or self._plate.mask.shape != frame.shape[:2]:
-                corners = order_corners(np.array(cfg.plate_corners_px))
-                self._plate = self._make_plate(corners, frame.shape[:2], None)
+                corners = self._undistort(order_corners(np.array(cfg.plate_corners_px)))
+                self._plate = self._make_plate(corners, frame, False, None, "given")
             return
-        due = (
-            self._plate is None
-            or not cfg.tracking
-            or self._plate_age >= cfg.plate_redetect_every
-            or self._plate.mask.shape != frame.shape[:2]
-            or self._plate_moved(frame)
-        )
+        if self._plate is None:
+            # No plate yet: look again every few frames while the ball is followed without it.
+            due = (
+                not cfg.tracking
+                or self._last_ball is None
+                or self._plate_age >= cfg.plate_redetect_every
+            )
+        else:
+            due = (
+                not cfg.tracking
+                or self._plate_age >= cfg.plate_redetect_every
+                or self._plate.mask.shape != frame.shape[:2]
+                or self._plate_moved(frame)
+            )
         if not due:
             self._plate_age += 1
+            timer.lap("plate")
+            return
+        self._plate_age = 0
+        if cfg.markers:
+            gray = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+            undistort = None if cfg.lens is None else cfg.lens.undistort_px
+            mfit = find_plate_markers(gray, cfg.marker_layout(), undistort)
+            if mfit is None:
+                self._plate = None
+                self._smoother.reset()
+            else:
+                corners = self._smoother.update(mfit.corners_px)
+                self._plate = self._make_plate(corners, frame, False, None, "markers")
             timer.lap("plate")
             return
         fit = self._find_plate_near(frame) if self._plate is not None else None
         if fit is None:
             gray = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
-            fit = find_plate(gray, shape=cfg.plate_shape, dark_threshold=cfg.plate_dark_threshold)
-        self._plate_age = 0
+            fit = find_plate(
+                gray,
+                shape=cfg.plate_shape,
+                dark_threshold=cfg.plate_dark_threshold,
+                polarity=cfg.plate_polarity,
+                undistort=None if cfg.lens is None else cfg.lens.undistort_px,
+            )
         if fit is None:
             self._plate = None
             self._smoother.reset()
         else:
             corners = self._smoother.update(fit.corners_px)
-            self._plate = self._make_plate(corners, frame.shape[:2], fit.dark_threshold)
+            self._plate = self._make_plate(corners, frame, fit.light, fit.dark_threshold, "outline")
         timer.lap("plate")
 
     def _find_plate_near(self, frame: np.ndarray) -> PlateFit | None:
@@ -361,12 +601,19 @@ class VisionPipeline:
         x0, y0 = max(0, x0 - _NEAR_PX), max(0, y0 - _NEAR_PX)
         x1, y1 = min(cols, x1 + _NEAR_PX), min(rows, y1 + _NEAR_PX)
         gray = cv2.cvtColor(frame[y0:y1, x0:x1], cv2.COLOR_BGR2GRAY)
+        lens = self.config.lens
+        offset = np.array([x0, y0], np.float64)
+        undistort = None if lens is None else (lambda p: lens.undistort_px(p + offset) - offset)
         fit = find_plate(
-            gray, shape=self.config.plate_shape, dark_threshold=self.config.plate_dark_threshold
+            gray,
+            shape=self.config.plate_shape,
+            dark_threshold=self.config.plate_dark_threshold,
+            polarity="light" if self._plate.light else "dark",
+            undistort=undistort,
         )
         if fit is None:
             return None
-        c = fit.corners_px
+        c = self._distort(fit.corners_px + offset) - offset if lens is not None else fit.corners_px
         w, h = x1 - x0, y1 - y0
         # A corner at the crop's edge (where that is not the frame's edge) means a cut plate.
         cut = (
@@ -377,17 +624,26 @@ class VisionPipeline:
         )
         if cut.any():
             return None
-        return PlateFit(c + np.array([x0, y0]), fit.dark_threshold)
+        return PlateFit(fit.corners_px + offset, fit.dark_threshold, fit.light)
 
     # -- ball ------------------------------------------------------------------------------
 
-    def _window(self) -> tuple[int, int, int, int] | None:
-        """The tracking window around the last ball position, or None (search the plate)."""
+    def _radius_hint(self) -> float | None:
+        """The ball's expected radius (px): from the plate's scale, else the last ball seen."""
         plate = self._plate
-        full = plate.bbox
-        if not self.config.tracking or self._last_ball is None:
+        if plate is not None:
+            return self._expected_radius_px(plate.px_per_mm, plate.camera_mm)
+        return self._last_radius_px or self.config.ball_radius_px
+
+    def _region(self, shape_hw) -> tuple[int, int, int, int]:
+        return self._plate.bbox if self._plate is not None else (0, 0, shape_hw[1], shape_hw[0])
+
+    def _window(self, shape_hw) -> tuple[int, int, int, int] | None:
+        """The tracking window around the last ball position, or None (search the plate)."""
+        full = self._region(shape_hw)
+        r = self._radius_hint()
+        if not self.config.tracking or self._last_ball is None or r is None:
             return None
-        r = self._expected_radius_px(plate.px_per_mm, plate.camera_mm)
         half = 3.0 * r + 1.5 * self._last_step_px + 4
         x, y = self._last_ball
         x0, y0 = max(full[0], int(x - half)), max(full[1], int(y - half))
@@ -405,7 +661,8 @@ class VisionPipeline:
         timer.lap("hsv")
         mask = cfg.ball.mask(hsv)
         timer.lap("mask")
-        in_plate = cv2.bitwise_and(mask, self._plate.mask[y0:y1, x0:x1])
+        plate = self._plate
+        in_plate = mask if plate is None else cv2.bitwise_and(mask, plate.mask[y0:y1, x0:x1])
         if keep_stages:
             # The seed's ROI and grey stages; the contours below come from the same pixels
             # (grey of the ROI is non-zero exactly where the ANDed mask is), so the fast path
@@ -428,16 +685,17 @@ class VisionPipeline:
             stages["contours"] = self._draw_contours(frame, contours, best)
         return best
 
-    def _search_plate(self, frame: np.ndarray, timer: _Timer) -> _Ball | None:
-        """Look for the ball all over the plate: at half resolution first (averaging 2x2
-        blocks blurs and halves in one pass), then with the seed's stages at full resolution
-        around the few likely blobs."""
+    def _search(self, frame: np.ndarray, timer: _Timer) -> _Ball | None:
+        """Look for the ball all over the plate (or the frame, without one): at half
+        resolution first (averaging 2x2 blocks blurs and halves in one pass), then with the
+        seed's stages at full resolution around the few likely blobs."""
         cfg, plate = self.config, self._plate
-        r_exp = self._expected_radius_px(plate.px_per_mm, plate.camera_mm)
-        if r_exp < _COARSE_MIN_RADIUS_PX:
-            return self._find_ball(frame, plate.bbox, False, timer, {})
-        x0, y0, x1, y1 = plate.bbox
-        hh, hw = plate.mask_half.shape
+        r_exp = self._radius_hint()
+        region = self._region(frame.shape[:2])
+        if r_exp is not None and r_exp < _COARSE_MIN_RADIUS_PX:
+            return self._find_ball(frame, region, False, timer, {})
+        x0, y0, x1, y1 = region
+        hh, hw = (y1 - y0) // 2, (x1 - x0) // 2
         small = cv2.resize(
             frame[y0 : y0 + 2 * hh, x0 : x0 + 2 * hw], (hw, hh), interpolation=cv2.INTER_AREA
         )
@@ -446,23 +704,30 @@ class VisionPipeline:
         timer.lap("hsv")
         mask = cfg.ball.mask(hsv)
         timer.lap("mask")
-        mask = cv2.bitwise_and(mask, plate.mask_half)
+        if plate is not None:
+            mask = cv2.bitwise_and(mask, plate.mask_half)
         timer.lap("roi")
         contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        a_small = np.pi * (r_exp / 2) ** 2
         blobs = []
+        if r_exp is not None:
+            a_small = np.pi * (r_exp / 2) ** 2
+            lo, hi = 0.5 * cfg.min_area_ratio * a_small, cfg.max_area_ratio * a_small
+        else:
+            lo, hi = 10.0, 0.125 * hh * hw
         for c in contours:
             m = cv2.moments(c)
             area = m["m00"]
             # Generous bounds (half a ball at the frame's edge): only a shortlist for the fine
             # search, which applies the real area and circularity tests.
-            if 0.5 * cfg.min_area_ratio * a_small <= area <= cfg.max_area_ratio * a_small:
+            if lo <= area <= hi:
                 centre = (x0 + 2 * m["m10"] / area + 0.5, y0 + 2 * m["m01"] / area + 0.5)
-                blobs.append((abs(np.log(area / a_small)), centre))
+                r_blob = 2 * math.sqrt(area / math.pi)
+                rank = abs(np.log(area / a_small)) if r_exp is not None else -area
+                blobs.append((rank, centre, r_blob))
         timer.lap("contours")
         best = None
-        half = 2 * r_exp + 6
-        for _, (cx, cy) in sorted(blobs)[:3]:
+        for _, (cx, cy), r_blob in sorted(blobs, key=lambda b: b[0])[:3]:
+            half = 2 * (r_exp if r_exp is not None else 1.3 * r_blob) + 6
             window = (
                 max(x0, int(cx - half)),
                 max(y0, int(cy - half)),
@@ -471,28 +736,36 @@ class VisionPipeline:
             )
             ball = self._find_ball(frame, window, False, timer, {})
             if ball is not None and not self._inside(ball, window, frame.shape[:2]):
-                ball = self._find_ball(frame, plate.bbox, False, timer, {})  # bigger than thought
+                ball = self._find_ball(frame, region, False, timer, {})  # bigger than thought
             if ball is not None and (best is None or ball.confidence > best.confidence):
                 best = ball
         return best
 
     def _best_candidate(self, contours, shape_hw) -> _Ball | None:
         cfg = self.config
-        r_exp = self._expected_radius_px(self._plate.px_per_mm, self._plate.camera_mm)
-        a_exp = np.pi * r_exp * r_exp
+        r_exp = self._radius_hint()
+        if r_exp is not None:
+            a_exp = np.pi * r_exp * r_exp
+            a_lo, a_hi = cfg.min_area_ratio * a_exp, cfg.max_area_ratio * a_exp
+        else:
+            a_lo, a_hi = 40.0, 0.125 * shape_hw[0] * shape_hw[1]
+        inner = None if self._plate is None else self._plate.inner
         h, w = shape_hw
         best: _Ball | None = None
         for c in contours:
             m = cv2.moments(c)
             area = m["m00"]
-            if area < cfg.min_area_ratio * a_exp * 0.5 or area > cfg.max_area_ratio * a_exp:
+            if area < a_lo * 0.5 or area > a_hi:
                 continue
             bx, by, bw, bh = cv2.boundingRect(c)
             on_edge = bx <= 0 or by <= 0 or bx + bw >= w or by + bh >= h
+            if not on_edge and inner is not None:
+                pts = c.reshape(-1, 2)
+                on_edge = np.count_nonzero(inner[pts[:, 1], pts[:, 0]] == 0) > 0.08 * len(pts)
             if on_edge:
                 ball = self._fit_cut_ball(c, shape_hw, r_exp)
             else:
-                if area < cfg.min_area_ratio * a_exp:
+                if area < a_lo:
                     continue
                 perimeter = cv2.arcLength(c, True)
                 circularity = 4 * np.pi * area / (perimeter * perimeter)
@@ -500,46 +773,97 @@ class VisionPipeline:
                     continue
                 # The contour runs through the rim pixels' centres: add half a pixel.
                 radius = float(np.sqrt(area / np.pi) + 0.5)
-                ratio = radius * radius / (r_exp * r_exp)
-                conf = min(1.0, circularity / 0.85) * min(1.0, min(ratio, 1 / ratio) / 0.8)
+                if r_exp is not None:
+                    ratio = radius * radius / (r_exp * r_exp)
+                    size = min(1.0, min(ratio, 1 / ratio) / 0.8)
+                else:
+                    size = min(1.0, radius / 6.0)  # a speck is less likely the ball
+                conf = min(1.0, circularity / 0.85) * size
                 ball = _Ball((m["m10"] / area, m["m01"] / area), radius, conf, c)
             if ball is not None and (best is None or ball.confidence > best.confidence):
                 best = ball
         return best
 
     def _fit_cut_ball(self, contour, shape_hw, r_exp) -> _Ball | None:
-        """A ball cut by the frame's edge: fit a circle to the rim that is really its rim."""
+        """A ball cut by the frame's edge (or the ROI's): fit a circle to the rim that is
+        really its rim."""
         h, w = shape_hw
-        pts = contour.reshape(-1, 2).astype(np.float64)
-        rim = pts[(pts[:, 0] > 0) & (pts[:, 0] < w - 1) & (pts[:, 1] > 0) & (pts[:, 1] < h - 1)]
+        pts = contour.reshape(-1, 2)
+        valid = (pts[:, 0] > 0) & (pts[:, 0] < w - 1) & (pts[:, 1] > 0) & (pts[:, 1] < h - 1)
+        inner = None if self._plate is None else self._plate.inner
+        if inner is not None:
+            valid &= inner[pts[:, 1], pts[:, 0]] > 0
+        rim = pts[valid].astype(np.float64)
         if len(rim) < 8:
             return None
-        # Algebraic (Kåsa) circle fit: x² + y² + D x + E y + F = 0.
-        a = np.column_stack([rim, np.ones(len(rim))])
-        b = -(rim**2).sum(axis=1)
-        (d, e, f), *_ = np.linalg.lstsq(a, b, rcond=None)
-        cx, cy = -d / 2, -e / 2
-        r2 = cx * cx + cy * cy - f
-        if r2 <= 0:
+        fit = _kasa(rim)
+        if fit is None:
             return None
-        fit_r = float(np.sqrt(r2))
+        cx, cy, fit_r = fit
         residual = np.sqrt(np.mean((np.hypot(rim[:, 0] - cx, rim[:, 1] - cy) - fit_r) ** 2))
         radius = fit_r + 0.5  # the rim pixels' centres lie half a pixel inside the edge
-        if not (0.6 * r_exp < radius < 1.6 * r_exp) or residual > 0.15 * radius:
+        if r_exp is not None and not (0.6 * r_exp < radius < 1.6 * r_exp):
+            return None
+        if residual > 0.15 * radius:
             return None
         visible = min(1.0, cv2.contourArea(contour) / (np.pi * radius * radius))
         return _Ball((float(cx), float(cy)), radius, 0.9 * visible, contour)
 
+    def _refine(self, frame: np.ndarray, ball: _Ball) -> _Ball:
+        """The circle through the ball's whole rim: the rim pixels a looser colour range takes
+        in (blurred with the background), not those inside the circle (a highlight)."""
+        h, w = frame.shape[:2]
+        r = ball.radius_px
+        half = int(1.6 * r + 5)
+        cx, cy = ball.center
+        x0, y0 = max(0, int(cx) - half), max(0, int(cy) - half)
+        x1, y1 = min(w, int(cx) + half + 1), min(h, int(cy) + half + 1)
+        k = self.config.blur_kernel_px
+        crop = frame[y0:y1, x0:x1]
+        blurred = cv2.GaussianBlur(crop, (k, k), 0) if k > 1 else crop
+        mask = self._loose_range.mask(cv2.cvtColor(blurred, cv2.COLOR_BGR2HSV))
+        plate = self._plate
+        if plate is not None:
+            mask = cv2.bitwise_and(mask, plate.mask[y0:y1, x0:x1])
+        _, labels = cv2.connectedComponents(mask, connectivity=8)
+        label = labels[min(y1 - y0 - 1, int(cy) - y0), min(x1 - x0 - 1, int(cx) - x0)]
+        if label == 0:
+            return ball
+        blob = np.where(labels == label, 255, 0).astype(np.uint8)
+        contours, _ = cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        if not contours:
+            return ball
+        pts = max(contours, key=len).reshape(-1, 2)
+        keep = (
+            (pts[:, 0] > 0)
+            & (pts[:, 1] > 0)
+            & (pts[:, 0] < x1 - x0 - 1)
+            & (pts[:, 1] < y1 - y0 - 1)
+        )
+        pts = pts + np.array([x0, y0])
+        if plate is not None and plate.inner is not None:
+            keep &= plate.inner[pts[:, 1], pts[:, 0]] > 0
+        keep &= (pts[:, 0] > 0) & (pts[:, 1] > 0) & (pts[:, 0] < w - 1) & (pts[:, 1] < h - 1)
+        fit = rim_circle(pts[keep])
+        if fit is None:
+            return ball
+        fx, fy, fr = fit
+        fr += 0.5
+        if not (0.85 * r <= fr <= 1.35 * r) or math.hypot(fx - cx, fy - cy) > 0.35 * r:
+            return ball
+        return _Ball((fx, fy), fr, ball.confidence, ball.contour)
+
     def _draw_contours(self, frame, contours, best: _Ball | None) -> np.ndarray:
         out = frame.copy()
-        cv2.polylines(
-            out,
-            [np.round(self._plate.outline_px).astype(np.int32)],
-            True,
-            (255, 160, 0),
-            1,
-            cv2.LINE_AA,
-        )
+        if self._plate is not None:
+            cv2.polylines(
+                out,
+                [np.round(self._plate.outline_px).astype(np.int32)],
+                True,
+                (255, 160, 0),
+                1,
+                cv2.LINE_AA,
+            )
         cv2.drawContours(out, contours, -1, (0, 0, 255), 1)
         if best is not None:
             cv2.drawContours(out, [best.contour], -1, (0, 255, 0), 2)
@@ -568,38 +892,38 @@ class VisionPipeline:
         timer = _Timer(timings)
         if keep_stages:
             stages["raw"] = frame_bgr
+        plate_before = self._plate
         self._update_plate(frame_bgr, timer)
         plate = self._plate
-        if plate is None:
-            self._last_ball = None
-            if keep_stages:
-                self._stages_without_plate(frame_bgr, stages)
-            timings["total"] = (time.perf_counter() - start) * 1e3
-            return Detection(timings_ms=timings, stages=stages, status="no plate")
+        if plate is None and plate_before is not None:
+            self._last_ball = None  # the plate went: its scale and window with it
 
         h, w = frame_bgr.shape[:2]
         # Stage images cover the whole frame, for display; otherwise only the plate (or the
         # tracking window in it) is processed.
-        window = (0, 0, w, h) if keep_stages else self._window()
+        window = (0, 0, w, h) if keep_stages else self._window(frame_bgr.shape[:2])
         tracked = False
         if keep_stages:
             ball = self._find_ball(frame_bgr, window, True, timer, stages)
         elif window is None:
-            ball = self._search_plate(frame_bgr, timer)
+            ball = self._search(frame_bgr, timer)
         else:
             ball = self._find_ball(frame_bgr, window, False, timer, stages)
             tracked = ball is not None and self._inside(ball, window, frame_bgr.shape[:2])
             if not tracked:  # lost, or left the window: search the whole plate
-                ball = self._search_plate(frame_bgr, timer)
-        det = Detection(
-            plate_corners_px=plate.corners_px.copy(),
-            plate_center_px=plate.center_px,
-            homography=plate.homography,
-            plate_outline_px=plate.outline_px.copy(),
-            timings_ms=timings,
-            stages=stages,
-            status="no ball",
-        )
+                ball = self._search(frame_bgr, timer)
+        if ball is not None:
+            radius_px = ball.radius_px  # the colour blob's: the loose rim's includes the blend
+            ball = self._refine(frame_bgr, ball)
+            timer.lap("rim")
+        det = Detection(timings_ms=timings, stages=stages, status="no plate", lens=self.config.lens)
+        if plate is not None:
+            det.plate_corners_px = plate.corners_px.copy()
+            det.plate_center_px = plate.center_px
+            det.homography = plate.homography
+            det.plate_outline_px = plate.outline_px.copy()
+            det.plate_source = plate.source
+            det.status = "no ball"
         if ball is None:
             self._last_ball = None
             self._last_step_px = 0.0
@@ -611,17 +935,20 @@ class VisionPipeline:
                     )
                 )
             self._last_ball = ball.center
-            x_mm, y_mm = apply_homography(plate.homography, [ball.center])[0]
-            if plate.camera_mm is not None:
-                x_mm, y_mm = ball_on_plate_mm(
-                    (x_mm, y_mm), plate.camera_mm, self.config.ball_diameter_mm / 2
-                )
+            self._last_radius_px = ball.radius_px
             det.ball_px = (float(ball.center[0]), float(ball.center[1]))
-            det.ball_mm = (float(x_mm), float(y_mm))
-            det.ball_radius_px = ball.radius_px
+            det.ball_radius_px = radius_px
             det.confidence = float(ball.confidence)
-            det.status = "ok"
             det.tracked = tracked
+            if plate is not None:
+                ideal = self._undistort([ball.center])
+                x_mm, y_mm = apply_homography(plate.homography, ideal)[0]
+                if plate.camera_mm is not None:
+                    x_mm, y_mm = ball_on_plate_mm(
+                        (x_mm, y_mm), plate.camera_mm, self.config.ball_diameter_mm / 2
+                    )
+                det.ball_mm = (float(x_mm), float(y_mm))
+                det.status = "ok"
         timings["total"] = (time.perf_counter() - start) * 1e3
         return det
 
@@ -635,19 +962,6 @@ class VisionPipeline:
         """Which pixels of the whole frame the ball's range (or ``hsv_range``) accepts, after
         the pipeline's own blur: what a calibration preview shows."""
         return (hsv_range or self.config.ball).mask(self.blurred_hsv(frame)[1])
-
-    def _stages_without_plate(self, frame: np.ndarray, stages: dict) -> None:
-        """Stage images when no plate was found: the colour mask still helps to calibrate;
-        the ROI (the plate) is empty."""
-        blurred, hsv = self.blurred_hsv(frame)
-        stages.update(
-            blurred=blurred,
-            hsv=hsv,
-            mask=self.config.ball.mask(hsv),
-            roi=np.zeros_like(frame),
-            gray=np.zeros(frame.shape[:2], np.uint8),
-            contours=frame.copy(),
-        )
 
     @staticmethod
     def _inside(ball: _Ball, window, shape_hw) -> bool:

@@ -1,7 +1,7 @@
-"""The plate: find its dark outline, order its corners, map image pixels to plate millimetres.
+"""The plate: find its outline, order its corners, map image pixels to plate millimetres.
 
-The seed painted the plate black to stop reflections, so the plate is the largest dark region
-on a lighter table. A rectangular plate's outline is the largest dark quadrilateral; its sides
+The seed painted the plate black; real rigs use white, translucent and smoked plates too, so the
+plate is the largest region, darker or lighter than its table, that fits the plate's shape. A rectangular plate's outline is the largest dark quadrilateral; its sides
 are least-squares lines through the outline's pixels and its corners their intersections
 (sub-pixel, unlike the outline's own vertices). A round plate is fitted with an ellipse, and its
 "corners" are the square inscribed in it. A homography maps pixels to plate mm with
@@ -22,6 +22,7 @@ class PlateFit:
 
     corners_px: np.ndarray  # 4x2 float
     dark_threshold: float  # grey level between plate and table (for the moved-plate check)
+    light: bool = False  # the plate is lighter than its table
 
 
 def order_corners(points: np.ndarray) -> np.ndarray:
@@ -207,10 +208,14 @@ def otsu_dark_threshold(gray: np.ndarray, min_contrast: float = 30.0) -> float |
     return float(thresh) if light_mean - dark_mean >= min_contrast else None
 
 
-def _dark_regions(dark: np.ndarray) -> list[tuple[np.ndarray, float]]:
-    """Outer outlines of the dark regions with their dark area (holes taken out: a dark ring
-    around a light table is not a plate-sized dark region), largest first."""
-    contours, hierarchy = cv2.findContours(dark, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+def _regions(binary: np.ndarray) -> list[tuple[np.ndarray, float]]:
+    """Outer outlines of the regions of ``binary`` with their area, largest first.
+
+    Holes larger than a quarter of their region are taken out of its area (a dark ring around
+    a light table is not a plate-sized dark region); small holes (a lamp's hot spot, the ball,
+    a mark on the plate) are not.
+    """
+    contours, hierarchy = cv2.findContours(binary, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
     if hierarchy is None:
         return []
     links = hierarchy[0]  # next, previous, first child, parent
@@ -218,13 +223,65 @@ def _dark_regions(dark: np.ndarray) -> list[tuple[np.ndarray, float]]:
     for i, contour in enumerate(contours):
         if links[i][3] != -1:
             continue  # a hole
-        area = cv2.contourArea(contour)
+        outer = cv2.contourArea(contour)
+        area = outer
         child = links[i][2]
         while child != -1:
-            area -= cv2.contourArea(contours[child])
+            hole = cv2.contourArea(contours[child])
+            if hole > 0.25 * outer:
+                area -= hole
             child = links[child][0]
         regions.append((contour, area))
     return sorted(regions, key=lambda r: r[1], reverse=True)
+
+
+def _border_fraction(contour: np.ndarray, shape_hw) -> float:
+    """The fraction of the frame's border that the region's outline runs along."""
+    h, w = shape_hw
+    pts = contour.reshape(-1, 2)
+    on = (pts[:, 0] <= 0) | (pts[:, 1] <= 0) | (pts[:, 0] >= w - 1) | (pts[:, 1] >= h - 1)
+    return float(on.sum()) / (2.0 * (w + h))
+
+
+def _plausible(corners: np.ndarray, shape_hw) -> bool:
+    """A plate's corners lie inside the frame and make a convex quadrilateral with corner
+    angles a plate seen from above can have (50-130 degrees) and no side under a third of
+    its opposite side."""
+    h, w = shape_hw
+    if not np.all((corners > -1) & (corners < np.array([w, h]))):
+        return False
+    sides = np.roll(corners, -1, axis=0) - corners
+    lengths = np.hypot(sides[:, 0], sides[:, 1])
+    if lengths.min() <= 0 or np.any(
+        np.maximum(lengths, np.roll(lengths, 2)) > 3 * np.minimum(lengths, np.roll(lengths, 2))
+    ):
+        return False
+    prev = -np.roll(sides, 1, axis=0)
+    cos = (sides * prev).sum(axis=1) / (lengths * np.roll(lengths, 1))
+    cross = sides[:, 0] * prev[:, 1] - sides[:, 1] * prev[:, 0]
+    convex = np.all(cross > 0) or np.all(cross < 0)
+    return bool(convex and np.all(np.abs(cos) < np.cos(np.radians(50))))
+
+
+def _fit_region(contour, area, shape: str, undistort) -> np.ndarray | None:
+    """Corners (TL, TR, BR, BL) of a plate whose outline is ``contour``, or None."""
+    if undistort is not None:
+        contour = undistort(contour.reshape(-1, 2).astype(np.float64)).astype(np.float32)
+        contour = contour.reshape(-1, 1, 2)
+        area = cv2.contourArea(contour)
+    hull = cv2.convexHull(contour)
+    if shape == "round":
+        if len(contour) < 5:
+            return None
+        ellipse = cv2.fitEllipse(hull)
+        (_, _), (d1, d2), _ = ellipse
+        if area < 0.8 * np.pi * d1 * d2 / 4:
+            return None  # not an ellipse
+        return order_corners(_ellipse_square(ellipse))
+    rough = _quad_from_hull(hull, contour)
+    if rough is None or area < 0.85 * cv2.contourArea(rough.astype(np.float32)):
+        return None
+    return order_corners(_refine_quad(contour, order_corners(rough)))
 
 
 def find_plate(
@@ -233,40 +290,55 @@ def find_plate(
     shape: str = "rectangle",
     dark_threshold: float | None = None,
     min_area_fraction: float = 0.05,
+    polarity: str = "auto",
+    undistort=None,
 ) -> PlateFit | None:
-    """Find the plate in a greyscale frame, or None if there is no dark plate-sized region.
+    """Find the plate in a greyscale frame, or None if no plate-sized region fits its shape.
+
+    The frame is split at one grey level (Otsu's, unless given) into darker and lighter
+    pixels; the plate is the largest region of either class that fits its shape (a convex
+    quadrilateral or an ellipse) and is not the table (a region along much of the frame's
+    border). So a black plate on a light table and a white, translucent or light-grey plate on
+    a darker table are both found; a hand, a stick or a lamp's hot spot over part of the plate
+    bites into its region but not into its convex outline.
 
     Parameters
     ----------
     gray : 8-bit greyscale frame.
-    shape : "rectangle" (largest dark quadrilateral) or "round" (largest dark ellipse).
-    dark_threshold : grey level below which a pixel is plate; None picks it per frame (Otsu).
+    shape : "rectangle" (a quadrilateral) or "round" (an ellipse).
+    dark_threshold : grey level between plate and table; None picks it per frame (Otsu).
     min_area_fraction : smallest plate, as a fraction of the frame's area.
+    polarity : "dark" (plate darker than the table), "light", or "auto" (either).
+    undistort : optional function taking N x 2 pixel points to lens-corrected pixels; the
+        outline is corrected before it is fitted, so the corners come out corrected.
     """
+    if polarity not in ("auto", "dark", "light"):
+        raise ValueError(f"polarity must be auto, dark or light, got {polarity!r}")
     if dark_threshold is None:
         dark_threshold = otsu_dark_threshold(gray)
         if dark_threshold is None:
             return None
     thresh, dark = cv2.threshold(gray, dark_threshold, 255, cv2.THRESH_BINARY_INV)
     min_area = min_area_fraction * gray.shape[0] * gray.shape[1]
-    for contour, area in _dark_regions(dark)[:3]:
-        if area < min_area:
-            break
-        hull = cv2.convexHull(contour)
-        if shape == "round":
-            if len(contour) < 5:
-                continue
-            ellipse = cv2.fitEllipse(hull)
-            (_, _), (d1, d2), _ = ellipse
-            if area < 0.8 * np.pi * d1 * d2 / 4:
-                continue  # not an ellipse
-            return PlateFit(order_corners(_ellipse_square(ellipse)), float(thresh))
-        rough = _quad_from_hull(hull, contour)
-        if rough is None or area < 0.85 * cv2.contourArea(rough.astype(np.float32)):
-            continue
-        rough = order_corners(rough)
-        return PlateFit(order_corners(_refine_quad(contour, rough)), float(thresh))
-    return None
+    classes = []
+    if polarity in ("auto", "dark"):
+        classes.append(dark)
+    if polarity in ("auto", "light"):
+        classes.append(cv2.bitwise_not(dark))
+    best: tuple[float, np.ndarray, bool] | None = None
+    for binary, light in zip(classes, (polarity == "light", True)):
+        for contour, area in _regions(binary)[:3]:
+            if area < min_area or (best is not None and area <= best[0]):
+                break
+            if _border_fraction(contour, gray.shape) > 0.05:
+                continue  # the table (or a plate too big for the frame)
+            corners = _fit_region(contour, area, shape, undistort)
+            if corners is not None and _plausible(corners, gray.shape):
+                best = (area, corners, light)
+                break
+    if best is None:
+        return None
+    return PlateFit(best[1], float(thresh), best[2])
 
 
 class PlateSmoother:

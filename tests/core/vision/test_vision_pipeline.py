@@ -109,16 +109,29 @@ def test_no_false_ball_without_a_ball(hard):
     assert det.plate_corners_px is not None
 
 
-def test_no_plate_is_reported_and_no_ball_searched():
-    scene = SynthScene(show_plate=False, balls=[SynthBall(0, 0)])
+@pytest.mark.parametrize("tracking", [False, True])
+def test_without_a_plate_the_ball_is_still_found_in_pixels(tracking):
+    scene = SynthScene(show_plate=False, balls=[SynthBall(20, -30)])
     frame = render(scene)
+    pipeline = VisionPipeline(config(tracking=tracking))
+    for _ in range(3):  # the cold search, then the tracking window
+        det = pipeline.process(frame.image_bgr)
+        assert det.status == "no plate" and not det.plate_found
+        assert det.message == "plate not found: draw its outline or use markers"
+        assert det.ball_mm is None and det.plate_corners_px is None
+        assert math.dist(det.ball_px, frame.balls_px[0]) < 0.5
+    assert det.ball_radius_px == pytest.approx(frame.balls_radius_px[0], abs=0.7)
+    # The stages are still there to calibrate with: the mask shows the ball; with no plate
+    # the ROI is the whole frame.
     det = VisionPipeline(config()).process(frame.image_bgr, keep_stages=True)
-    assert det.status == "no plate"
-    assert det.ball_px is None and det.plate_corners_px is None
-    # The stages are still there to calibrate with: the mask shows the ball, the ROI is empty.
     assert set(det.stages) == set(STAGES)
     u, v = (round(c) for c in frame.balls_px[0])
-    assert det.stages["mask"][v, u] == 255 and det.stages["roi"].max() == 0
+    assert det.stages["mask"][v, u] == 255 and det.stages["roi"][v, u].max() > 0
+
+
+def test_no_plate_and_no_ball():
+    det = VisionPipeline(config()).process(render(SynthScene(show_plate=False, balls=[])).image_bgr)
+    assert det.status == "no plate" and det.ball_px is None
 
 
 @pytest.mark.parametrize("pos", [(140, 0), (0, -140), (-140, 60), (138, 138)])
