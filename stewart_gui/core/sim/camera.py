@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from stewart_gui.core.vision.pipeline import ROTATIONS_DEG, orientation_matrix
+
 _SHIFT = 4  # sub-pixel bits for OpenCV drawing
 _ONE = 1 << _SHIFT
 
@@ -42,6 +44,8 @@ class CameraConfig:
     gradient: float = 0.25
     table_bgr: tuple[int, int, int] = (175, 180, 185)
     plate_bgr: tuple[int, int, int] = (30, 30, 32)
+    rotation_deg: int = 0
+    mirrored: bool = False
 
 
 class VirtualCamera:
@@ -75,8 +79,16 @@ class VirtualCamera:
             [[-half, half, 0.0], [half, half, 0.0], [half, -half, 0.0], [-half, -half, 0.0]]
         )
         self._pts = np.empty((4, 2), np.int32)
+        self.set_orientation(config.rotation_deg, config.mirrored)
         self.set_gradient(config.gradient)
         self.set_noise(config.noise_sigma)
+
+    def set_orientation(self, rotation_deg: int, mirrored: bool) -> None:
+        """Mount the camera turned by ``rotation_deg`` (0, 90, 180, 270) and/or mirrored."""
+        if rotation_deg not in ROTATIONS_DEG:
+            raise ValueError(f"camera rotation must be one of {ROTATIONS_DEG}, not {rotation_deg}")
+        self.config.rotation_deg, self.config.mirrored = int(rotation_deg), bool(mirrored)
+        self._view = np.linalg.inv(orientation_matrix(rotation_deg, mirrored))
 
     def set_gradient(self, gradient: float) -> None:
         """Lighting: brightness falls by ``gradient`` from the top-left to the bottom-right."""
@@ -107,9 +119,12 @@ class VirtualCamera:
     def project(self, points_mm: np.ndarray) -> np.ndarray:
         """Pixel (u, v) of base-frame points (N×3, mm, relative to the plate's home centre)."""
         depth = self.config.distance_mm - points_mm[:, 2]
-        u = self.cx + self.focal_px * points_mm[:, 0] / depth
-        v = self.cy - self.focal_px * points_mm[:, 1] / depth
-        return np.stack([u, v], axis=1)
+        x = self.focal_px * points_mm[:, 0] / depth
+        y = self.focal_px * points_mm[:, 1] / depth
+        view = self._view
+        if view[0, 0] != 1.0 or view[1, 1] != 1.0:
+            x, y = view[0, 0] * x + view[0, 1] * y, view[1, 0] * x + view[1, 1] * y
+        return np.stack([self.cx + x, self.cy - y], axis=1)
 
     def ball_pixel(self, rotation: np.ndarray, offset_mm, ball_xy_mm, radius_mm: float):
         """Pixel centre and radius of a ball at ``ball_xy_mm`` on the plate."""
@@ -159,8 +174,8 @@ class VirtualCamera:
             uv, r_px = self.ball_pixel(rotation, offset_mm, ball_xy_mm, radius_mm)
             cv2.circle(
                 img,
-                (int(round(uv[0] * _ONE)), int(round(uv[1] * _ONE))),
-                int(round(r_px * _ONE)),
+                (round(uv[0] * _ONE), round(uv[1] * _ONE)),
+                round(r_px * _ONE),
                 colour_bgr,
                 -1,
                 cv2.LINE_AA,

@@ -339,6 +339,11 @@ class SimRig:
         self.camera.set_noise(sigma)
 
     @_locked
+    def set_camera_orientation(self, rotation_deg: int, mirrored: bool) -> None:
+        """Mount the virtual camera turned (0, 90, 180, 270°) and/or mirrored."""
+        self.camera.set_orientation(rotation_deg, mirrored)
+
+    @_locked
     def set_gradient(self, gradient: float) -> None:
         self.camera.set_gradient(gradient)
 

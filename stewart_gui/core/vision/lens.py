@@ -23,6 +23,7 @@ import numpy as np
 
 MODELS = ("standard", "fisheye")
 _SCHEMA = 1
+_ITERATE = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 1e-7)
 
 
 @dataclass
@@ -78,7 +79,11 @@ class LensModel:
         if self.model == "fisheye":
             out = cv2.fisheye.undistortPoints(pts, k, self.distortion, P=k)
         else:
-            out = cv2.undistortPoints(pts, k, self.distortion, P=k)
+            # More iterations than undistortPoints' five: exact to 0.01 px at the frame's edge.
+            if hasattr(cv2, "undistortPointsIter"):  # OpenCV 4
+                out = cv2.undistortPointsIter(pts, k, self.distortion, None, k, _ITERATE)
+            else:  # OpenCV 5 took the criteria into undistortPoints
+                out = cv2.undistortPoints(pts, k, self.distortion, None, None, k, _ITERATE)
         return out.reshape(-1, 2)
 
     def distort_px(self, points_px) -> np.ndarray:

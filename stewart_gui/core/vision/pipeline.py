@@ -54,6 +54,9 @@ _PROBE_PX = 4.0
 _NEAR_PX = 24
 #: below this expected ball radius (px) the coarse half-resolution search is skipped
 _COARSE_MIN_RADIUS_PX = 8.0
+#: directions of the rays that test a blob's rim for a sharp edge
+_RAY_ANGLES = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+_RAY_COS, _RAY_SIN = np.cos(_RAY_ANGLES), np.sin(_RAY_ANGLES)
 
 
 def orientation_matrix(rotation_deg: int, mirrored: bool) -> np.ndarray:
@@ -369,6 +372,9 @@ class VisionPipeline:
         """Use new settings from the next frame on (the plate and ball are searched afresh)."""
         self.config = config
         self._loose_range = _loose(config.ball)
+        # A lamp's hot spot is white: only a range that takes in white can mistake one for
+        # the ball, and only then is a blob's rim tested for a ball's sharp edge.
+        self._pale_ball = config.ball.s_min < 40
         self._smoother = PlateSmoother(config.plate_smoothing)
         self.reset()
 
@@ -780,9 +786,32 @@ class VisionPipeline:
                     size = min(1.0, radius / 6.0)  # a speck is less likely the ball
                 conf = min(1.0, circularity / 0.85) * size
                 ball = _Ball((m["m10"] / area, m["m01"] / area), radius, conf, c)
+                if self._pale_ball and not self._sharp_rim(ball):
+                    continue  # a soft blob: a lamp's hot spot, not a (white) ball
             if ball is not None and (best is None or ball.confidence > best.confidence):
                 best = ball
         return best
+
+    def _sharp_rim(self, ball: _Ball) -> bool:
+        """Whether the blob ends at an edge, as a ball does: most of the grey-level change
+        from its middle to its surround happens within a few pixels of its rim (a hot spot
+        fades out over many)."""
+        frame = self._frame
+        cx, cy = ball.center
+        r = ball.radius_px
+        step = max(2.0, 0.15 * r)
+        radii = np.array([0.45 * r, r - step, r + step, 1.7 * r + 2], np.float32)
+        xs = (cx + _RAY_COS[:, None] * radii[None]).astype(np.float32)
+        ys = (cy + _RAY_SIN[:, None] * radii[None]).astype(np.float32)
+        grey = cv2.remap(frame, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        g = grey.astype(np.float32) @ np.array([0.114, 0.587, 0.299], np.float32)
+        wide = np.abs(g[:, 0] - g[:, 3])
+        edge = np.abs(g[:, 1] - g[:, 2])
+        strong = wide > 12.0
+        if strong.sum() < 4:
+            return True  # too little grey contrast to tell (a colour edge): keep it
+        # The sharpest sides count: a pale ball may fade into a pale table on one side.
+        return bool(np.percentile(edge[strong] / wide[strong], 75) > 0.4)
 
     def _fit_cut_ball(self, contour, shape_hw, r_exp) -> _Ball | None:
         """A ball cut by the frame's edge (or the ROI's): fit a circle to the rim that is
@@ -892,6 +921,7 @@ class VisionPipeline:
         timer = _Timer(timings)
         if keep_stages:
             stages["raw"] = frame_bgr
+        self._frame = frame_bgr
         plate_before = self._plate
         self._update_plate(frame_bgr, timer)
         plate = self._plate

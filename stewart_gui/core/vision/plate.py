@@ -152,7 +152,8 @@ def _refine_quad(contour: np.ndarray, rough: np.ndarray, iterations: int = 4) ->
         # The first round takes pixels near the rough sides; later ones only the edge itself,
         # so a ball's bulge or bite on a side does not pull the line.
         band = np.maximum(3.0, 0.03 * length) if k == 0 else np.full(4, 1.5)
-        sel = ((t > 0.12) & (t < 0.88) & (dist < band)).astype(np.float64).T
+        lo = 0.12 if k == 0 else 0.2
+        sel = ((t > lo) & (t < 1 - lo) & (dist < band)).astype(np.float64).T
         n = sel.sum(axis=1)
         if n.min() < 5:
             return corners
@@ -176,6 +177,40 @@ def _refine_quad(contour: np.ndarray, rough: np.ndarray, iterations: int = 4) ->
         if k > 0 and moved < 0.3:
             break  # the same pixels would be chosen again
     return corners
+
+
+def _ellipse_distance(points: np.ndarray, ellipse) -> np.ndarray:
+    """Approximate distance (px) of points from an ellipse's outline (+ outside)."""
+    (cx, cy), (d1, d2), angle = ellipse
+    rot = np.radians(angle)
+    c, s = np.cos(rot), np.sin(rot)
+    dx, dy = points[:, 0] - cx, points[:, 1] - cy
+    u, v = (c * dx + s * dy) / (d1 / 2), (-s * dx + c * dy) / (d2 / 2)
+    rho = np.hypot(u, v)
+    return (rho - 1.0) * np.hypot(u * d1 / 2, v * d2 / 2) / np.maximum(rho, 1e-9)
+
+
+def _refine_ellipse(contour: np.ndarray, ellipse, tol_px: float = 1.5):
+    """Fit the ellipse again to the outline pixels that lie on it: a lamp's hot spot that
+    merges the plate with the table beside it, or a hand over its edge, bends the outline
+    (and its convex hull) over a stretch, which is then left out. Ellipses through each
+    run of half the outline are tried; the one most outline pixels lie on is refitted to them."""
+    pts = contour.reshape(-1, 2).astype(np.float32)
+    n = len(pts)
+    if n < 40:
+        return ellipse
+    candidates = [ellipse]
+    for k in range(8):
+        run = np.roll(pts, -k * n // 8, axis=0)[: n // 2]
+        candidates.append(cv2.fitEllipse(run))
+    support = [np.count_nonzero(np.abs(_ellipse_distance(pts, e)) < tol_px) for e in candidates]
+    best = candidates[int(np.argmax(support))]
+    for _ in range(2):
+        keep = pts[np.abs(_ellipse_distance(pts, best)) < tol_px]
+        if len(keep) < n // 3:
+            return best
+        best = cv2.fitEllipse(keep)
+    return best
 
 
 def _ellipse_square(ellipse) -> np.ndarray:
@@ -277,7 +312,7 @@ def _fit_region(contour, area, shape: str, undistort) -> np.ndarray | None:
         (_, _), (d1, d2), _ = ellipse
         if area < 0.8 * np.pi * d1 * d2 / 4:
             return None  # not an ellipse
-        return order_corners(_ellipse_square(ellipse))
+        return order_corners(_ellipse_square(_refine_ellipse(contour, ellipse)))
     rough = _quad_from_hull(hull, contour)
     if rough is None or area < 0.85 * cv2.contourArea(rough.astype(np.float32)):
         return None

@@ -6,7 +6,10 @@ R = Rz(yaw)·Ry(pitch)·Rx(roll) (positive pitch lowers the +x edge, positive ro
 Balls are shaded spheres resting on the plate (their centre one radius above it). Frames are
 rendered supersampled and averaged down, so edges are anti-aliased and the ground truth is
 sub-pixel. Optional sensor noise, a lighting gradient and motion blur (the ball moving during
-the exposure) make the frames harder.
+the exposure) make the frames harder; so do the things real rigs have: light, translucent
+(the table shows through) and round plates, a lamp's hot spot (glare), a hand or stick over
+part of the plate, barrel distortion (``lens_k1``) and a camera mounted turned or mirrored.
+:func:`render_checkerboard` renders views of a printed checkerboard for lens calibration.
 
 Ground truth is returned in plate millimetres (the ball's contact point, +x to the image's right,
 +y to the image's top) and in pixels (plate corners TL, TR, BR, BL; ball centre projections).
@@ -20,6 +23,8 @@ import cv2
 import numpy as np
 
 from stewart_gui.core.geometry import rotation_matrix
+from stewart_gui.core.vision.lens import LensModel
+from stewart_gui.core.vision.pipeline import orientation_matrix
 
 ORANGE_BGR = (20, 120, 240)
 RED_BGR = (45, 30, 205)
@@ -36,6 +41,21 @@ class SynthCamera:
     height_px: int = 480
     height_mm: float = 700.0
     focal_px: float = 900.0
+    rotation_deg: int = 0  # how the camera is turned relative to the platform (see
+    mirrored: bool = False  # pipeline.orientation_matrix: platform = T @ image axes)
+    lens_k1: float = 0.0  # radial distortion (negative: barrel), OpenCV's model
+
+    def lens(self) -> LensModel | None:
+        """The camera's lens model (None for an ideal lens)."""
+        if not self.lens_k1:
+            return None
+        k = [
+            [self.focal_px, 0, self.width_px / 2 - 0.5],
+            [0, self.focal_px, self.height_px / 2 - 0.5],
+        ]
+        return LensModel(
+            np.array([*k, [0, 0, 1]]), [self.lens_k1, 0, 0, 0, 0], (self.width_px, self.height_px)
+        )
 
 
 @dataclass
@@ -71,6 +91,12 @@ class SynthScene:
     exposure_s: float = 0.0  # motion blur: balls move during this time
     seed: int = 0
     supersample: int = 4
+    plate_alpha: float = 1.0  # below 1 the table shows through (a translucent plate)
+    glare: tuple[float, float, float, float] | None = None  # hot spot x, y (px), radius, gain
+    occluder: tuple[float, float, float, float, float] | None = (
+        None  # stick x0, y0, x1, y1, width (px)
+    )
+    occluder_bgr: tuple[int, int, int] = (90, 120, 170)
 
 
 @dataclass
@@ -96,11 +122,16 @@ class _Projector:
         return pts @ self.rot.T + self.offset
 
     def project(self, world: np.ndarray) -> np.ndarray:
-        """World points (N×3) to pixel coordinates (N×2)."""
+        """World points (N×3) to pixel coordinates (N×2), through the turned camera (before
+        lens distortion)."""
         depth = self.cam.height_mm - world[:, 2]
-        u = self.cam.width_px / 2 - 0.5 + self.cam.focal_px * world[:, 0] / depth
-        v = self.cam.height_px / 2 - 0.5 - self.cam.focal_px * world[:, 1] / depth
-        return np.stack([u, v], axis=1)
+        x = self.cam.focal_px * world[:, 0] / depth
+        y = self.cam.focal_px * world[:, 1] / depth
+        inv = np.linalg.inv(orientation_matrix(self.cam.rotation_deg, self.cam.mirrored))
+        xi, yi = inv @ np.stack([x, y])
+        return np.stack(
+            [self.cam.width_px / 2 - 0.5 + xi, self.cam.height_px / 2 - 0.5 - yi], axis=1
+        )
 
     def plate_px(self, xy_mm: np.ndarray) -> np.ndarray:
         pts = np.column_stack([xy_mm, np.zeros(len(xy_mm))])
@@ -160,7 +191,18 @@ def render(scene: SynthScene) -> SynthFrame:
         corners_mm = np.array([[-hw, hh], [hw, hh], [hw, -hh], [-hw, -hh]])
         outline = corners_mm
     if scene.show_plate:
-        _fill(img, proj.plate_px(outline), s, scene.plate_bgr)
+        if scene.plate_alpha >= 1.0:
+            _fill(img, proj.plate_px(outline), s, scene.plate_bgr)
+        else:
+            plate = img.copy()
+            _fill(plate, proj.plate_px(outline), s, scene.plate_bgr)
+            cv2.addWeighted(plate, scene.plate_alpha, img, 1 - scene.plate_alpha, 0, dst=img)
+    if scene.glare is not None:
+        gx, gy, gr, gain = scene.glare
+        yy, xx = np.mgrid[0 : img.shape[0], 0 : img.shape[1]].astype(np.float32)
+        sup = _to_super(np.array([gx, gy]), s)
+        spot = np.exp(-((xx - sup[0]) ** 2 + (yy - sup[1]) ** 2) / (2 * (gr * s) ** 2))
+        img[:] = np.clip(img + gain * 255 * spot[..., None], 0, 255).astype(np.uint8)
 
     balls_px, balls_mm, balls_r = [], [], []
     for ball in scene.balls:
@@ -179,7 +221,21 @@ def render(scene: SynthScene) -> SynthFrame:
         balls_mm.append((ball.x_mm, ball.y_mm))
         balls_r.append(float(radius_px))
 
+    if scene.occluder is not None:
+        x0, y0, x1, y1, width = scene.occluder
+        a, b = _to_super(np.array([x0, y0]), s), _to_super(np.array([x1, y1]), s)
+        cv2.line(
+            img,
+            tuple(int(v) for v in a),
+            tuple(int(v) for v in b),
+            scene.occluder_bgr,
+            int(width * s),
+        )
     out = cv2.resize(img, (cam.width_px, cam.height_px), interpolation=cv2.INTER_AREA)
+    lens = cam.lens()
+    if lens is not None:
+        map_x, map_y = _distortion_maps(lens)
+        out = cv2.remap(out, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     if scene.light_gradient or scene.noise_sigma:
         f = out.astype(np.float32)
         if scene.light_gradient:
@@ -192,11 +248,90 @@ def render(scene: SynthScene) -> SynthFrame:
             f += noise
         out = np.clip(f, 0, 255).astype(np.uint8)
     center = proj.plate_px(np.zeros((1, 2)))[0]
+    corners_px = proj.plate_px(corners_mm)
+    if lens is not None:
+        center = lens.distort_px([center])[0]
+        corners_px = lens.distort_px(corners_px)
+        balls_px = [tuple(p) for p in lens.distort_px(balls_px)] if balls_px else []
     return SynthFrame(
         image_bgr=out,
-        plate_corners_px=proj.plate_px(corners_mm),
+        plate_corners_px=corners_px,
         plate_center_px=(float(center[0]), float(center[1])),
         balls_px=[(float(u), float(v)) for u, v in balls_px],
         balls_mm=balls_mm,
         balls_radius_px=balls_r,
     )
+
+
+_MAPS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _distortion_maps(lens: LensModel) -> tuple[np.ndarray, np.ndarray]:
+    """remap() maps that make an ideal-lens frame look as seen through ``lens``: each output
+    (distorted) pixel takes the ideal pixel it comes from."""
+    key = (lens.image_size, tuple(lens.distortion), tuple(lens.camera_matrix.ravel()))
+    maps = _MAPS.get(key)
+    if maps is None:
+        w, h = lens.image_size
+        grid = np.stack(np.meshgrid(np.arange(w), np.arange(h)), axis=-1).reshape(-1, 2)
+        ideal = lens.undistort_px(grid.astype(np.float64)).reshape(h, w, 2).astype(np.float32)
+        maps = (np.ascontiguousarray(ideal[..., 0]), np.ascontiguousarray(ideal[..., 1]))
+        _MAPS[key] = maps
+    return maps
+
+
+def render_checkerboard(
+    cols: int,
+    rows: int,
+    square_mm: float,
+    *,
+    camera: SynthCamera | None = None,
+    roll_deg: float = 0.0,
+    pitch_deg: float = 0.0,
+    yaw_deg: float = 0.0,
+    offset_mm: tuple[float, float] = (0.0, 0.0),
+    supersample: int = 3,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A grey view of a printed checkerboard (``cols`` x ``rows`` inner corners, on white
+    paper with a margin of one square) lying on the plate at the given pose, through the
+    camera's lens; returns the image and the true inner corners in pixels (N x 2, row by
+    row, as ``cv2.findChessboardCorners`` orders them for an upright board)."""
+    cam = camera or SynthCamera()
+    scene = SynthScene(camera=cam, roll_deg=roll_deg, pitch_deg=pitch_deg, yaw_deg=yaw_deg,
+                       plate_offset_mm=offset_mm, balls=[])  # fmt: skip
+    proj = _Projector(scene)
+    s = supersample
+    img = np.full((cam.height_px * s, cam.width_px * s), 90, np.uint8)
+    w_mm, h_mm = (cols + 3) * square_mm, (rows + 3) * square_mm
+    paper = np.array([[-w_mm, h_mm], [w_mm, h_mm], [w_mm, -h_mm], [-w_mm, -h_mm]]) / 2
+    _fill(img, proj.plate_px(paper), s, 255)
+    x0, y0 = -(cols + 1) * square_mm / 2, (rows + 1) * square_mm / 2
+    for i in range(cols + 1):
+        for j in range(rows + 1):
+            if (i + j) % 2:
+                continue
+            xa, ya = x0 + i * square_mm, y0 - j * square_mm
+            sq = np.array(
+                [
+                    [xa, ya],
+                    [xa + square_mm, ya],
+                    [xa + square_mm, ya - square_mm],
+                    [xa, ya - square_mm],
+                ]
+            )
+            _fill(img, proj.plate_px(sq), s, 0)
+    out = cv2.resize(img, (cam.width_px, cam.height_px), interpolation=cv2.INTER_AREA)
+    inner = np.array(
+        [
+            [x0 + (i + 1) * square_mm, y0 - (j + 1) * square_mm]
+            for j in range(rows)
+            for i in range(cols)
+        ]
+    )
+    truth = proj.plate_px(inner)
+    lens = cam.lens()
+    if lens is not None:
+        map_x, map_y = _distortion_maps(lens)
+        out = cv2.remap(out, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        truth = lens.distort_px(truth)
+    return out, truth
