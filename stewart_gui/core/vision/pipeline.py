@@ -469,8 +469,10 @@ class VisionPipeline:
         if self._surround_like_ball(frame, mask, outline):
             # A margin of table the ball's colour would merge with the ball: the ROI is the
             # plate itself, and a ball cut by its edge is fitted from the rest of its rim.
+            # Two pixels in from the outline: the plate's edge pixels blend it with the table.
             mask[:] = 0
             cv2.fillPoly(mask, [np.round(outline).astype(np.int32)], 255)
+            mask = cv2.erode(mask, np.ones((5, 5), np.uint8))
             inner = cv2.erode(mask, np.ones((3, 3), np.uint8))
         rows, cols = shape_hw
         x0, y0 = np.floor(roi.min(axis=0)).astype(int) - 1
@@ -808,6 +810,12 @@ class VisionPipeline:
         wide = np.abs(g[:, 0] - g[:, 3])
         edge = np.abs(g[:, 1] - g[:, 2])
         strong = wide > 12.0
+        inner = None if self._plate is None else self._plate.inner
+        if inner is not None:  # only the rim inside the ROI is the blob's own
+            h, w = inner.shape
+            rx = np.clip(np.round(xs[:, 2]).astype(int), 0, w - 1)
+            ry = np.clip(np.round(ys[:, 2]).astype(int), 0, h - 1)
+            strong &= inner[ry, rx] > 0
         if strong.sum() < 4:
             return True  # too little grey contrast to tell (a colour edge): keep it
         # The sharpest sides count: a pale ball may fade into a pale table on one side.
@@ -836,7 +844,10 @@ class VisionPipeline:
         if residual > 0.15 * radius:
             return None
         visible = min(1.0, cv2.contourArea(contour) / (np.pi * radius * radius))
-        return _Ball((float(cx), float(cy)), radius, 0.9 * visible, contour)
+        ball = _Ball((float(cx), float(cy)), radius, 0.9 * visible, contour)
+        if self._pale_ball and not self._sharp_rim(ball):
+            return None  # a hot spot cut by the plate's edge
+        return ball
 
     def _refine(self, frame: np.ndarray, ball: _Ball) -> _Ball:
         """The circle through the ball's whole rim: the rim pixels a looser colour range takes

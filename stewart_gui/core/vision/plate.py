@@ -176,7 +176,63 @@ def _refine_quad(contour: np.ndarray, rough: np.ndarray, iterations: int = 4) ->
         corners = new
         if k > 0 and moved < 0.3:
             break  # the same pixels would be chosen again
-    return corners
+    return _robust_sides(pts, corners)
+
+
+def _robust_sides(pts: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """Each side again as the line, through one part of it or all, that most of the side's
+    outline pixels lie on: a lamp's hot spot merging the plate with the table near a corner
+    bends a stretch of two sides, which is then left out."""
+    inside = pts.mean(axis=0)
+    lines = []
+    for i in range(4):
+        a, b = corners[i], corners[(i + 1) % 4]
+        ab = b - a
+        length = float(np.hypot(*ab))
+        normal = np.array([-ab[1], ab[0]]) / length
+        t = (pts - a) @ ab / (length * length)
+        d = (pts - a) @ normal
+        near = (t > 0.05) & (t < 0.95) & (np.abs(d) < 6.0)
+        side = pts[near]
+        ts = t[near]
+        if len(side) < 20:
+            return corners
+        best = None
+        for lo, hi in (
+            (0.05, 0.95),
+            (0.05, 0.5),
+            (0.5, 0.95),
+            (0.3, 0.7),
+            (0.05, 0.7),
+            (0.3, 0.95),
+        ):
+            part = side[(ts > lo) & (ts < hi)]
+            if len(part) < 10:
+                continue
+            vx, vy, x0, y0 = cv2.fitLine(
+                part.astype(np.float32), cv2.DIST_L2, 0, 0.01, 0.01
+            ).ravel()
+            n = np.array([-vy, vx])
+            c = -(n @ np.array([x0, y0]))
+            support = int(np.count_nonzero(np.abs(side @ n + c) < 1.0))
+            if best is None or support > best[0]:
+                best = (support, n, c)
+        _, n, c = best
+        inliers = side[np.abs(side @ n + c) < 1.0]  # then all the pixels on that line
+        if len(inliers) >= 10:
+            vx, vy, x0, y0 = cv2.fitLine(
+                inliers.astype(np.float32), cv2.DIST_L2, 0, 0.01, 0.01
+            ).ravel()
+            n = np.array([-vy, vx])
+            c = -(n @ np.array([x0, y0]))
+        c += 0.5 * np.sign(n @ inside + c)  # half a pixel out to the edge (see _refine_quad)
+        lines.append([n[0], n[1], c])
+    lines = np.array(lines)
+    p = np.cross(np.roll(lines, 1, axis=0), lines)
+    if np.abs(p[:, 2]).min() < 1e-9:
+        return corners
+    new = p[:, :2] / p[:, 2:3]
+    return new if np.abs(new - corners).max() < 20 else corners
 
 
 def _ellipse_distance(points: np.ndarray, ellipse) -> np.ndarray:
@@ -194,15 +250,16 @@ def _refine_ellipse(contour: np.ndarray, ellipse, tol_px: float = 1.5):
     """Fit the ellipse again to the outline pixels that lie on it: a lamp's hot spot that
     merges the plate with the table beside it, or a hand over its edge, bends the outline
     (and its convex hull) over a stretch, which is then left out. Ellipses through each
-    run of half the outline are tried; the one most outline pixels lie on is refitted to them."""
+    run of a half or a third of the outline are tried; the one most outline pixels lie on is refitted to them."""
     pts = contour.reshape(-1, 2).astype(np.float32)
     n = len(pts)
     if n < 40:
         return ellipse
     candidates = [ellipse]
-    for k in range(8):
-        run = np.roll(pts, -k * n // 8, axis=0)[: n // 2]
-        candidates.append(cv2.fitEllipse(run))
+    for part, count in ((2, 8), (3, 12)):
+        for k in range(count):
+            run = np.roll(pts, -k * n // count, axis=0)[: n // part]
+            candidates.append(cv2.fitEllipse(run))
     support = [np.count_nonzero(np.abs(_ellipse_distance(pts, e)) < tol_px) for e in candidates]
     best = candidates[int(np.argmax(support))]
     for _ in range(2):

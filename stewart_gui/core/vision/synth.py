@@ -197,12 +197,6 @@ def render(scene: SynthScene) -> SynthFrame:
             plate = img.copy()
             _fill(plate, proj.plate_px(outline), s, scene.plate_bgr)
             cv2.addWeighted(plate, scene.plate_alpha, img, 1 - scene.plate_alpha, 0, dst=img)
-    if scene.glare is not None:
-        gx, gy, gr, gain = scene.glare
-        yy, xx = np.mgrid[0 : img.shape[0], 0 : img.shape[1]].astype(np.float32)
-        sup = _to_super(np.array([gx, gy]), s)
-        spot = np.exp(-((xx - sup[0]) ** 2 + (yy - sup[1]) ** 2) / (2 * (gr * s) ** 2))
-        img[:] = np.clip(img + gain * 255 * spot[..., None], 0, 255).astype(np.uint8)
 
     balls_px, balls_mm, balls_r = [], [], []
     for ball in scene.balls:
@@ -232,6 +226,11 @@ def render(scene: SynthScene) -> SynthFrame:
             int(width * s),
         )
     out = cv2.resize(img, (cam.width_px, cam.height_px), interpolation=cv2.INTER_AREA)
+    if scene.glare is not None:  # smooth: added at the frame's own resolution
+        gx, gy, gr, gain = scene.glare
+        yy, xx = np.mgrid[0 : cam.height_px, 0 : cam.width_px].astype(np.float32)
+        spot = np.exp(-((xx - gx) ** 2 + (yy - gy) ** 2) / (2 * gr * gr))
+        out = np.clip(out + gain * 255 * spot[..., None], 0, 255).astype(np.uint8)
     lens = cam.lens()
     if lens is not None:
         map_x, map_y = _distortion_maps(lens)
