@@ -72,6 +72,22 @@ class SimSettings:
     servo_s_per_60deg: float = 0.17
     fps: float = 60.0
     seed: int = 0
+    camera_rotation_deg: int = 0  # how the virtual camera is mounted (to try the axis check)
+    camera_mirrored: bool = False
+
+
+@dataclass
+class CameraSettings:
+    """How the camera sees the plate (vision calibration): its mounting relative to the
+    platform, corner markers, the plate's shape, the last axis check."""
+
+    rotation_deg: int = 0  # 0, 90, 180, 270
+    mirrored: bool = False
+    markers: bool = False  # find the plate from ArUco corner markers
+    marker_mm: float = 30.0
+    marker_inset_mm: float = 0.0
+    plate_shape: str = "rectangle"  # or "round"
+    axis_check: dict | None = None  # {"rotation_deg", "mirrored", "ok"} of the last check
 
 
 @dataclass
@@ -118,6 +134,7 @@ class Settings:
     source: SourceChoice = field(default_factory=SourceChoice)
     board: BoardChoice = field(default_factory=BoardChoice)
     sim: SimSettings = field(default_factory=SimSettings)
+    camera: CameraSettings = field(default_factory=CameraSettings)
     history_s: float = 60.0
 
     def to_dict(self) -> dict[str, Any]:
@@ -144,6 +161,12 @@ class Settings:
             ("sim.latency_frames", lambda v: v >= 0),
             ("sim.servo_s_per_60deg", _positive),
             ("sim.fps", _positive),
+            ("sim.camera_rotation_deg", lambda v: v in (0, 90, 180, 270)),
+            ("camera.rotation_deg", lambda v: v in (0, 90, 180, 270)),
+            ("camera.marker_mm", _positive),
+            ("camera.marker_inset_mm", lambda v: _finite(v) and v >= 0),
+            ("camera.plate_shape", lambda v: v in ("rectangle", "round")),
+            ("camera.axis_check", _axis_check),
             ("estimator", lambda v: v == "default" or v in ESTIMATORS),
             ("setpoint_mm", lambda v: _points(v, 1)),
             ("plate_corners_px", lambda v: v is None or _points(v, 4)),
@@ -189,7 +212,12 @@ class Settings:
         return _build(cls, _migrate(data))
 
 
-_NESTED = {"source": SourceChoice, "board": BoardChoice, "sim": SimSettings}
+_NESTED = {
+    "source": SourceChoice,
+    "board": BoardChoice,
+    "sim": SimSettings,
+    "camera": CameraSettings,
+}
 
 
 def _migrate(data: dict[str, Any]) -> dict[str, Any]:
@@ -228,6 +256,15 @@ def _finite(v: Any) -> bool:
 
 def _positive(v: Any) -> bool:
     return _finite(v) and v > 0
+
+
+def _axis_check(v: Any) -> bool:
+    return v is None or (
+        isinstance(v, dict)
+        and v.get("rotation_deg") in (0, 90, 180, 270)
+        and isinstance(v.get("mirrored"), bool)
+        and isinstance(v.get("ok"), bool)
+    )
 
 
 def _points(v: Any, count: int) -> bool:

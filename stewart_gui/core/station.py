@@ -267,13 +267,176 @@ class Station:
             corners = tuple(tuple(map(float, p)) for p in s.plate_corners_px)
         # The rig may know its camera and ball (the simulator does): parallax is corrected.
         hints = self.rig.vision_hints() if self.rig is not None else {}
+        cam = s.camera
         return VisionConfig(
             ball=ball,
             plate_width_mm=s.plate_size_mm,
             plate_height_mm=s.plate_size_mm,
             plate_corners_px=corners,
+            plate_shape=cam.plate_shape,
+            markers=cam.markers,
+            marker_mm=cam.marker_mm,
+            marker_inset_mm=cam.marker_inset_mm,
+            camera_rotation_deg=cam.rotation_deg,
+            camera_mirrored=cam.mirrored,
+            lens=self._saved_lens(),
             **hints,
         )
+
+    # ---------------------------------------------------------------- vision calibration
+    def camera_name(self) -> str:
+        """The name lens files are kept under: the camera in use (or the simulator)."""
+        src = self.settings.source
+        return f"camera-{src.camera_index}" if src.kind == "camera" else src.kind
+
+    def lens_file(self):
+        """Where the lens model of the camera in use is saved (None without a settings folder)."""
+        from stewart_gui.core.vision.lens import lens_path
+
+        return None if self.config_dir is None else lens_path(self.config_dir, self.camera_name())
+
+    def _saved_lens(self):
+        from stewart_gui.core.vision.lens import LensModel
+
+        path = self.lens_file()
+        if path is None or not path.is_file():
+            return None
+        try:
+            return LensModel.load(path)
+        except ValueError as exc:
+            self._say(f"Lens file not used ({exc})", 10000)
+            return None
+
+    def _vision_changed(self, **fields_) -> None:
+        for name, value in fields_.items():
+            setattr(self.pipeline.config, name, value)
+        self.pipeline.set_config(self.pipeline.config)
+        self._push_vision()
+
+    def set_lens(self, lens) -> None:
+        """Use this lens model (a :class:`LensModel`, or None for none) and save it for the
+        camera in use."""
+        path = self.lens_file()
+        if path is not None:
+            if lens is None:
+                path.unlink(missing_ok=True)
+            else:
+                lens.save(path)
+        self._vision_changed(lens=lens)
+
+    def set_camera_orientation(self, rotation_deg: int, mirrored: bool) -> None:
+        """How the camera is turned/mirrored relative to the platform (see the axis check)."""
+        from stewart_gui.core.vision.pipeline import ROTATIONS_DEG
+
+        if rotation_deg not in ROTATIONS_DEG:
+            raise ValueError(f"camera rotation must be one of {ROTATIONS_DEG}")
+        cam = self.settings.camera
+        cam.rotation_deg, cam.mirrored = int(rotation_deg), bool(mirrored)
+        self._vision_changed(camera_rotation_deg=cam.rotation_deg, camera_mirrored=cam.mirrored)
+
+    def set_marker_mode(self, on: bool, marker_mm: float | None = None) -> None:
+        """Find the plate from corner markers (or from its outline)."""
+        cam = self.settings.camera
+        if marker_mm is not None:
+            cam.marker_mm = float(marker_mm)
+        cam.markers = bool(on)
+        self._vision_changed(markers=cam.markers, marker_mm=cam.marker_mm)
+
+    def write_marker_sheet(self, path) -> Path:
+        """Write the printable marker sheet (PNG or PDF by the file's suffix)."""
+        from stewart_gui.core.vision.markers import write_marker_sheet
+
+        return write_marker_sheet(path, self.pipeline.config.marker_layout())
+
+    @property
+    def axis_check(self):
+        """The last axis check's result (an ``AxisCheckResult``), or None."""
+        from stewart_gui.core.vision.axes import AxisCheckResult
+
+        saved = self.settings.camera.axis_check
+        if not saved:
+            return None
+        return AxisCheckResult(
+            saved["rotation_deg"], saved["mirrored"], (0, 0), (0, 0), saved["ok"]
+        )
+
+    def run_axis_check(self, *, tilt_deg: float = 3.0):
+        """Tilt +pitch then +roll, watch the ball, and keep what that says about the camera's
+        mounting (:mod:`stewart_gui.core.vision.axes`). Blocks for about two seconds of the
+        rig's time; the loop must be stopped. Returns the result (None if it could not run)."""
+        import dataclasses as dc
+
+        from stewart_gui.core.kinematics import inverse_kinematics
+        from stewart_gui.core.vision import VisionPipeline
+        from stewart_gui.core.vision.axes import run_axis_check
+
+        if self.running:
+            self._say("Stop the loop to run the axis check", 5000)
+            return None
+        if self.rig is None:
+            self._build_devices()
+        rig = self.rig
+        if rig is None:
+            self._say(f"Axis check: {self.reason}", 6000)
+            return None
+        board, source, clock = rig.board, rig.source, rig.clock
+        if not board.connected:
+            board.connect()
+        pipeline = VisionPipeline(dc.replace(self.pipeline.config))
+        sim = rig.simulator
+
+        def set_tilt(roll_deg: float, pitch_deg: float) -> None:
+            pose = Pose(roll=roll_deg, pitch=pitch_deg)
+            angles = inverse_kinematics(self.geometry, pose).servo_angles_deg
+            board.write_pulses(self.calibration.angles_to_pulses(angles).pulses_us)
+            if sim is not None and (roll_deg, pitch_deg) == (0.0, 0.0):
+                sim.place_ball(0.0, 0.0)  # as a user would put the ball back
+
+        def wait(seconds: float) -> None:
+            clock.sleep_until(clock.now() + seconds)
+
+        def ball_px():
+            for _ in range(50):
+                frame = source.read()
+                if frame is not None:
+                    return pipeline.process(frame.image_bgr).ball_px
+                wait(0.01)
+            return None
+
+        try:
+            result = run_axis_check(set_tilt, wait, ball_px, tilt_deg=tilt_deg)
+        except Exception as exc:  # a board or camera failing mid-check: say so, level
+            self._say(f"Axis check stopped: {exc}", 0)
+            self.level_platform()
+            return None
+        self.settings.camera.axis_check = {
+            "rotation_deg": result.rotation_deg,
+            "mirrored": result.mirrored,
+            "ok": result.ok,
+        }
+        cam = self.settings.camera
+        if not result.ok:
+            self._say(result.describe(), 0)
+        elif result.agrees_with(cam.rotation_deg, cam.mirrored):
+            self._say(f"Axis check: {result.describe()}, as set", 6000)
+        else:
+            self._say(f"Axis check: {result.describe()}; apply it before starting", 0)
+        return result
+
+    def apply_axis_check(self) -> bool:
+        """Set the camera's rotation and mirror to what the last axis check found."""
+        result = self.axis_check
+        if result is None or not result.ok:
+            return False
+        self.set_camera_orientation(result.rotation_deg, result.mirrored)
+        return True
+
+    def start_refusal(self) -> str | None:
+        """Why Start is refused by the vision calibration (None: it is not)."""
+        from stewart_gui.core.vision.axes import start_refusal
+
+        cam = self.settings.camera
+        return start_refusal(self.axis_check, cam.rotation_deg, cam.mirrored)
 
     @property
     def hsv_range(self):
@@ -390,6 +553,12 @@ class Station:
             "servo_s_per_60deg": sim.set_servo_speed,
             "ball": sim.set_ball,
             "rim": sim.set_rim,
+            "camera_rotation_deg": lambda v: sim.set_camera_orientation(
+                v, self.settings.sim.camera_mirrored
+            ),
+            "camera_mirrored": lambda v: sim.set_camera_orientation(
+                self.settings.sim.camera_rotation_deg, v
+            ),
         }
         for name, value in knobs.items():
             if name in apply:
@@ -538,6 +707,7 @@ class Station:
                 seed=sim.seed,
             )
             self._simulator = make_simulator(config, geometry=self.geometry, clock=WallClock())
+            self._simulator.set_camera_orientation(sim.camera_rotation_deg, sim.camera_mirrored)
         else:
             from stewart_gui.core.boards import BoardError
 
@@ -611,6 +781,10 @@ class Station:
     def start(self) -> None:
         """Start the control loop (a message says why when it cannot)."""
         if self.running:
+            return
+        refusal = self.start_refusal()
+        if refusal is not None:
+            self._say(f"Cannot start: {refusal}", 0)
             return
         if self.loop is None or self._devices_stale:
             self._build_devices()
