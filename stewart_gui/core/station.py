@@ -334,6 +334,15 @@ class Station:
         cam.rotation_deg, cam.mirrored = int(rotation_deg), bool(mirrored)
         self._vision_changed(camera_rotation_deg=cam.rotation_deg, camera_mirrored=cam.mirrored)
 
+    def set_plate_shape(self, shape: str) -> None:
+        """The plate is "rectangle" (square) or "round"."""
+        from stewart_gui.core.vision.pipeline import PLATE_SHAPES
+
+        if shape not in PLATE_SHAPES:
+            raise ValueError(f"plate shape must be one of {PLATE_SHAPES}")
+        self.settings.camera.plate_shape = shape
+        self._vision_changed(plate_shape=shape)
+
     def set_marker_mode(self, on: bool, marker_mm: float | None = None) -> None:
         """Find the plate from corner markers (or from its outline)."""
         cam = self.settings.camera
@@ -405,7 +414,7 @@ class Station:
 
         try:
             result = run_axis_check(set_tilt, wait, ball_px, tilt_deg=tilt_deg)
-        except Exception as exc:  # a board or camera failing mid-check: say so, level
+        except Exception as exc:  # noqa: BLE001 (a board or camera failing mid-check: say so)
             self._say(f"Axis check stopped: {exc}", 0)
             self.level_platform()
             return None

@@ -59,8 +59,20 @@ class CameraPane(QWidget):
         self.auto_button.setToolTip("Forget the hand-fixed outline and detect the plate again")
         self.auto_button.clicked.connect(self._on_detect_clicked)
         bar.addWidget(self.auto_button)
+        self.calibrate_button = QPushButton("Calibrate camera…", self)
+        self.calibrate_button.setObjectName("button_calibrate_camera")
+        self.calibrate_button.setToolTip(
+            "Corner markers, the camera's mounting (axis check) and its lens"
+        )
+        self.calibrate_button.clicked.connect(self._on_calibrate_clicked)
+        bar.addWidget(self.calibrate_button)
         bar.addStretch(1)
         layout.addLayout(bar)
+        self.plate_status = QLabel("", self)
+        self.plate_status.setObjectName("label_plate_status")
+        self.plate_status.setWordWrap(True)
+        layout.addWidget(self.plate_status)
+        self._calibration_dialog = None
         self.view = CameraView(self)
         layout.addWidget(self.view, 1)
         self.hint = QLabel(
@@ -112,8 +124,11 @@ class CameraPane(QWidget):
                 f"ball {det.ball_mm[0]:+6.1f}, {det.ball_mm[1]:+6.1f} mm   "
                 f"confidence {det.confidence:.2f}"
             )
+        elif det.ball_px is not None:
+            text = f"ball at pixel {det.ball_px[0]:.0f}, {det.ball_px[1]:.0f} (no mm: no plate)"
         else:
             text = det.status
+        self._show_plate_status(det)
         self.view.set_detection(
             ball_px=det.ball_px,
             ball_radius_px=det.ball_radius_px,
@@ -122,6 +137,27 @@ class CameraPane(QWidget):
             text=text,
         )
         return True
+
+    def _show_plate_status(self, det) -> None:
+        """Plate found or not, in words and colour, above the image."""
+        if det.plate_found:
+            how = {"markers": "from its markers", "given": "outline drawn by hand"}.get(
+                det.plate_source, "outline detected"
+            )
+            text, colour = f"Plate found ({how})", "#2e7d32"
+        else:
+            text, colour = det.message, "#c62828"
+        if self.plate_status.text() != text:
+            self.plate_status.setText(text)
+            self.plate_status.setStyleSheet(f"color: {colour}; font-weight: bold;")
+
+    def _on_calibrate_clicked(self) -> None:
+        from stewart_gui.widgets.camera_calibration import CameraCalibrationDialog
+
+        if self._calibration_dialog is None:
+            self._calibration_dialog = CameraCalibrationDialog(self, station=self.session.station)
+        self._calibration_dialog.show()
+        self._calibration_dialog.raise_()
 
     def _on_refresh(self) -> None:
         if on_screen(self):
@@ -159,3 +195,5 @@ class CameraPane(QWidget):
 
     def shutdown(self) -> None:
         self._timer.stop()
+        if self._calibration_dialog is not None:
+            self._calibration_dialog.shutdown()
