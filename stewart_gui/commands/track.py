@@ -15,7 +15,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="print the ball (px and mm) and plate corners in each frame of a video or folder",
         description="Run the vision pipeline over a recorded run and print, for each frame, the "
         "ball position in pixels and in plate millimetres (+x right, +y up, origin at the plate "
-        "centre), or none, and the plate's corners.",
+        "centre), or none, and the plate's corners. Without a plate found the ball is still "
+        "given in pixels; draw the outline (--plate-corners) or use --markers.",
     )
     parser.add_argument(
         "source",
@@ -43,6 +44,41 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="the plate's size in mm (default 300x300; a round plate: DxD)",
     )
     parser.add_argument("--round", action="store_true", help="the plate is round")
+    parser.add_argument(
+        "--plate",
+        choices=("auto", "dark", "light"),
+        default="auto",
+        help="the plate is darker or lighter than its table (default: either)",
+    )
+    parser.add_argument(
+        "--markers",
+        metavar="MM",
+        type=float,
+        nargs="?",
+        const=30.0,
+        help="find the plate from ArUco corner markers of this size (default 30 mm; "
+        "print them with 'stewart-gui markers')",
+    )
+    parser.add_argument(
+        "--marker-inset",
+        metavar="MM",
+        type=float,
+        default=0.0,
+        help="how far in from the plate's corners the markers' outer corners are (default 0)",
+    )
+    parser.add_argument(
+        "--lens", metavar="FILE", help="a lens file (from 'stewart-gui lens') to correct with"
+    )
+    parser.add_argument(
+        "--rotation",
+        type=int,
+        choices=(0, 90, 180, 270),
+        default=0,
+        help="how the camera is turned relative to the platform, degrees (default 0)",
+    )
+    parser.add_argument(
+        "--mirror", action="store_true", help="the camera's image is mirrored (x flipped)"
+    )
     parser.add_argument(
         "--plate-corners",
         metavar="x1,y1,...,x4,y4",
@@ -81,6 +117,8 @@ def _plate_size(text: str) -> tuple[float, float]:
         raise CommandError(f"--plate-size must be positive and finite, got {text!r}")
     return w, h
 
+
+PLATE_NOT_FOUND = "plate not found: draw its outline or use markers"
 
 CSV_COLUMNS = [
     "index",
@@ -121,6 +159,9 @@ def _text_line(rec: dict) -> str:
     line = f"frame {rec['index']:5d}  t={rec['timestamp_s']:8.3f}s  "
     if rec["ball_px"] is None:
         line += f"ball none ({rec['status']})"
+    elif rec["ball_mm"] is None:
+        u, v = rec["ball_px"]
+        line += f"ball px ({u:7.2f}, {v:7.2f})  mm none ({PLATE_NOT_FOUND})"
     else:
         (u, v), (x, y) = rec["ball_px"], rec["ball_mm"]
         line += (
@@ -139,6 +180,7 @@ def run(args: argparse.Namespace) -> int:
     from stewart_gui.core.sources import ImageFolderSource, SourceError, open_source
     from stewart_gui.core.vision import HsvRange, VisionConfig, VisionPipeline
     from stewart_gui.core.vision.hsv import hsv_range_from_click
+    from stewart_gui.core.vision.lens import LensModel
 
     width, height = _plate_size(args.plate_size)
     ball = HsvRange.from_six(parse_numbers(args.hsv, 6, "--hsv")) if args.hsv else None
@@ -149,6 +191,25 @@ def run(args: argparse.Namespace) -> int:
     clicks = [parse_numbers(c, 2, "--click") for c in args.click]
     if not (math.isfinite(args.fps) and args.fps > 0):
         raise CommandError(f"--fps must be positive and finite, got {args.fps}")
+    lens = None
+    if args.lens:
+        try:
+            lens = LensModel.load(args.lens)
+        except ValueError as exc:
+            raise CommandError(str(exc)) from None
+    if args.markers is not None:
+        from stewart_gui.core.vision.markers import MarkerLayout
+
+        try:
+            MarkerLayout(
+                width,
+                height,
+                "round" if args.round else "rectangle",
+                args.markers,
+                args.marker_inset,
+            )
+        except ValueError as exc:
+            raise CommandError(f"--markers {args.markers:g}: {exc}") from None
     try:
         source = open_source(args.source)
         if isinstance(source, ImageFolderSource):
@@ -168,15 +229,25 @@ def run(args: argparse.Namespace) -> int:
         if clicks:
             six = ",".join(str(v) for v in ball.six())
             print(f"ball colour learned: --hsv {six}", file=sys.stderr)
-        config = VisionConfig(
-            ball=ball or HsvRange(),
-            ball_diameter_mm=args.ball_diameter,
-            plate_width_mm=width,
-            plate_height_mm=height,
-            plate_shape="round" if args.round else "rectangle",
-            plate_corners_px=corners,
-            camera_focal_px=args.focal_px,
-        )
+        try:
+            config = VisionConfig(
+                ball=ball or HsvRange(),
+                ball_diameter_mm=args.ball_diameter,
+                plate_width_mm=width,
+                plate_height_mm=height,
+                plate_shape="round" if args.round else "rectangle",
+                plate_corners_px=corners,
+                camera_focal_px=args.focal_px,
+                plate_polarity=args.plate,
+                markers=args.markers is not None,
+                marker_mm=args.markers or 30.0,
+                marker_inset_mm=args.marker_inset,
+                camera_rotation_deg=args.rotation,
+                camera_mirrored=args.mirror,
+                lens=lens,
+            )
+        except ValueError as exc:
+            raise CommandError(str(exc)) from None
         pipeline = VisionPipeline(config)
         if args.csv:
             out_csv = open(args.csv, "w", newline="", encoding="utf-8")  # noqa: SIM115
