@@ -81,6 +81,33 @@ def _interleaved_us(funcs: dict, frames, repeat: int) -> dict[str, tuple[float, 
     return {n: (statistics.median(v), statistics.fmean(v)) for n, v in samples.items()}
 
 
+def _lens_cost(frames, ball, repeat: int) -> BenchRow:
+    """What the lens correction adds to a tracking frame: the same frames tracked with and
+    without a lens model (k1 = -0.1, so the plate is still found alike), taking turns."""
+    from stewart_gui.core.vision import VisionConfig, VisionPipeline
+    from stewart_gui.core.vision.synth import SynthCamera
+
+    lens = SynthCamera(lens_k1=-0.1).lens()
+    plain = VisionPipeline(VisionConfig(ball=ball))
+    corrected = VisionPipeline(VisionConfig(ball=ball, lens=lens))
+    plain.process(frames[-1])
+    corrected.process(frames[-1])
+    times = _interleaved_us({"plain": plain.process, "lens": corrected.process}, frames, repeat)
+    point_us = median_time_us(lambda: lens.undistort_px([(320.0, 240.0)]), repeat=2000)
+    added = max(0.0, times["lens"][0] - times["plain"][0])
+    return BenchRow(
+        "vision",
+        "lens correction (points only), added per tracking frame",
+        added,
+        target="<= 50 us per frame",
+        extra={
+            "tracking_with_lens_us": round(times["lens"][0], 1),
+            "tracking_without_us": round(times["plain"][0], 1),
+            "undistort_one_point_us": round(point_us, 2),
+        },
+    )
+
+
 def run(quick: bool) -> list[BenchRow]:
     from stewart_gui.core.vision import HsvRange, VisionConfig, VisionPipeline
 
@@ -118,6 +145,7 @@ def run(quick: bool) -> list[BenchRow]:
         stages_us = median_time_us(
             lambda: stages_pipeline.process(frames[0], keep_stages=True), repeat=repeat // 10
         )
+        lens_row = _lens_cost(frames, ball, repeat)
         # The timed loop ran whole cycles, so this pass continues the same motion.
         tracked = sum(tracker.process(f).tracked for f in frames) / len(frames)
     finally:
@@ -143,6 +171,7 @@ def run(quick: bool) -> list[BenchRow]:
             target="no slower than the floor (ratio >= 1)",
             extra={"mean_us": round(track_mean, 1), "frames_tracked": f"{tracked:.0%}"},
         ),
+        lens_row,
         BenchRow(
             "vision",
             "frame with stage images (GUI)",

@@ -35,6 +35,7 @@ from stewart_gui.core.vision.plate import (
     apply_homography,
     ball_on_plate_mm,
     camera_position_mm,
+    cyclic_next,
     find_plate,
     homography,
     order_corners,
@@ -305,6 +306,7 @@ class _Ball:
     radius_px: float
     confidence: float
     contour: np.ndarray
+    hsv: tuple[tuple[int, int], np.ndarray] | None = None  # (x0, y0) and the blurred HSV crop
 
 
 class _Timer:
@@ -319,19 +321,30 @@ class _Timer:
 
 
 def _kasa(points: np.ndarray) -> tuple[float, float, float] | None:
-    """Algebraic circle fit x² + y² + D x + E y + F = 0 (centre x, y and radius), or None."""
-    a = np.column_stack([points, np.ones(len(points))])
-    b = -(points**2).sum(axis=1)
-    (d, e, f), *_ = np.linalg.lstsq(a, b, rcond=None)
-    cx, cy = -d / 2, -e / 2
-    r2 = cx * cx + cy * cy - f
-    return (float(cx), float(cy), float(np.sqrt(r2))) if r2 > 0 else None
+    """Algebraic circle fit x² + y² + D x + E y + F = 0 (centre x, y and radius), or None.
+
+    Solved from its 3x3 normal equations about the points' mean (well conditioned, and a
+    fraction of lstsq's cost on a few hundred points)."""
+    mean = points.mean(axis=0)
+    x, y = (points - mean).T
+    z = x * x + y * y
+    sxx, syy, sxy = x @ x, y @ y, x @ y
+    a = np.array([[sxx, sxy], [sxy, syy]])
+    b = 0.5 * np.array([x @ z, y @ z])
+    det = sxx * syy - sxy * sxy
+    if abs(det) < 1e-9:
+        return None
+    cx, cy = np.linalg.solve(a, b)
+    r2 = cx * cx + cy * cy + z.mean()
+    return (float(cx + mean[0]), float(cy + mean[1]), float(np.sqrt(r2))) if r2 > 0 else None
 
 
-def rim_circle(points: np.ndarray, rounds: int = 5) -> tuple[float, float, float] | None:
+def rim_circle(points: np.ndarray, rounds: int = 4) -> tuple[float, float, float] | None:
     """The circle through a ball's rim points, robust to a highlight or shadow notching it
     (points well inside the circle) and to a few stray points outside it."""
     pts = np.asarray(points, np.float64).reshape(-1, 2)
+    if len(pts) > 240:
+        pts = pts[:: len(pts) // 120]  # every few rim pixels are plenty
     if len(pts) < 8:
         return None
     fit = _kasa(pts)
@@ -339,10 +352,12 @@ def rim_circle(points: np.ndarray, rounds: int = 5) -> tuple[float, float, float
         if fit is None:
             return None
         d = np.hypot(pts[:, 0] - fit[0], pts[:, 1] - fit[1]) - fit[2]
-        spread = float(np.median(np.abs(d))) + 0.75
+        spread = float(np.mean(np.abs(d))) + 0.75
         keep = (d > -1.0) & (d < 3.0 * spread)
         if keep.sum() < 8:
             return fit
+        if keep.all():
+            break
         fit = _kasa(pts[keep])
     return fit
 
@@ -434,7 +449,7 @@ class VisionPipeline:
             c = plate_corners_mm(w_mm, h_mm)
             if cfg.lens is not None:  # straight sides look bent: follow them with more points
                 s = np.linspace(0, 1, 8, endpoint=False)[:, None, None]
-                c = (c[None] + s * (np.roll(c, -1, axis=0) - c)[None]).transpose(1, 0, 2)
+                c = (c[None] + s * (cyclic_next(c) - c)[None]).transpose(1, 0, 2)
                 c = c.reshape(-1, 2)
             outline_mm = c
         inv = np.linalg.inv(h)
@@ -458,7 +473,7 @@ class VisionPipeline:
         margin = max(2.0, 0.8 * self._expected_radius_px(px_per_mm, camera))
         if cv2.contourArea(outline.astype(np.float32), oriented=True) < 0:
             outline = outline[::-1]
-        edges = np.roll(outline, -1, axis=0) - outline
+        edges = cyclic_next(outline) - outline
         normal = np.column_stack([-edges[:, 1], edges[:, 0]])
         normal /= np.linalg.norm(normal, axis=1, keepdims=True)
         inradius = np.abs(((center - outline) * normal).sum(axis=1)).min()
@@ -466,7 +481,7 @@ class VisionPipeline:
         mask = np.zeros(shape_hw, np.uint8)
         cv2.fillPoly(mask, [np.round(roi).astype(np.int32)], 255)
         inner = None
-        if self._surround_like_ball(frame, mask, outline):
+        if self._surround_like_ball(frame, outline, roi):
             # A margin of table the ball's colour would merge with the ball: the ROI is the
             # plate itself, and a ball cut by its edge is fitted from the rest of its rim.
             # Two pixels in from the outline: the plate's edge pixels blend it with the table.
@@ -486,7 +501,7 @@ class VisionPipeline:
             interpolation=cv2.INTER_NEAREST,
         )
         ring = order_corners(corners_seen)
-        mids = (ring + np.roll(ring, -1, axis=0)) / 2
+        mids = (ring + cyclic_next(ring)) / 2
         normals = center - mids
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
 
@@ -517,16 +532,23 @@ class VisionPipeline:
             source,
         )
 
-    def _surround_like_ball(self, frame, roi_mask, outline) -> bool:
-        """Whether much of the ROI's margin (outside the plate) has the ball's colour."""
-        plate_only = np.zeros_like(roi_mask)
-        cv2.fillPoly(plate_only, [np.round(outline).astype(np.int32)], 255)
-        ring = cv2.subtract(roi_mask, plate_only)[::3, ::3]
-        ys, xs = np.nonzero(ring)
-        if len(xs) < 20:
+    def _surround_like_ball(self, frame, outline, roi) -> bool:
+        """Whether much of the ROI's margin (between the plate's outline and the ROI's) has
+        the ball's colour: sampled on two rings of points in that margin."""
+        n = len(outline)
+        step = max(1, n // 48)
+        if n < 32:  # a polygon's few corners: sample along its sides too
+            t = np.linspace(0, 1, 12, endpoint=False)[:, None, None]
+            outline = (outline[None] + t * (cyclic_next(outline) - outline)[None]).reshape(-1, 2)
+            roi = (roi[None] + t * (cyclic_next(roi) - roi)[None]).reshape(-1, 2)
+            step = 1
+        pts = np.vstack([outline + f * (roi - outline) for f in (0.45, 0.85)])[::step]
+        h, w = frame.shape[:2]
+        ok = (pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)
+        if ok.sum() < 20:
             return False
-        pixels = frame[ys * 3, xs * 3].reshape(-1, 1, 3)
-        hsv = cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV)
+        xs, ys = pts[ok].astype(np.intp).T
+        hsv = cv2.cvtColor(frame[ys, xs].reshape(-1, 1, 3), cv2.COLOR_BGR2HSV)
         return bool(np.count_nonzero(self.config.ball.mask(hsv)) > 0.15 * len(xs))
 
     def _expected_radius_px(self, px_per_mm: float, camera_mm: np.ndarray | None) -> float:
@@ -688,6 +710,8 @@ class VisionPipeline:
             in_plate, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=(x0, y0)
         )
         best = self._best_candidate(contours, frame.shape[:2])
+        if best is not None:
+            best.hsv = ((x0, y0), hsv)  # the rim's looser range is taken from the same pixels
         timer.lap("contours")
         if keep_stages:
             stages["contours"] = self._draw_contours(frame, contours, best)
@@ -858,22 +882,26 @@ class VisionPipeline:
         cx, cy = ball.center
         x0, y0 = max(0, int(cx) - half), max(0, int(cy) - half)
         x1, y1 = min(w, int(cx) + half + 1), min(h, int(cy) + half + 1)
-        k = self.config.blur_kernel_px
-        crop = frame[y0:y1, x0:x1]
-        blurred = cv2.GaussianBlur(crop, (k, k), 0) if k > 1 else crop
-        mask = self._loose_range.mask(cv2.cvtColor(blurred, cv2.COLOR_BGR2HSV))
+        hsv = None
+        if ball.hsv is not None:  # the window the ball was found in, if it holds this one
+            (wx, wy), whsv = ball.hsv
+            if wx <= x0 and wy <= y0 and x1 <= wx + whsv.shape[1] and y1 <= wy + whsv.shape[0]:
+                hsv = whsv[y0 - wy : y1 - wy, x0 - wx : x1 - wx]
+        if hsv is None:
+            k = self.config.blur_kernel_px
+            crop = frame[y0:y1, x0:x1]
+            blurred = cv2.GaussianBlur(crop, (k, k), 0) if k > 1 else crop
+            hsv = cv2.cvtColor(blurred, cv2.COLOR_BGR2HSV)
+        mask = self._loose_range.mask(hsv)
         plate = self._plate
         if plate is not None:
             mask = cv2.bitwise_and(mask, plate.mask[y0:y1, x0:x1])
-        _, labels = cv2.connectedComponents(mask, connectivity=8)
-        label = labels[min(y1 - y0 - 1, int(cy) - y0), min(x1 - x0 - 1, int(cx) - x0)]
-        if label == 0:
+        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        centre = (float(cx - x0), float(cy - y0))
+        inside = [c for c in contours if cv2.pointPolygonTest(c, centre, False) >= 0]
+        if not inside:
             return ball
-        blob = np.where(labels == label, 255, 0).astype(np.uint8)
-        contours, _ = cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-        if not contours:
-            return ball
-        pts = max(contours, key=len).reshape(-1, 2)
+        pts = max(inside, key=len).reshape(-1, 2)
         keep = (
             (pts[:, 0] > 0)
             & (pts[:, 1] > 0)

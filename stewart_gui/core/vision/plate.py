@@ -16,6 +16,21 @@ import cv2
 import numpy as np
 
 
+def cyclic_next(a: np.ndarray) -> np.ndarray:
+    """Each row's successor, cyclically (np.roll(a, -1, axis=0) without its overhead)."""
+    return np.concatenate([a[1:], a[:1]])
+
+
+def cyclic_prev(a: np.ndarray) -> np.ndarray:
+    """Each row's predecessor, cyclically."""
+    return np.concatenate([a[-1:], a[:-1]])
+
+
+def cyclic_opposite(a: np.ndarray) -> np.ndarray:
+    """Of four, each one's opposite (np.roll(a, 2))."""
+    return a[[2, 3, 0, 1]]
+
+
 @dataclass(frozen=True)
 class PlateFit:
     """A plate found in (or given for) one frame: corners TL, TR, BR, BL in pixels."""
@@ -78,7 +93,7 @@ def _cross(l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
 def _support(poly: np.ndarray, pts: np.ndarray, tol_px: float = 2.0) -> int:
     """How many outline pixels lie within ``tol_px`` of the polygon's sides."""
     a = poly
-    ab = np.roll(poly, -1, axis=0) - a
+    ab = cyclic_next(poly) - a
     length2 = (ab * ab).sum(axis=1)
     t = np.clip(((pts[:, None, :] - a[None]) * ab[None]).sum(axis=2) / length2, 0.0, 1.0)
     nearest = a[None] + t[..., None] * ab[None]
@@ -138,12 +153,12 @@ def _refine_quad(contour: np.ndarray, rough: np.ndarray, iterations: int = 4) ->
     current side; a few rounds converge even when a rough corner was pulled off by a ball at
     the plate's corner. The four sides are fitted at once.
     """
-    pts = contour.reshape(-1, 2)[::2].astype(np.float64)  # every other pixel is plenty
+    pts = contour.reshape(-1, 2)[::3].astype(np.float64)  # every third pixel is plenty
     inside = pts.mean(axis=0)
     sq = np.column_stack([pts[:, 0] ** 2, pts[:, 0] * pts[:, 1], pts[:, 1] ** 2])
     corners = rough
     for k in range(iterations):
-        ab = np.roll(corners, -1, axis=0) - corners
+        ab = cyclic_next(corners) - corners
         length = np.hypot(ab[:, 0], ab[:, 1])
         normal = np.column_stack([-ab[:, 1], ab[:, 0]]) / length[:, None]
         # N x 4: position along each side (0..1) and distance from it.
@@ -168,7 +183,7 @@ def _refine_quad(contour: np.ndarray, rough: np.ndarray, iterations: int = 4) ->
         # The outline runs through the rim pixels' centres, half a pixel inside the edge.
         c += 0.5 * np.sign(a * inside[0] + b * inside[1] + c)
         lines = np.column_stack([a, b, c])
-        p = np.cross(np.roll(lines, 1, axis=0), lines)  # corner i = side i-1 x side i
+        p = np.cross(cyclic_prev(lines), lines)  # corner i = side i-1 x side i
         if np.abs(p[:, 2]).min() < 1e-9:
             return corners
         new = p[:, :2] / p[:, 2:3]
@@ -183,6 +198,15 @@ def _robust_sides(pts: np.ndarray, corners: np.ndarray) -> np.ndarray:
     """Each side again as the line, through one part of it or all, that most of the side's
     outline pixels lie on: a lamp's hot spot merging the plate with the table near a corner
     bends a stretch of two sides, which is then left out."""
+    ab = cyclic_next(corners) - corners
+    length = np.hypot(ab[:, 0], ab[:, 1])
+    normal = np.column_stack([-ab[:, 1], ab[:, 0]]) / length[:, None]
+    t = (pts @ ab.T - (corners * ab).sum(axis=1)) / (length * length)
+    d = np.abs(pts @ normal.T - (corners * normal).sum(axis=1))
+    near = (t > 0.05) & (t < 0.95) & (d < 6.0)
+    on = (near & (d < 1.0)).sum(axis=0)
+    if np.all(on > 0.85 * near.sum(axis=0)):
+        return corners  # every side lies along its pixels (the usual case): nothing to do
     inside = pts.mean(axis=0)
     lines = []
     for i in range(4):
@@ -198,6 +222,11 @@ def _robust_sides(pts: np.ndarray, corners: np.ndarray) -> np.ndarray:
         if len(side) < 20:
             return corners
         best = None
+        # The side as it is, unless too few of its pixels lie on it: then its parts.
+        own = np.array([-ab[1], ab[0]]) / length
+        if np.count_nonzero(np.abs((side - a) @ own) < 1.0) > 0.85 * len(side):
+            lines.append(None)
+            continue
         for lo, hi in (
             (0.05, 0.95),
             (0.05, 0.5),
@@ -227,8 +256,15 @@ def _robust_sides(pts: np.ndarray, corners: np.ndarray) -> np.ndarray:
             c = -(n @ np.array([x0, y0]))
         c += 0.5 * np.sign(n @ inside + c)  # half a pixel out to the edge (see _refine_quad)
         lines.append([n[0], n[1], c])
+    if all(line is None for line in lines):
+        return corners  # every side already lies along its pixels
+    for i, line in enumerate(lines):
+        if line is None:  # the side as it is: through its corners
+            a, b = corners[i], corners[(i + 1) % 4]
+            n = np.array([-(b - a)[1], (b - a)[0]]) / float(np.hypot(*(b - a)))
+            lines[i] = [n[0], n[1], -(n @ a)]
     lines = np.array(lines)
-    p = np.cross(np.roll(lines, 1, axis=0), lines)
+    p = np.cross(cyclic_prev(lines), lines)
     if np.abs(p[:, 2]).min() < 1e-9:
         return corners
     new = p[:, :2] / p[:, 2:3]
@@ -342,14 +378,15 @@ def _plausible(corners: np.ndarray, shape_hw) -> bool:
     h, w = shape_hw
     if not np.all((corners > -1) & (corners < np.array([w, h]))):
         return False
-    sides = np.roll(corners, -1, axis=0) - corners
+    sides = cyclic_next(corners) - corners
     lengths = np.hypot(sides[:, 0], sides[:, 1])
     if lengths.min() <= 0 or np.any(
-        np.maximum(lengths, np.roll(lengths, 2)) > 3 * np.minimum(lengths, np.roll(lengths, 2))
+        np.maximum(lengths, cyclic_opposite(lengths))
+        > 3 * np.minimum(lengths, cyclic_opposite(lengths))
     ):
         return False
-    prev = -np.roll(sides, 1, axis=0)
-    cos = (sides * prev).sum(axis=1) / (lengths * np.roll(lengths, 1))
+    prev = -cyclic_prev(sides)
+    cos = (sides * prev).sum(axis=1) / (lengths * cyclic_prev(lengths))
     cross = sides[:, 0] * prev[:, 1] - sides[:, 1] * prev[:, 0]
     convex = np.all(cross > 0) or np.all(cross < 0)
     return bool(convex and np.all(np.abs(cos) < np.cos(np.radians(50))))
@@ -412,14 +449,20 @@ def find_plate(
             return None
     thresh, dark = cv2.threshold(gray, dark_threshold, 255, cv2.THRESH_BINARY_INV)
     min_area = min_area_fraction * gray.shape[0] * gray.shape[1]
-    classes = []
-    if polarity in ("auto", "dark"):
-        classes.append(dark)
-    if polarity in ("auto", "light"):
-        classes.append(cv2.bitwise_not(dark))
+    # The dark class first; the light one (a light plate on a darker table) only when the
+    # largest dark region is the table itself (along the frame's border) or no dark plate fits.
+    classes = [c for c in ("dark", "light") if polarity in ("auto", c)]
     best: tuple[float, np.ndarray, bool] | None = None
-    for binary, light in zip(classes, (polarity == "light", True)):
-        for contour, area in _regions(binary)[:3]:
+    dark_inside = False
+    for kind in classes:
+        light = kind == "light"
+        if light and best is not None and dark_inside:
+            break
+        binary = cv2.bitwise_not(dark) if light else dark
+        regions = _regions(binary)
+        if not light:
+            dark_inside = bool(regions) and _border_fraction(regions[0][0], gray.shape) <= 0.05
+        for contour, area in regions[:3]:
             if area < min_area or (best is not None and area <= best[0]):
                 break
             if _border_fraction(contour, gray.shape) > 0.05:
