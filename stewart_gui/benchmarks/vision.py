@@ -93,17 +93,25 @@ def _lens_cost(frames, ball, repeat: int) -> BenchRow:
     plain.process(frames[-1])
     corrected.process(frames[-1])
     times = _interleaved_us({"plain": plain.process, "lens": corrected.process}, frames, repeat)
+    # The lens work itself: the ball's centre every frame; the plate's outline (about 1500
+    # points, corrected before it is fitted) and its 72-point drawn outline at each re-detection.
+    outline = np.column_stack([np.linspace(130, 510, 1500), np.linspace(50, 430, 1500)])
     point_us = median_time_us(lambda: lens.undistort_px([(320.0, 240.0)]), repeat=2000)
-    added = max(0.0, times["lens"][0] - times["plain"][0])
+    plate_us = median_time_us(
+        lambda: (lens.undistort_px(outline), lens.distort_px(outline[:72])), repeat=200
+    )
+    every = VisionConfig().plate_redetect_every
+    per_frame = point_us + plate_us / every
     return BenchRow(
         "vision",
-        "lens correction (points only), added per tracking frame",
-        added,
+        "lens correction (points only), per tracking frame",
+        per_frame,
         target="<= 50 us per frame",
         extra={
+            "undistort_ball_us": round(point_us, 2),
+            "plate_outline_us_every_5_frames": round(plate_us, 1),
             "tracking_with_lens_us": round(times["lens"][0], 1),
             "tracking_without_us": round(times["plain"][0], 1),
-            "undistort_one_point_us": round(point_us, 2),
         },
     )
 

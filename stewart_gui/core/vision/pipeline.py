@@ -55,6 +55,8 @@ _PROBE_PX = 4.0
 _NEAR_PX = 24
 #: below this expected ball radius (px) the coarse half-resolution search is skipped
 _COARSE_MIN_RADIUS_PX = 8.0
+#: a colour blob at least this solid (area / convex hull's) is a whole ball
+_WHOLE_SOLIDITY = 0.97
 #: directions of the rays that test a blob's rim for a sharp edge
 _RAY_ANGLES = np.linspace(0, 2 * np.pi, 16, endpoint=False)
 _RAY_COS, _RAY_SIN = np.cos(_RAY_ANGLES), np.sin(_RAY_ANGLES)
@@ -307,6 +309,7 @@ class _Ball:
     confidence: float
     contour: np.ndarray
     hsv: tuple[tuple[int, int], np.ndarray] | None = None  # (x0, y0) and the blurred HSV crop
+    whole: bool = False  # the colour blob is a whole disc: its centroid is the centre
 
 
 class _Timer:
@@ -812,6 +815,8 @@ class VisionPipeline:
                     size = min(1.0, radius / 6.0)  # a speck is less likely the ball
                 conf = min(1.0, circularity / 0.85) * size
                 ball = _Ball((m["m10"] / area, m["m01"] / area), radius, conf, c)
+                # Convex to a pixel: no highlight notch, no blurred side (see _refine).
+                ball.whole = area >= _WHOLE_SOLIDITY * cv2.contourArea(cv2.convexHull(c))
                 if self._pale_ball and not self._sharp_rim(ball):
                     continue  # a soft blob: a lamp's hot spot, not a (white) ball
             if ball is not None and (best is None or ball.confidence > best.confidence):
@@ -983,7 +988,8 @@ class VisionPipeline:
                 ball = self._search(frame_bgr, timer)
         if ball is not None:
             radius_px = ball.radius_px  # the colour blob's: the loose rim's includes the blend
-            ball = self._refine(frame_bgr, ball)
+            if not ball.whole:
+                ball = self._refine(frame_bgr, ball)
             timer.lap("rim")
         det = Detection(timings_ms=timings, stages=stages, status="no plate", lens=self.config.lens)
         if plate is not None:

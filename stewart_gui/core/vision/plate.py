@@ -153,7 +153,7 @@ def _refine_quad(contour: np.ndarray, rough: np.ndarray, iterations: int = 4) ->
     current side; a few rounds converge even when a rough corner was pulled off by a ball at
     the plate's corner. The four sides are fitted at once.
     """
-    pts = contour.reshape(-1, 2)[::3].astype(np.float64)  # every third pixel is plenty
+    pts = contour.reshape(-1, 2)[::2].astype(np.float64)  # every other pixel is plenty
     inside = pts.mean(axis=0)
     sq = np.column_stack([pts[:, 0] ** 2, pts[:, 0] * pts[:, 1], pts[:, 1] ** 2])
     corners = rough
@@ -167,7 +167,7 @@ def _refine_quad(contour: np.ndarray, rough: np.ndarray, iterations: int = 4) ->
         # The first round takes pixels near the rough sides; later ones only the edge itself,
         # so a ball's bulge or bite on a side does not pull the line.
         band = np.maximum(3.0, 0.03 * length) if k == 0 else np.full(4, 1.5)
-        lo = 0.12 if k == 0 else 0.2
+        lo = 0.12
         sel = ((t > lo) & (t < 1 - lo) & (dist < band)).astype(np.float64).T
         n = sel.sum(axis=1)
         if n.min() < 5:
@@ -204,7 +204,7 @@ def _robust_sides(pts: np.ndarray, corners: np.ndarray) -> np.ndarray:
     t = (pts @ ab.T - (corners * ab).sum(axis=1)) / (length * length)
     d = np.abs(pts @ normal.T - (corners * normal).sum(axis=1))
     near = (t > 0.05) & (t < 0.95) & (d < 6.0)
-    on = (near & (d < 1.0)).sum(axis=0)
+    on = (near & (d < 1.5)).sum(axis=0)
     if np.all(on > 0.85 * near.sum(axis=0)):
         return corners  # every side lies along its pixels (the usual case): nothing to do
     inside = pts.mean(axis=0)
@@ -244,7 +244,8 @@ def _robust_sides(pts: np.ndarray, corners: np.ndarray) -> np.ndarray:
             n = np.array([-vy, vx])
             c = -(n @ np.array([x0, y0]))
             support = int(np.count_nonzero(np.abs(side @ n + c) < 1.0))
-            if best is None or support > best[0]:
+            # The whole side (tried first) unless a part has clearly more pixels on it.
+            if best is None or support > 1.1 * best[0]:
                 best = (support, n, c)
         _, n, c = best
         inliers = side[np.abs(side @ n + c) < 1.0]  # then all the pixels on that line
