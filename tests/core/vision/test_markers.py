@@ -62,14 +62,14 @@ def test_sheet_png_and_pdf_at_true_size(tmp_path):
         write_marker_sheet(tmp_path / "markers.svg", LAYOUT)
 
 
-def _scene_with_markers(scene: SynthScene, covered=()):
+def _scene_with_markers(scene: SynthScene, covered=(), layout=LAYOUT):
     """Render ``scene`` with the four markers printed on its plate (white margin included)."""
     frame = render(scene)
     proj = _Projector(scene)
     img = frame.image_bgr.copy()
     dictionary = cv2.aruco.getPredefinedDictionary(DICTIONARY)
     side = 240
-    for i, quad_mm in enumerate(LAYOUT.marker_corners_mm()):
+    for i, quad_mm in enumerate(layout.marker_corners_mm()):
         if i in covered:
             continue
         # The marker with a white margin of a quarter of its size, warped to where it lies.
@@ -124,3 +124,20 @@ def test_markers_missing_is_plate_not_found():
 def test_markers_must_fit_the_plate():
     with pytest.raises(ValueError):
         VisionConfig(markers=True, marker_mm=200.0)
+
+
+def test_markers_tell_a_round_plate_s_tilt():
+    # An ellipse cannot tell which way a round plate tilts; its markers can.
+    layout = MarkerLayout(300.0, 300.0, "round", 30.0, 6.0)
+    scene = SynthScene(
+        plate_shape="round", roll_deg=5, pitch_deg=-4, balls=[SynthBall(-50, 70)], noise_sigma=3,
+        plate_bgr=(205, 205, 200), table_bgr=(40, 60, 90),
+    )  # fmt: skip
+    _frame, img = _scene_with_markers(scene, layout=layout)
+    common = {"ball": ORANGE, "plate_shape": "round", "camera_focal_px": SynthCamera().focal_px}
+    with_markers = VisionConfig(markers=True, marker_mm=30.0, marker_inset_mm=6.0, **common)
+    det = VisionPipeline(with_markers).process(img)
+    assert det.plate_source == "markers"
+    assert math.dist(det.ball_mm, (-50, 70)) <= 1.5
+    outline_only = VisionPipeline(VisionConfig(**common)).process(render(scene).image_bgr)
+    assert math.dist(outline_only.ball_mm, (-50, 70)) > 3.0  # the ellipse alone is off
