@@ -78,6 +78,7 @@ def orientation_from_motions(pitch_motion, roll_motion) -> AxisCheckResult:
         score = float((t @ a)[0] / na - (t @ b)[1] / nb)
         if best is None or score > best[0]:
             best = (score, rot, mirror)
+    assert best is not None
     score, rot, mirror = best
     ok = score > 1.4  # each motion within about 45° of where it should go
     reason = "" if ok else "the ball's motions fit no camera orientation"

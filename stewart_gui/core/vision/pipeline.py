@@ -25,6 +25,7 @@ from dataclasses import asdict, dataclass, field, fields
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
 
 from stewart_gui.core.vision.hsv import HUE_MAX, HsvRange
 from stewart_gui.core.vision.lens import LensModel
@@ -407,11 +408,11 @@ class VisionPipeline:
 
     # -- lens ------------------------------------------------------------------------------
 
-    def _undistort(self, points: np.ndarray) -> np.ndarray:
+    def _undistort(self, points: ArrayLike) -> np.ndarray:
         lens = self.config.lens
         return np.asarray(points, np.float64) if lens is None else lens.undistort_px(points)
 
-    def _distort(self, points: np.ndarray) -> np.ndarray:
+    def _distort(self, points: ArrayLike) -> np.ndarray:
         lens = self.config.lens
         return np.asarray(points, np.float64) if lens is None else lens.distort_px(points)
 
@@ -490,7 +491,7 @@ class VisionPipeline:
             # Two pixels in from the outline: the plate's edge pixels blend it with the table.
             mask[:] = 0
             cv2.fillPoly(mask, [np.round(outline).astype(np.int32)], 255)
-            mask = cv2.erode(mask, np.ones((5, 5), np.uint8))
+            mask = np.asarray(cv2.erode(mask, np.ones((5, 5), np.uint8)))
             inner = cv2.erode(mask, np.ones((3, 3), np.uint8))
         rows, cols = shape_hw
         x0, y0 = np.floor(roi.min(axis=0)).astype(int) - 1
@@ -563,6 +564,7 @@ class VisionPipeline:
     def _plate_moved(self, frame: np.ndarray) -> bool:
         """Probe just inside and outside each edge's middle: still plate inside, table out?"""
         plate = self._plate
+        assert plate is not None
         if plate.dark_threshold is None:
             return False
         xs, ys, inside = plate.probes
@@ -630,6 +632,7 @@ class VisionPipeline:
         """Re-detect the plate around where it was (cheaper than the whole frame); None if it
         is not wholly inside that region any more."""
         rows, cols = frame.shape[:2]
+        assert self._plate is not None
         x0, y0, x1, y1 = self._plate.bbox
         x0, y0 = max(0, x0 - _NEAR_PX), max(0, y0 - _NEAR_PX)
         x1, y1 = min(cols, x1 + _NEAR_PX), min(rows, y1 + _NEAR_PX)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 def cyclic_next(a: np.ndarray) -> np.ndarray:
@@ -73,7 +74,7 @@ def homography(corners_px: np.ndarray, corners_mm: np.ndarray) -> np.ndarray:
     ).astype(np.float64)
 
 
-def apply_homography(h: np.ndarray, points: np.ndarray) -> np.ndarray:
+def apply_homography(h: np.ndarray, points: ArrayLike) -> np.ndarray:
     """Apply a 3x3 homography to N×2 points."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     hom = np.column_stack([pts, np.ones(len(pts))]) @ h.T
@@ -208,7 +209,7 @@ def _robust_sides(pts: np.ndarray, corners: np.ndarray) -> np.ndarray:
     if np.all(on > 0.85 * near.sum(axis=0)):
         return corners  # every side lies along its pixels (the usual case): nothing to do
     inside = pts.mean(axis=0)
-    lines = []
+    lines: list[list[float] | None] = []
     for i in range(4):
         a, b = corners[i], corners[(i + 1) % 4]
         ab = b - a
@@ -247,6 +248,7 @@ def _robust_sides(pts: np.ndarray, corners: np.ndarray) -> np.ndarray:
             # The whole side (tried first) unless a part has clearly more pixels on it.
             if best is None or support > 1.1 * best[0]:
                 best = (support, n, c)
+        assert best is not None
         _, n, c = best
         inliers = side[np.abs(side @ n + c) < 1.0]  # then all the pixels on that line
         if len(inliers) >= 10:
@@ -264,8 +266,8 @@ def _robust_sides(pts: np.ndarray, corners: np.ndarray) -> np.ndarray:
             a, b = corners[i], corners[(i + 1) % 4]
             n = np.array([-(b - a)[1], (b - a)[0]]) / float(np.hypot(*(b - a)))
             lines[i] = [n[0], n[1], -(n @ a)]
-    lines = np.array(lines)
-    p = np.cross(cyclic_prev(lines), lines)
+    arr = np.array(lines, np.float64)
+    p = np.cross(cyclic_prev(arr), arr)
     if np.abs(p[:, 2]).min() < 1e-9:
         return corners
     new = p[:, :2] / p[:, 2:3]
@@ -520,7 +522,7 @@ def camera_position_mm(h_img_to_mm: np.ndarray, focal_px: float, image_size) -> 
     return -rot.T @ t
 
 
-def ball_on_plate_mm(seen_mm: np.ndarray, camera_mm: np.ndarray, ball_radius_mm: float):
+def ball_on_plate_mm(seen_mm: ArrayLike, camera_mm: np.ndarray, ball_radius_mm: float):
     """Correct the parallax of a ball's centre one radius above the plate.
 
     ``seen_mm`` is where the ray from the camera through the ball's centre meets the plate;

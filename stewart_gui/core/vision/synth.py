@@ -54,7 +54,9 @@ class SynthCamera:
             [0, self.focal_px, self.height_px / 2 - 0.5],
         ]
         return LensModel(
-            np.array([*k, [0, 0, 1]]), [self.lens_k1, 0, 0, 0, 0], (self.width_px, self.height_px)
+            np.array([*k, [0, 0, 1]]),
+            np.array([self.lens_k1, 0.0, 0.0, 0.0, 0.0]),
+            (self.width_px, self.height_px),
         )
 
 
