@@ -6,10 +6,13 @@ signal per frame); a frame that has not changed is not drawn again.
 
 from __future__ import annotations
 
+import time
+from collections import deque
+
+import numpy as np
 from PySide6.QtCore import QTimer
 from PySide6.QtWidgets import (
     QComboBox,
-    QHBoxLayout,
     QLabel,
     QPushButton,
     QVBoxLayout,
@@ -17,7 +20,18 @@ from PySide6.QtWidgets import (
 )
 
 from stewart_gui.widgets.camera_view import CameraView
+from stewart_gui.widgets.pacing import Pacer
+from stewart_gui.widgets.reflow import FlowRow
 from stewart_gui.widgets.style import on_screen
+
+CLICK_HINT = (
+    "Click the ball to learn its colour (shift-click adds to it); "
+    "right-click to put the set point there."
+)
+HAND_FIXED = "Outline fixed by hand; 'Detect plate' finds it again. "
+
+#: A ball or corner moving less than this between refreshes has not moved (sensor noise).
+MOVED_PX = 1.5
 
 STAGE_LABELS = {
     "raw": "Raw",
@@ -28,7 +42,6 @@ STAGE_LABELS = {
     "gray": "Grayscale",
     "contours": "Contours",
 }
-REFRESH_MS = 33
 
 
 class CameraPane(QWidget):
@@ -38,9 +51,11 @@ class CameraPane(QWidget):
         super().__init__(parent)
         self.setObjectName("camera_pane")
         self.session = session
+        self.changed = False  # the last refresh showed something new
+        self._drawn_at: deque[float] = deque(maxlen=120)  # when frames were drawn
         layout = QVBoxLayout(self)
         layout.setContentsMargins(2, 2, 2, 2)
-        bar = QHBoxLayout()
+        bar = FlowRow()
         bar.addWidget(QLabel("Show"))
         self.stage_combo = QComboBox(self)
         self.stage_combo.setObjectName("combo_stage")
@@ -75,11 +90,8 @@ class CameraPane(QWidget):
         self._calibration_dialog = None
         self.view = CameraView(self)
         layout.addWidget(self.view, 1)
-        self.hint = QLabel(
-            "Click the ball to learn its colour (shift-click adds to it); "
-            "right-click to put the set point there.",
-            self,
-        )
+        fixed = self.session.settings.plate_corners_px is not None
+        self.hint = QLabel((HAND_FIXED if fixed else "") + CLICK_HINT, self)
         self.hint.setObjectName("label_camera_hint")
         self.hint.setStyleSheet("color: #666;")
         self.hint.setWordWrap(True)
@@ -94,7 +106,22 @@ class CameraPane(QWidget):
         self._timer = QTimer(self)
         self._timer.setObjectName("camera_timer")
         self._timer.timeout.connect(self._on_refresh)
-        self._timer.start(REFRESH_MS)
+        # Full rate while the picture changes; slower when it is still or out of sight.
+        self.pacer = Pacer(self._timer)
+        self._shown_state = None
+        for signal in (
+            session.hsv_changed,
+            session.devices_changed,
+            session.ball_placed,
+            session.state_changed,
+            self.view.ball_clicked,
+            self.view.setpoint_clicked,
+            self.view.corners_edited,
+            self.stage_combo.activated,
+            self.outline_button.toggled,
+        ):
+            signal.connect(self.pacer.wake)
+        self._timer.start()
 
     @property
     def stage(self) -> str:
@@ -121,7 +148,7 @@ class CameraPane(QWidget):
         self.view.set_setpoint_px(det.mm_to_px(sp[0], sp[1]))
         if det.ball_mm is not None:
             text = (
-                f"ball {det.ball_mm[0]:+6.1f}, {det.ball_mm[1]:+6.1f} mm   "
+                f"ball {det.ball_mm[0]:+6.1f}, {det.ball_mm[1]:+6.1f} mm\n"  # two lines: narrow views
                 f"confidence {det.confidence:.2f}"
             )
         elif det.ball_px is not None:
@@ -129,6 +156,8 @@ class CameraPane(QWidget):
         else:
             text = det.status
         self._show_plate_status(det)
+        self.changed = self._moved(det)
+        self._drawn_at.append(time.monotonic())
         self.view.set_detection(
             ball_px=det.ball_px,
             ball_radius_px=det.ball_radius_px,
@@ -159,9 +188,34 @@ class CameraPane(QWidget):
         self._calibration_dialog.show()
         self._calibration_dialog.raise_()
 
+    def _moved(self, det) -> bool:
+        """Whether this detection shows something a user would see change: another stage or
+        status, the ball or a plate corner moved by more than a pixel or two (the noise of a
+        ball at rest is not a change)."""
+        ball = None if det.ball_px is None else np.asarray(det.ball_px, float)
+        corners = None if det.plate_corners_px is None else np.asarray(det.plate_corners_px, float)
+        last = self._shown_state
+        state = (self.stage, det.status, ball, corners)
+        if last is None or last[:2] != state[:2]:
+            self._shown_state = state
+            return True
+        for now, then in ((ball, last[2]), (corners, last[3])):
+            if (now is None) != (then is None):
+                self._shown_state = state
+                return True
+            if now is not None and (
+                now.shape != then.shape or float(np.abs(now - then).max()) > MOVED_PX
+            ):
+                self._shown_state = state
+                return True
+        return False
+
     def _on_refresh(self) -> None:
-        if on_screen(self):
-            self.refresh()
+        if not on_screen(self):
+            self.pacer.unseen()
+            return
+        drew = self.refresh()
+        self.pacer.drew(drew and self.changed)
 
     def _on_ball_clicked(self, x: float, y: float, additive: bool) -> None:
         self.session.learn_colour(x, y, additive)
@@ -180,7 +234,7 @@ class CameraPane(QWidget):
             self.view.end_outline_edit()
             if corners is not None:
                 self.session.set_plate_corners(corners)
-            self.hint.setText("Outline fixed by hand; 'Detect plate' finds it again.")
+            self.hint.setText(HAND_FIXED + CLICK_HINT)
 
     def _on_corners_edited(self, corners: list) -> None:
         self.session.set_plate_corners(corners)
@@ -192,6 +246,15 @@ class CameraPane(QWidget):
             self.outline_button.blockSignals(False)
             self.view.end_outline_edit()
         self.session.set_plate_corners(None)
+        self.hint.setText("The plate's outline is detected in every frame again. " + CLICK_HINT)
+
+    def preview_fps(self, window_s: float = 2.0) -> float | None:
+        """Frames drawn per second over the last ``window_s`` (None: none drawn in that time)."""
+        now = time.monotonic()
+        recent = [t for t in self._drawn_at if now - t <= window_s]
+        if len(recent) < 2:
+            return None
+        return (len(recent) - 1) / (recent[-1] - recent[0]) if recent[-1] > recent[0] else None
 
     def shutdown(self) -> None:
         self._timer.stop()

@@ -24,24 +24,48 @@ from PySide6.QtWidgets import (
     QLabel,
     QProgressBar,
     QPushButton,
+    QSizePolicy,
     QSpinBox,
+    QStyle,
     QTableWidget,
     QTableWidgetItem,
     QVBoxLayout,
     QWidget,
 )
 
+from stewart_gui.widgets.reflow import FlowRow
 from stewart_gui.widgets.style import on_screen
 
+# Two-line titles, so seven columns fit a laptop's pane without cutting one.
 METRIC_COLUMNS = [
-    ("start", "Start mm"),
+    ("start", "Start\nmm"),
     ("state", "End"),
-    ("settling_time_s", "Settled s"),
-    ("band_peak_mm", "Peak mm"),
-    ("band_rms_mm", "RMS mm"),
-    ("overshoot_pct", "Overshoot %"),
-    ("tracking_rms_mm", "Track RMS mm"),
+    ("settling_time_s", "Settled\ns"),
+    ("band_peak_mm", "Peak\nmm"),
+    ("band_rms_mm", "RMS\nmm"),
+    ("overshoot_pct", "Over-\nshoot %"),
+    ("tracking_rms_mm", "Track\nRMS mm"),
 ]
+
+
+def run_outcome(result) -> str:
+    """How a run ended, in words: "settled", "did not settle", or why it stopped early."""
+    if result.state != "idle":
+        return result.reason or result.state
+    return "settled" if result.metrics.settled else "did not settle"
+
+
+def result_cells(result) -> list[str]:
+    """One run's row of the metrics table, in METRIC_COLUMNS' order."""
+    d = result.to_dict()
+    values = {"start": "({:+.0f}, {:+.0f})".format(*result.start_mm), "state": run_outcome(result)}
+    cells = []
+    for key, _label in METRIC_COLUMNS:
+        value = values.get(key, d.get(key))
+        if isinstance(value, float):
+            value = "—" if not np.isfinite(value) else f"{value:.2f}"
+        cells.append("—" if value is None else str(value))
+    return cells
 
 
 class _Cancelled(Exception):
@@ -119,7 +143,7 @@ class SimulatorPane(QWidget):
         half = session.settings.plate_size_mm / 2
         corner = half - 30.0
 
-        top = QHBoxLayout()
+        top = FlowRow()
         place_box = QGroupBox("Ball", self)
         place = QGridLayout(place_box)
         self.clicker = PlateClicker(place_box, half_mm=half, on_click=self.place_ball)
@@ -159,6 +183,7 @@ class SimulatorPane(QWidget):
             b.clicked.connect(lambda _c=False, dx=dx, dy=dy: self.push(dx, dy))
             pushes.addWidget(b)
         place.addLayout(pushes, 4, 0, 1, 3)
+        place_box.setSizePolicy(QSizePolicy.Policy.Preferred, QSizePolicy.Policy.Expanding)
         top.addWidget(place_box)
 
         rig_box = QGroupBox("Rig", self)
@@ -198,12 +223,13 @@ class SimulatorPane(QWidget):
         self.servo_speed.valueChanged.connect(self._on_rig_edited)
         self.ball_combo.activated.connect(self._on_rig_edited)
         self.rim_box.toggled.connect(self._on_rig_edited)
+        rig_box.setSizePolicy(QSizePolicy.Policy.Preferred, QSizePolicy.Policy.Expanding)
         top.addWidget(rig_box, 1)
         layout.addLayout(top)
 
         exp_box = QGroupBox("Experiment (the paper's protocol, headless)", self)
         exp = QVBoxLayout(exp_box)
-        row = QHBoxLayout()
+        row = FlowRow()
         row.addWidget(QLabel("From"))
         self.start_combo = QComboBox(exp_box)
         self.start_combo.setObjectName("combo_experiment_start")
@@ -228,7 +254,16 @@ class SimulatorPane(QWidget):
         self.table = QTableWidget(0, len(METRIC_COLUMNS), exp_box)
         self.table.setObjectName("table_metrics")
         self.table.setHorizontalHeaderLabels([c[1] for c in METRIC_COLUMNS])
-        self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
+        header = self.table.horizontalHeader()
+        header.setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
+        margin = header.style().pixelMetric(QStyle.PixelMetric.PM_HeaderMargin, None, header)
+        header.setMinimumSectionSize(
+            max(
+                header.fontMetrics().horizontalAdvance(line) + 2 * margin + 2
+                for _key, title in METRIC_COLUMNS
+                for line in title.split("\n")
+            )
+        )
         exp.addWidget(self.table, 1)
         self.message = QLabel(exp_box)
         self.message.setObjectName("label_simulator_message")
@@ -291,6 +326,7 @@ class SimulatorPane(QWidget):
         if self._worker is not None:
             done = len(self._results) + min(self._run_fraction, 1.0)
             self.progress.setValue(round(100 * done))
+            self._add_rows()  # each run's row as soon as it ends
             if not self._worker.is_alive():
                 self._worker.join()
                 self._worker = None
@@ -372,18 +408,7 @@ class SimulatorPane(QWidget):
         self.run_button.setEnabled(True)
         self.cancel_button.setEnabled(False)
         self.progress.setValue(100 * len(self._results))
-        self.table.setRowCount(len(self._results))
-        for row, result in enumerate(self._results):
-            d = result.to_dict()
-            values = {
-                "start": "({:+.0f}, {:+.0f})".format(*result.start_mm),
-                "state": result.reason if result.state != "idle" else "ran",
-            }
-            for col, (key, _label) in enumerate(METRIC_COLUMNS):
-                value = values.get(key, d.get(key))
-                if isinstance(value, float):
-                    value = "—" if not np.isfinite(value) else f"{value:.2f}"
-                self.table.setItem(row, col, QTableWidgetItem("—" if value is None else str(value)))
+        self._add_rows()
         if self._error:
             text = f"Failed: {self._error}"
         elif self._cancel.is_set():
@@ -391,6 +416,22 @@ class SimulatorPane(QWidget):
         else:
             text = f"{len(self._results)} run(s) done"
         self.message.setText(text)
+
+    def _add_rows(self) -> None:
+        """Rows for the runs that have ended and are not in the table yet."""
+        results = list(self._results)  # (the worker appends to it)
+        keys = [key for key, _title in METRIC_COLUMNS]
+        for row in range(self.table.rowCount(), len(results)):
+            self.table.insertRow(row)
+            for col, text in enumerate(result_cells(results[row])):
+                self.table.setItem(row, col, QTableWidgetItem(text))
+            m = results[row].metrics
+            if np.isfinite(m.band_peak_mm) and np.isclose(m.band_peak_mm, m.band_rms_mm):
+                for key in ("band_peak_mm", "band_rms_mm"):
+                    self.table.item(row, keys.index(key)).setToolTip(
+                        "The ball came to rest: over the steady window its distance from the "
+                        "set point did not change, so the largest and the RMS distance agree"
+                    )
 
     @property
     def experiment_running(self) -> bool:
