@@ -108,6 +108,22 @@ class CameraCalibrationDialog(QDialog):
         self.axis_label.setObjectName("label_axis_check")
         self.axis_label.setWordWrap(True)
         form.addRow(self.axis_label)
+        # The simulator's own camera can be mounted turned or mirrored, to try the check.
+        sim = station.settings.sim
+        self.sim_rotation_combo = QComboBox(mount)
+        self.sim_rotation_combo.setObjectName("combo_sim_camera_rotation")
+        for deg in ROTATIONS:
+            self.sim_rotation_combo.addItem(f"{deg}°", deg)
+        self.sim_rotation_combo.setCurrentIndex(ROTATIONS.index(sim.camera_rotation_deg))
+        self.sim_mirror_box = QCheckBox("Mirrored", mount)
+        self.sim_mirror_box.setObjectName("check_sim_camera_mirrored")
+        self.sim_mirror_box.setChecked(sim.camera_mirrored)
+        self.sim_rotation_combo.currentIndexChanged.connect(self._on_sim_mounting_changed)
+        self.sim_mirror_box.toggled.connect(self._on_sim_mounting_changed)
+        row = QHBoxLayout()
+        row.addWidget(self.sim_rotation_combo)
+        row.addWidget(self.sim_mirror_box)
+        form.addRow("Simulator's camera", row)
         layout.addWidget(mount)
 
         lens = QGroupBox("Lens", self)
@@ -161,6 +177,12 @@ class CameraCalibrationDialog(QDialog):
             self.rotation_combo.currentData(), self.mirror_box.isChecked()
         )
         self._show_axis_state()
+
+    def _on_sim_mounting_changed(self) -> None:
+        self.station.set_sim(
+            camera_rotation_deg=self.sim_rotation_combo.currentData(),
+            camera_mirrored=self.sim_mirror_box.isChecked(),
+        )
 
     def start_axis_check(self) -> None:
         """Run the check on a worker thread; the dialog shows the result when it is done."""

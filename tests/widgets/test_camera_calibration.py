@@ -78,13 +78,20 @@ def test_axis_check_from_the_dialog_on_the_simulator(window, qtbot):
     pane = window.panes["dock_camera"]
     pane.calibrate_button.click()
     dialog = pane._calibration_dialog
+    # Mount the simulator's camera turned by 90°: the check finds it, Start waits for Apply.
+    dialog.sim_rotation_combo.setCurrentIndex(dialog.sim_rotation_combo.findData(90))
+    assert station.simulator.camera.config.rotation_deg == 90
     dialog.start_axis_check()
     qtbot.waitUntil(lambda: not dialog.axis_check_running, timeout=15000)
     result = station.axis_check
     assert result is not None and result.ok
-    assert (result.rotation_deg, result.mirrored) == (0, False)  # the simulator's camera
-    assert dialog.axis_label.text() == "Axis check: camera turned 0°."
-    assert not dialog.apply_button.isEnabled()
+    assert (result.rotation_deg, result.mirrored) == (90, False)
+    assert "Start is refused" in dialog.axis_label.text()
+    assert dialog.apply_button.isEnabled()
+    dialog.apply_button.click()
+    assert dialog.rotation_combo.currentData() == 90
+    assert station.start_refusal() is None
+    assert dialog.axis_label.text() == "Axis check: camera turned 90°."
     dialog.close()
 
 
