@@ -154,7 +154,7 @@ def _refine_quad(contour: np.ndarray, rough: np.ndarray, iterations: int = 4) ->
     current side; a few rounds converge even when a rough corner was pulled off by a ball at
     the plate's corner. The four sides are fitted at once.
     """
-    pts = contour.reshape(-1, 2)[::2].astype(np.float64)  # every other pixel is plenty
+    pts = contour.reshape(-1, 2)[::3].astype(np.float64)  # every third pixel is plenty
     inside = pts.mean(axis=0)
     sq = np.column_stack([pts[:, 0] ** 2, pts[:, 0] * pts[:, 1], pts[:, 1] ** 2])
     corners = rough
@@ -375,11 +375,12 @@ def _border_fraction(contour: np.ndarray, shape_hw) -> float:
 
 
 def _plausible(corners: np.ndarray, shape_hw) -> bool:
-    """A plate's corners lie inside the frame and make a convex quadrilateral with corner
+    """A plate's corners lie inside the frame (not on its edge: that is a plate cut by the
+    frame, or a patch of table) and make a convex quadrilateral with corner
     angles a plate seen from above can have (50-130 degrees) and no side under a third of
     its opposite side."""
     h, w = shape_hw
-    if not np.all((corners > -1) & (corners < np.array([w, h]))):
+    if not np.all((corners > 1.5) & (corners < np.array([w, h]) - 2.5)):
         return False
     sides = cyclic_next(corners) - corners
     lengths = np.hypot(sides[:, 0], sides[:, 1])
