@@ -515,7 +515,10 @@ class Station:
         if det is None or det.homography is None:
             self._say("The plate is not found: cannot place the set point", 5000)
             return False
-        x_mm, y_mm = apply_homography(det.homography, np.array([(x_px, y_px)], float))[0]
+        point = np.array([(x_px, y_px)], float)
+        if det.lens is not None:  # the homography maps lens-corrected pixels
+            point = det.lens.undistort_px(point)
+        x_mm, y_mm = apply_homography(det.homography, point)[0]
         self.set_setpoint_mm(float(x_mm), float(y_mm))
         return True
 

@@ -390,15 +390,16 @@ class VisionPipeline:
     def set_config(self, config: VisionConfig) -> None:
         """Use new settings from the next frame on (the plate and ball are searched afresh)."""
         self.config = config
-        self._loose_range = _loose(config.ball)
-        # A lamp's hot spot is white: only a range that takes in white can mistake one for
-        # the ball, and only then is a blob's rim tested for a ball's sharp edge.
-        self._pale_ball = config.ball.s_min < 40
         self._smoother = PlateSmoother(config.plate_smoothing)
         self.reset()
 
     def reset(self) -> None:
-        """Forget the plate and the ball (the next frame is a full search)."""
+        """Forget the plate and the ball (the next frame is a full search); settings changed
+        in place on ``config`` (a new colour range) count from here."""
+        self._loose_range = _loose(self.config.ball)
+        # A lamp's hot spot is white: only a range that takes in white can mistake one for
+        # the ball, and only then is a blob's rim tested for a ball's sharp edge.
+        self._pale_ball = self.config.ball.s_min < 40
         self._plate: _Plate | None = None
         self._plate_age = 0
         self._last_ball: tuple[float, float] | None = None
