@@ -1,7 +1,7 @@
-"""The plate: find its dark outline, order its corners, map image pixels to plate millimetres.
+"""The plate: find its outline, order its corners, map image pixels to plate millimetres.
 
-The seed painted the plate black to stop reflections, so the plate is the largest dark region
-on a lighter table. A rectangular plate's outline is the largest dark quadrilateral; its sides
+The seed painted the plate black; real rigs use white, translucent and smoked plates too, so the
+plate is the largest region, darker or lighter than its table, that fits the plate's shape. A rectangular plate's outline is the largest dark quadrilateral; its sides
 are least-squares lines through the outline's pixels and its corners their intersections
 (sub-pixel, unlike the outline's own vertices). A round plate is fitted with an ellipse, and its
 "corners" are the square inscribed in it. A homography maps pixels to plate mm with
@@ -14,6 +14,22 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
+
+
+def cyclic_next(a: np.ndarray) -> np.ndarray:
+    """Each row's successor, cyclically (np.roll(a, -1, axis=0) without its overhead)."""
+    return np.concatenate([a[1:], a[:1]])
+
+
+def cyclic_prev(a: np.ndarray) -> np.ndarray:
+    """Each row's predecessor, cyclically."""
+    return np.concatenate([a[-1:], a[:-1]])
+
+
+def cyclic_opposite(a: np.ndarray) -> np.ndarray:
+    """Of four, each one's opposite (np.roll(a, 2))."""
+    return a[[2, 3, 0, 1]]
 
 
 @dataclass(frozen=True)
@@ -22,6 +38,7 @@ class PlateFit:
 
     corners_px: np.ndarray  # 4x2 float
     dark_threshold: float  # grey level between plate and table (for the moved-plate check)
+    light: bool = False  # the plate is lighter than its table
 
 
 def order_corners(points: np.ndarray) -> np.ndarray:
@@ -57,7 +74,7 @@ def homography(corners_px: np.ndarray, corners_mm: np.ndarray) -> np.ndarray:
     ).astype(np.float64)
 
 
-def apply_homography(h: np.ndarray, points: np.ndarray) -> np.ndarray:
+def apply_homography(h: np.ndarray, points: ArrayLike) -> np.ndarray:
     """Apply a 3x3 homography to N×2 points."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     hom = np.column_stack([pts, np.ones(len(pts))]) @ h.T
@@ -77,7 +94,7 @@ def _cross(l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
 def _support(poly: np.ndarray, pts: np.ndarray, tol_px: float = 2.0) -> int:
     """How many outline pixels lie within ``tol_px`` of the polygon's sides."""
     a = poly
-    ab = np.roll(poly, -1, axis=0) - a
+    ab = cyclic_next(poly) - a
     length2 = (ab * ab).sum(axis=1)
     t = np.clip(((pts[:, None, :] - a[None]) * ab[None]).sum(axis=2) / length2, 0.0, 1.0)
     nearest = a[None] + t[..., None] * ab[None]
@@ -137,12 +154,12 @@ def _refine_quad(contour: np.ndarray, rough: np.ndarray, iterations: int = 4) ->
     current side; a few rounds converge even when a rough corner was pulled off by a ball at
     the plate's corner. The four sides are fitted at once.
     """
-    pts = contour.reshape(-1, 2)[::2].astype(np.float64)  # every other pixel is plenty
+    pts = contour.reshape(-1, 2)[::3].astype(np.float64)  # every third pixel is plenty
     inside = pts.mean(axis=0)
     sq = np.column_stack([pts[:, 0] ** 2, pts[:, 0] * pts[:, 1], pts[:, 1] ** 2])
     corners = rough
     for k in range(iterations):
-        ab = np.roll(corners, -1, axis=0) - corners
+        ab = cyclic_next(corners) - corners
         length = np.hypot(ab[:, 0], ab[:, 1])
         normal = np.column_stack([-ab[:, 1], ab[:, 0]]) / length[:, None]
         # N x 4: position along each side (0..1) and distance from it.
@@ -151,7 +168,8 @@ def _refine_quad(contour: np.ndarray, rough: np.ndarray, iterations: int = 4) ->
         # The first round takes pixels near the rough sides; later ones only the edge itself,
         # so a ball's bulge or bite on a side does not pull the line.
         band = np.maximum(3.0, 0.03 * length) if k == 0 else np.full(4, 1.5)
-        sel = ((t > 0.12) & (t < 0.88) & (dist < band)).astype(np.float64).T
+        lo = 0.12
+        sel = ((t > lo) & (t < 1 - lo) & (dist < band)).astype(np.float64).T
         n = sel.sum(axis=1)
         if n.min() < 5:
             return corners
@@ -166,7 +184,7 @@ def _refine_quad(contour: np.ndarray, rough: np.ndarray, iterations: int = 4) ->
         # The outline runs through the rim pixels' centres, half a pixel inside the edge.
         c += 0.5 * np.sign(a * inside[0] + b * inside[1] + c)
         lines = np.column_stack([a, b, c])
-        p = np.cross(np.roll(lines, 1, axis=0), lines)  # corner i = side i-1 x side i
+        p = np.cross(cyclic_prev(lines), lines)  # corner i = side i-1 x side i
         if np.abs(p[:, 2]).min() < 1e-9:
             return corners
         new = p[:, :2] / p[:, 2:3]
@@ -174,7 +192,121 @@ def _refine_quad(contour: np.ndarray, rough: np.ndarray, iterations: int = 4) ->
         corners = new
         if k > 0 and moved < 0.3:
             break  # the same pixels would be chosen again
-    return corners
+    return _robust_sides(pts, corners)
+
+
+def _robust_sides(pts: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """Each side again as the line, through one part of it or all, that most of the side's
+    outline pixels lie on: a lamp's hot spot merging the plate with the table near a corner
+    bends a stretch of two sides, which is then left out."""
+    ab = cyclic_next(corners) - corners
+    length = np.hypot(ab[:, 0], ab[:, 1])
+    normal = np.column_stack([-ab[:, 1], ab[:, 0]]) / length[:, None]
+    t = (pts @ ab.T - (corners * ab).sum(axis=1)) / (length * length)
+    d = np.abs(pts @ normal.T - (corners * normal).sum(axis=1))
+    near = (t > 0.05) & (t < 0.95) & (d < 6.0)
+    on = (near & (d < 1.5)).sum(axis=0)
+    if np.all(on > 0.85 * near.sum(axis=0)):
+        return corners  # every side lies along its pixels (the usual case): nothing to do
+    inside = pts.mean(axis=0)
+    lines: list[list[float] | None] = []
+    for i in range(4):
+        a, b = corners[i], corners[(i + 1) % 4]
+        ab = b - a
+        length = float(np.hypot(*ab))
+        normal = np.array([-ab[1], ab[0]]) / length
+        t = (pts - a) @ ab / (length * length)
+        d = (pts - a) @ normal
+        near = (t > 0.05) & (t < 0.95) & (np.abs(d) < 6.0)
+        side = pts[near]
+        ts = t[near]
+        if len(side) < 20:
+            return corners
+        best = None
+        # The side as it is, unless too few of its pixels lie on it: then its parts.
+        own = np.array([-ab[1], ab[0]]) / length
+        if np.count_nonzero(np.abs((side - a) @ own) < 1.0) > 0.85 * len(side):
+            lines.append(None)
+            continue
+        for lo, hi in (
+            (0.05, 0.95),
+            (0.05, 0.5),
+            (0.5, 0.95),
+            (0.3, 0.7),
+            (0.05, 0.7),
+            (0.3, 0.95),
+        ):
+            part = side[(ts > lo) & (ts < hi)]
+            if len(part) < 10:
+                continue
+            vx, vy, x0, y0 = cv2.fitLine(
+                part.astype(np.float32), cv2.DIST_L2, 0, 0.01, 0.01
+            ).ravel()
+            n = np.array([-vy, vx])
+            c = -(n @ np.array([x0, y0]))
+            support = int(np.count_nonzero(np.abs(side @ n + c) < 1.0))
+            # The whole side (tried first) unless a part has clearly more pixels on it.
+            if best is None or support > 1.1 * best[0]:
+                best = (support, n, c)
+        assert best is not None
+        _, n, c = best
+        inliers = side[np.abs(side @ n + c) < 1.0]  # then all the pixels on that line
+        if len(inliers) >= 10:
+            vx, vy, x0, y0 = cv2.fitLine(
+                inliers.astype(np.float32), cv2.DIST_L2, 0, 0.01, 0.01
+            ).ravel()
+            n = np.array([-vy, vx])
+            c = -(n @ np.array([x0, y0]))
+        c += 0.5 * np.sign(n @ inside + c)  # half a pixel out to the edge (see _refine_quad)
+        lines.append([n[0], n[1], c])
+    if all(line is None for line in lines):
+        return corners  # every side already lies along its pixels
+    for i, line in enumerate(lines):
+        if line is None:  # the side as it is: through its corners
+            a, b = corners[i], corners[(i + 1) % 4]
+            n = np.array([-(b - a)[1], (b - a)[0]]) / float(np.hypot(*(b - a)))
+            lines[i] = [n[0], n[1], -(n @ a)]
+    arr = np.array(lines, np.float64)
+    p = np.cross(cyclic_prev(arr), arr)
+    if np.abs(p[:, 2]).min() < 1e-9:
+        return corners
+    new = p[:, :2] / p[:, 2:3]
+    return new if np.abs(new - corners).max() < 20 else corners
+
+
+def _ellipse_distance(points: np.ndarray, ellipse) -> np.ndarray:
+    """Approximate distance (px) of points from an ellipse's outline (+ outside)."""
+    (cx, cy), (d1, d2), angle = ellipse
+    rot = np.radians(angle)
+    c, s = np.cos(rot), np.sin(rot)
+    dx, dy = points[:, 0] - cx, points[:, 1] - cy
+    u, v = (c * dx + s * dy) / (d1 / 2), (-s * dx + c * dy) / (d2 / 2)
+    rho = np.hypot(u, v)
+    return (rho - 1.0) * np.hypot(u * d1 / 2, v * d2 / 2) / np.maximum(rho, 1e-9)
+
+
+def _refine_ellipse(contour: np.ndarray, ellipse, tol_px: float = 1.5):
+    """Fit the ellipse again to the outline pixels that lie on it: a lamp's hot spot that
+    merges the plate with the table beside it, or a hand over its edge, bends the outline
+    (and its convex hull) over a stretch, which is then left out. Ellipses through each
+    run of a half or a third of the outline are tried; the one most outline pixels lie on is refitted to them."""
+    pts = contour.reshape(-1, 2).astype(np.float32)
+    n = len(pts)
+    if n < 40:
+        return ellipse
+    candidates = [ellipse]
+    for part, count in ((2, 8), (3, 12)):
+        for k in range(count):
+            run = np.roll(pts, -k * n // count, axis=0)[: n // part]
+            candidates.append(cv2.fitEllipse(run))
+    support = [np.count_nonzero(np.abs(_ellipse_distance(pts, e)) < tol_px) for e in candidates]
+    best = candidates[int(np.argmax(support))]
+    for _ in range(2):
+        keep = pts[np.abs(_ellipse_distance(pts, best)) < tol_px]
+        if len(keep) < n // 3:
+            return best
+        best = cv2.fitEllipse(keep)
+    return best
 
 
 def _ellipse_square(ellipse) -> np.ndarray:
@@ -207,10 +339,14 @@ def otsu_dark_threshold(gray: np.ndarray, min_contrast: float = 30.0) -> float |
     return float(thresh) if light_mean - dark_mean >= min_contrast else None
 
 
-def _dark_regions(dark: np.ndarray) -> list[tuple[np.ndarray, float]]:
-    """Outer outlines of the dark regions with their dark area (holes taken out: a dark ring
-    around a light table is not a plate-sized dark region), largest first."""
-    contours, hierarchy = cv2.findContours(dark, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+def _regions(binary: np.ndarray) -> list[tuple[np.ndarray, float]]:
+    """Outer outlines of the regions of ``binary`` with their area, largest first.
+
+    Holes larger than a quarter of their region are taken out of its area (a dark ring around
+    a light table is not a plate-sized dark region); small holes (a lamp's hot spot, the ball,
+    a mark on the plate) are not.
+    """
+    contours, hierarchy = cv2.findContours(binary, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
     if hierarchy is None:
         return []
     links = hierarchy[0]  # next, previous, first child, parent
@@ -218,13 +354,67 @@ def _dark_regions(dark: np.ndarray) -> list[tuple[np.ndarray, float]]:
     for i, contour in enumerate(contours):
         if links[i][3] != -1:
             continue  # a hole
-        area = cv2.contourArea(contour)
+        outer = cv2.contourArea(contour)
+        area = outer
         child = links[i][2]
         while child != -1:
-            area -= cv2.contourArea(contours[child])
+            hole = cv2.contourArea(contours[child])
+            if hole > 0.25 * outer:
+                area -= hole
             child = links[child][0]
         regions.append((contour, area))
     return sorted(regions, key=lambda r: r[1], reverse=True)
+
+
+def _border_fraction(contour: np.ndarray, shape_hw) -> float:
+    """The fraction of the frame's border that the region's outline runs along."""
+    h, w = shape_hw
+    pts = contour.reshape(-1, 2)
+    on = (pts[:, 0] <= 0) | (pts[:, 1] <= 0) | (pts[:, 0] >= w - 1) | (pts[:, 1] >= h - 1)
+    return float(on.sum()) / (2.0 * (w + h))
+
+
+def _plausible(corners: np.ndarray, shape_hw) -> bool:
+    """A plate's corners lie inside the frame (not on its edge: that is a plate cut by the
+    frame, or a patch of table) and make a convex quadrilateral with corner
+    angles a plate seen from above can have (50-130 degrees) and no side under a third of
+    its opposite side."""
+    h, w = shape_hw
+    if not np.all((corners > 1.5) & (corners < np.array([w, h]) - 2.5)):
+        return False
+    sides = cyclic_next(corners) - corners
+    lengths = np.hypot(sides[:, 0], sides[:, 1])
+    if lengths.min() <= 0 or np.any(
+        np.maximum(lengths, cyclic_opposite(lengths))
+        > 3 * np.minimum(lengths, cyclic_opposite(lengths))
+    ):
+        return False
+    prev = -cyclic_prev(sides)
+    cos = (sides * prev).sum(axis=1) / (lengths * cyclic_prev(lengths))
+    cross = sides[:, 0] * prev[:, 1] - sides[:, 1] * prev[:, 0]
+    convex = np.all(cross > 0) or np.all(cross < 0)
+    return bool(convex and np.all(np.abs(cos) < np.cos(np.radians(50))))
+
+
+def _fit_region(contour, area, shape: str, undistort) -> np.ndarray | None:
+    """Corners (TL, TR, BR, BL) of a plate whose outline is ``contour``, or None."""
+    if undistort is not None:
+        contour = undistort(contour.reshape(-1, 2).astype(np.float64)).astype(np.float32)
+        contour = contour.reshape(-1, 1, 2)
+        area = cv2.contourArea(contour)
+    hull = cv2.convexHull(contour)
+    if shape == "round":
+        if len(contour) < 5:
+            return None
+        ellipse = cv2.fitEllipse(hull)
+        (_, _), (d1, d2), _ = ellipse
+        if area < 0.8 * np.pi * d1 * d2 / 4:
+            return None  # not an ellipse
+        return order_corners(_ellipse_square(_refine_ellipse(contour, ellipse)))
+    rough = _quad_from_hull(hull, contour)
+    if rough is None or area < 0.85 * cv2.contourArea(rough.astype(np.float32)):
+        return None
+    return order_corners(_refine_quad(contour, order_corners(rough)))
 
 
 def find_plate(
@@ -233,40 +423,61 @@ def find_plate(
     shape: str = "rectangle",
     dark_threshold: float | None = None,
     min_area_fraction: float = 0.05,
+    polarity: str = "auto",
+    undistort=None,
 ) -> PlateFit | None:
-    """Find the plate in a greyscale frame, or None if there is no dark plate-sized region.
+    """Find the plate in a greyscale frame, or None if no plate-sized region fits its shape.
+
+    The frame is split at one grey level (Otsu's, unless given) into darker and lighter
+    pixels; the plate is the largest region of either class that fits its shape (a convex
+    quadrilateral or an ellipse) and is not the table (a region along much of the frame's
+    border). So a black plate on a light table and a white, translucent or light-grey plate on
+    a darker table are both found; a hand, a stick or a lamp's hot spot over part of the plate
+    bites into its region but not into its convex outline.
 
     Parameters
     ----------
     gray : 8-bit greyscale frame.
-    shape : "rectangle" (largest dark quadrilateral) or "round" (largest dark ellipse).
-    dark_threshold : grey level below which a pixel is plate; None picks it per frame (Otsu).
+    shape : "rectangle" (a quadrilateral) or "round" (an ellipse).
+    dark_threshold : grey level between plate and table; None picks it per frame (Otsu).
     min_area_fraction : smallest plate, as a fraction of the frame's area.
+    polarity : "dark" (plate darker than the table), "light", or "auto" (either).
+    undistort : optional function taking N x 2 pixel points to lens-corrected pixels; the
+        outline is corrected before it is fitted, so the corners come out corrected.
     """
+    if polarity not in ("auto", "dark", "light"):
+        raise ValueError(f"polarity must be auto, dark or light, got {polarity!r}")
     if dark_threshold is None:
         dark_threshold = otsu_dark_threshold(gray)
         if dark_threshold is None:
             return None
     thresh, dark = cv2.threshold(gray, dark_threshold, 255, cv2.THRESH_BINARY_INV)
     min_area = min_area_fraction * gray.shape[0] * gray.shape[1]
-    for contour, area in _dark_regions(dark)[:3]:
-        if area < min_area:
+    # The dark class first; the light one (a light plate on a darker table) only when the
+    # largest dark region is the table itself (along the frame's border) or no dark plate fits.
+    classes = [c for c in ("dark", "light") if polarity in ("auto", c)]
+    best: tuple[float, np.ndarray, bool] | None = None
+    dark_inside = False
+    for kind in classes:
+        light = kind == "light"
+        if light and best is not None and dark_inside:
             break
-        hull = cv2.convexHull(contour)
-        if shape == "round":
-            if len(contour) < 5:
-                continue
-            ellipse = cv2.fitEllipse(hull)
-            (_, _), (d1, d2), _ = ellipse
-            if area < 0.8 * np.pi * d1 * d2 / 4:
-                continue  # not an ellipse
-            return PlateFit(order_corners(_ellipse_square(ellipse)), float(thresh))
-        rough = _quad_from_hull(hull, contour)
-        if rough is None or area < 0.85 * cv2.contourArea(rough.astype(np.float32)):
-            continue
-        rough = order_corners(rough)
-        return PlateFit(order_corners(_refine_quad(contour, rough)), float(thresh))
-    return None
+        binary = cv2.bitwise_not(dark) if light else dark
+        regions = _regions(binary)
+        if not light:
+            dark_inside = bool(regions) and _border_fraction(regions[0][0], gray.shape) <= 0.05
+        for contour, area in regions[:3]:
+            if area < min_area or (best is not None and area <= best[0]):
+                break
+            if _border_fraction(contour, gray.shape) > 0.05:
+                continue  # the table (or a plate too big for the frame)
+            corners = _fit_region(contour, area, shape, undistort)
+            if corners is not None and _plausible(corners, gray.shape):
+                best = (area, corners, light)
+                break
+    if best is None:
+        return None
+    return PlateFit(best[1], float(thresh), best[2])
 
 
 class PlateSmoother:
@@ -312,7 +523,7 @@ def camera_position_mm(h_img_to_mm: np.ndarray, focal_px: float, image_size) -> 
     return -rot.T @ t
 
 
-def ball_on_plate_mm(seen_mm: np.ndarray, camera_mm: np.ndarray, ball_radius_mm: float):
+def ball_on_plate_mm(seen_mm: ArrayLike, camera_mm: np.ndarray, ball_radius_mm: float):
     """Correct the parallax of a ball's centre one radius above the plate.
 
     ``seen_mm`` is where the ray from the camera through the ball's centre meets the plate;
