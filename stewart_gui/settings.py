@@ -92,6 +92,22 @@ class SimSettings:
     servo_s_per_60deg: float = 0.17
     fps: float = 60.0
     seed: int = 0
+    camera_rotation_deg: int = 0  # how the virtual camera is mounted (to try the axis check)
+    camera_mirrored: bool = False
+
+
+@dataclass
+class CameraSettings:
+    """How the camera sees the plate (vision calibration): its mounting relative to the
+    platform, corner markers, the plate's shape, the last axis check."""
+
+    rotation_deg: int = 0  # 0, 90, 180, 270
+    mirrored: bool = False
+    markers: bool = False  # find the plate from ArUco corner markers
+    marker_mm: float = 30.0
+    marker_inset_mm: float = 0.0
+    plate_shape: str = "rectangle"  # or "round"
+    axis_check: dict | None = None  # {"rotation_deg", "mirrored", "ok"} of the last check
 
 
 @dataclass
@@ -142,6 +158,7 @@ class Settings:
     source: SourceChoice = field(default_factory=SourceChoice)
     board: BoardChoice = field(default_factory=BoardChoice)
     sim: SimSettings = field(default_factory=SimSettings)
+    camera: CameraSettings = field(default_factory=CameraSettings)
     history_s: float = 60.0
     plots_shown: list = field(default_factory=lambda: ["error", "tilt", "trajectory"])
     welcome_dismissed: bool = False
@@ -175,6 +192,12 @@ class Settings:
             ("sim.servo_s_per_60deg", lambda v: _within(v, 0.01, 10.0)),
             ("sim.fps", lambda v: _within(v, 1.0, 240.0)),
             ("sim.seed", lambda v: 0 <= v < 2**32),
+            ("sim.camera_rotation_deg", lambda v: v in (0, 90, 180, 270)),
+            ("camera.rotation_deg", lambda v: v in (0, 90, 180, 270)),
+            ("camera.marker_mm", lambda v: _within(v, 1.0, 1000.0)),
+            ("camera.marker_inset_mm", lambda v: _within(v, 0.0, 1000.0)),
+            ("camera.plate_shape", lambda v: v in ("rectangle", "round")),
+            ("camera.axis_check", _axis_check),
             ("controller", lambda v: 0 < len(v) <= MAX_NAME),
             ("estimator", lambda v: v == "default" or v in ESTIMATORS),
             ("ruleset_json", lambda v: len(v) <= MAX_TEXT),
@@ -246,7 +269,12 @@ class Settings:
         return _build(cls, _migrate(data))
 
 
-_NESTED = {"source": SourceChoice, "board": BoardChoice, "sim": SimSettings}
+_NESTED = {
+    "source": SourceChoice,
+    "board": BoardChoice,
+    "sim": SimSettings,
+    "camera": CameraSettings,
+}
 
 
 def _migrate(data: dict[str, Any]) -> dict[str, Any]:
@@ -287,6 +315,16 @@ def _finite(v: Any) -> bool:
 
 def _within(v: Any, lo: float, hi: float) -> bool:
     return _finite(v) and lo <= v <= hi
+
+
+def _axis_check(v: Any) -> bool:
+    return v is None or (
+        isinstance(v, dict)
+        and set(v) <= {"rotation_deg", "mirrored", "ok"}
+        and v.get("rotation_deg") in (0, 90, 180, 270)
+        and isinstance(v.get("mirrored"), bool)
+        and isinstance(v.get("ok"), bool)
+    )
 
 
 def _points(v: Any, count: int, limit: float) -> bool:
