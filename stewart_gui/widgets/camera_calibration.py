@@ -16,7 +16,6 @@ from PySide6.QtWidgets import (
     QComboBox,
     QDialog,
     QDoubleSpinBox,
-    QFileDialog,
     QFormLayout,
     QGroupBox,
     QHBoxLayout,
@@ -26,6 +25,8 @@ from PySide6.QtWidgets import (
     QVBoxLayout,
     QWidget,
 )
+
+from stewart_gui.widgets import dialogs
 
 ROTATIONS = (0, 90, 180, 270)
 
@@ -165,7 +166,7 @@ class CameraCalibrationDialog(QDialog):
         self.station.message.emit(f"Marker sheet written to {written}: print it at 100%", 8000)
 
     def _on_sheet_clicked(self) -> None:
-        path, _ = QFileDialog.getSaveFileName(
+        path, _ = dialogs.get_save_file_name(
             self, "Write marker sheet", "markers.pdf", "PDF (*.pdf);;PNG image (*.png)"
         )
         if path:
