@@ -2,7 +2,7 @@
 and count what came out. A campaign passes with no exception type but the reader's own, no read
 over 2 s and no growth of the process's peak memory over 500 MB.
 
-Used by tests/core/test_reader_fuzz.py; ``python -m tests.core.fuzz_support N`` prints the
+Used by tests/core/test_safety_reader_fuzz.py; ``python -m tests.core.fuzz_support N`` prints the
 counts of every campaign with N files each (the figures in the closing note).
 """
 
