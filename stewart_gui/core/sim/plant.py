@@ -8,8 +8,18 @@ Rolling without slipping on a plate tilted by θ gives a = k·g·sin θ along th
 for a solid ball and 3/5 for a thin shell (a ping-pong ball). In the plate's frame, gravity is
 ``-g · (third row of R)`` with R = Rz·Ry·Rx, i.e. ``g·(sin p, -cos p·sin r, -cos p·cos r)``
 whatever the yaw, so the in-plane acceleration is ``k·g·(sin p, -cos p·sin r)``: positive pitch
-sends the ball toward +x, positive roll toward -y. Rolling resistance is a deceleration
-``c_rr·g·cos θ`` against the motion that also holds the ball still on a slope it cannot overcome.
+sends the ball toward +x, positive roll toward -y.
+
+Beyond the constant-tilt law (each off by default, so the ideal plant is exactly k·g·sin θ):
+
+- Rolling resistance, the textbook a = k·g·(sin θ − c_rr·cos θ): a deceleration k·c_rr·g·cos θ
+  against the motion; a ball at rest stays at rest only while k·g·sin θ ≤ k·c_rr·g·cos θ, and
+  starts rolling (from zero speed, no false stiction) as soon as the slope beats it.
+- Air drag: ½·ρ·C_d·A·v² against the motion, divided by the ball's effective mass m/k.
+- Plate motion (``plate_motion``): the terms a rotating plate adds in its own frame, per axis
+  k·(x·θ̇² − h·θ̈), with θ the tilt that pushes the ball along that axis and h the height of the
+  ball's centre above the plate's rotation centre (its radius plus ``pivot_below_mm``).
+- Level bias: the plate at home is ``level_roll_deg`` / ``level_pitch_deg`` off level.
 """
 
 from __future__ import annotations
@@ -72,6 +82,12 @@ class PlantConfig:
     rim_restitution: float = 0.5
     rolling_resistance: float = 0.0005
     substep_s: float = 0.005
+    drag_coefficient: float = 0.0
+    air_density_kg_m3: float = 1.2
+    plate_motion: bool = False
+    pivot_below_mm: float = 0.0
+    level_roll_deg: float = 0.0
+    level_pitch_deg: float = 0.0
 
 
 class BallPlant:
@@ -98,10 +114,14 @@ class BallPlant:
         self._pitch_deg = 0.0
         self._gx = 0.0
         self._gy = 0.0
-        self._resist = cfg.rolling_resistance * G_MM_S2
+        self._resist = 0.0
+        self._drag_per_mm = 0.0
+        self._rates = (0.0, 0.0, 0.0, 0.0)  # roll, pitch rates (deg/s) and accelerations (deg/s²)
+        self._update_drag()
         self.on_plate = True
         self.time_s = 0.0
         self.set_rim(cfg.rim)
+        self.set_tilt(0.0, 0.0)
 
     # -- configuration -------------------------------------------------------------------
     def set_rim(self, rim: bool) -> None:
@@ -127,18 +147,43 @@ class BallPlant:
         self.config.ball = ball
         self.body.mass = ball.mass_g / 1000.0
         self.shape.unsafe_set_radius(ball.radius_mm)
+        self._update_drag()
         self.set_tilt(self._roll_deg, self._pitch_deg)
 
-    def set_tilt(self, roll_deg: float, pitch_deg: float) -> None:
-        """The plate's actual tilt; sets the in-plane acceleration of the ball."""
+    def _update_drag(self) -> None:
+        """Drag deceleration per (mm/s)² of speed: k·½·ρ·C_d·π·r² / m, in 1/mm."""
+        cfg = self.config
+        r_m = cfg.ball.radius_mm / 1000.0
+        force_per_v2 = 0.5 * cfg.air_density_kg_m3 * cfg.drag_coefficient * math.pi * r_m * r_m
+        per_m = cfg.ball.rolling_factor * force_per_v2 / (cfg.ball.mass_g / 1000.0)
+        self._drag_per_mm = per_m / 1000.0
+
+    def set_tilt(
+        self,
+        roll_deg: float,
+        pitch_deg: float,
+        rates_deg_s: tuple[float, float] = (0.0, 0.0),
+        accels_deg_s2: tuple[float, float] = (0.0, 0.0),
+    ) -> None:
+        """The plate's actual tilt (as commanded: the level bias is added here); sets the
+        in-plane acceleration of the ball. ``rates_deg_s`` and ``accels_deg_s2`` (roll, pitch)
+        feed the plate-motion terms when ``config.plate_motion`` is on."""
         self._roll_deg = roll_deg
         self._pitch_deg = pitch_deg
-        r = math.radians(roll_deg)
-        p = math.radians(pitch_deg)
-        k = self.config.ball.rolling_factor
+        cfg = self.config
+        r = math.radians(roll_deg + cfg.level_roll_deg)
+        p = math.radians(pitch_deg + cfg.level_pitch_deg)
+        k = cfg.ball.rolling_factor
         self._gx = k * G_MM_S2 * math.sin(p)
         self._gy = -k * G_MM_S2 * math.cos(p) * math.sin(r)
-        self._resist = self.config.rolling_resistance * G_MM_S2 * math.cos(p) * math.cos(r)
+        self._resist = k * cfg.rolling_resistance * G_MM_S2 * math.cos(p) * math.cos(r)
+        if cfg.plate_motion:
+            self._rates = (
+                math.radians(rates_deg_s[0]),
+                math.radians(rates_deg_s[1]),
+                math.radians(accels_deg_s2[0]),
+                math.radians(accels_deg_s2[1]),
+            )
 
     # -- state ---------------------------------------------------------------------------
     def place(self, x_mm: float, y_mm: float, vx_mm_s: float = 0.0, vy_mm_s: float = 0.0) -> None:
@@ -177,25 +222,40 @@ class BallPlant:
         h = dt_s / n
         body = self.body
         space = self.space
-        half = self.config.plate_size_mm / 2.0
+        cfg = self.config
+        half = cfg.plate_size_mm / 2.0
+        k = cfg.ball.rolling_factor
+        lever_mm = cfg.ball.radius_mm + cfg.pivot_below_mm
+        drag = self._drag_per_mm
         for _ in range(n):
             if not self.on_plate:
                 break
             vx, vy = body.velocity
             speed = math.hypot(vx, vy)
             gx, gy = self._gx, self._gy
+            if cfg.plate_motion:
+                # Per axis the tilt that pushes the ball: pitch along x, minus roll along y.
+                wr, wp, ar, ap = self._rates
+                x, y = body.position
+                gx += k * (x * wp * wp - lever_mm * ap)
+                gy += k * (y * wr * wr + lever_mm * ar)
+            if drag and speed > 0.0:
+                gx -= drag * speed * vx
+                gy -= drag * speed * vy
             resist = self._resist
-            if speed <= resist * h:
-                # Too slow to keep rolling: static unless the slope beats rolling resistance.
-                body.velocity = (0.0, 0.0)
+            if speed > resist * h:
+                space.gravity = (gx - resist * vx / speed, gy - resist * vy / speed)
+            else:
+                # Slower than resistance can stop in one step: at rest unless the slope beats
+                # the resistance, and then it rolls off with the difference (never held by a
+                # velocity reset each step).
                 slope = math.hypot(gx, gy)
                 if slope <= resist:
+                    body.velocity = (0.0, 0.0)
                     space.gravity = (0.0, 0.0)
                 else:
                     f = (slope - resist) / slope
                     space.gravity = (gx * f, gy * f)
-            else:
-                space.gravity = (gx - resist * vx / speed, gy - resist * vy / speed)
             space.step(h)
             x, y = body.position
             if abs(x) > half or abs(y) > half:

@@ -51,6 +51,28 @@ from stewart_gui.core.sim.servos import ServoBank, ServoSpec
 from stewart_gui.core.sources import Frame, SourceError
 
 
+TIMESTAMPS = ("capture", "arrival")
+
+
+@dataclass
+class CameraTiming:
+    """When the virtual camera's frames reach the software, and what they miss.
+
+    latency_s: glass to software (None: ``camera.latency_frames`` frames). jitter_s: standard
+    deviation of the latency (frames still arrive in order). drop_fraction: frames that never
+    arrive. centroid_noise_px: the ball drawn this far off (standard deviation, pixels) per
+    frame, as a camera's centroid wobbles. timestamp: frames carry their "capture" time (a
+    camera that stamps its exposure) or their "arrival" time (a webcam read by OpenCV: the
+    latency is invisible to the software).
+    """
+
+    latency_s: float | None = None
+    jitter_s: float = 0.0
+    drop_fraction: float = 0.0
+    centroid_noise_px: float = 0.0
+    timestamp: str = "capture"
+
+
 @dataclass
 class SimConfig:
     """Everything about the simulated platform.
@@ -62,6 +84,7 @@ class SimConfig:
     plant: PlantConfig = field(default_factory=PlantConfig)
     servo: ServoSpec = field(default_factory=ServoSpec)
     camera: CameraConfig = field(default_factory=CameraConfig)
+    timing: CameraTiming = field(default_factory=CameraTiming)
     ideal: bool = False
     physics_step_s: float = 0.01
     seed: int = 0
@@ -71,6 +94,7 @@ class SimConfig:
 class _Snapshot:
     index: int
     t_s: float
+    arrival_s: float
     rotation: np.ndarray
     offset: np.ndarray
     ball: tuple[float, float]
@@ -128,6 +152,9 @@ class SimRig:
         self._pose_error_deg = 0.0  # servo-angle residual of the tracked pose
         self.time_s = self.clock.now()
         self._frames: collections.deque[_Snapshot] = collections.deque()
+        self._timing_rng = np.random.default_rng([cfg.seed, 14])  # apart from the camera's noise
+        self._last_arrival_s = -math.inf
+        self._tilt_rates = np.zeros(4)  # roll, pitch (deg) and their rates (deg/s), last step
         self._next_capture = 0
         self._delivered = -1
         self._connected = False
@@ -173,8 +200,26 @@ class SimRig:
             if self.servos.moving or self._pose_error_deg > 1e-9:
                 # Corrections go on after the servos stop until the pose has caught up.
                 self._track_pose(self.servos.angles_deg, iterations=1)
-                self.plant.set_tilt(self.pose[3], self.pose[4])
+                if not self.plant.config.plate_motion:
+                    self.plant.set_tilt(self.pose[3], self.pose[4])
+            if self.plant.config.plate_motion and h > 1e-6:
+                self._plate_motion(h)
         self.plant.step(h)
+
+    def _plate_motion(self, h: float) -> None:
+        """The tilt, its rate and its acceleration, by differences over the physics step."""
+        last = self._tilt_rates
+        roll, pitch = float(self.pose[3]), float(self.pose[4])
+        rates = ((roll - last[0]) / h, (pitch - last[1]) / h)
+        accels = ((rates[0] - last[2]) / h, (rates[1] - last[3]) / h)
+        self._tilt_rates[:] = (roll, pitch, *rates)
+        self.plant.set_tilt(roll, pitch, rates, accels)
+
+    def _latency_s(self) -> float:
+        timing = self.config.timing
+        if timing.latency_s is not None:
+            return timing.latency_s
+        return self.config.camera.latency_frames / self._fps()
 
     def _track_pose(self, angles: np.ndarray, iterations: int) -> None:
         pose = self.pose
@@ -187,22 +232,39 @@ class SimRig:
             pose += self._jinv @ residual
 
     def _capture(self) -> None:
+        timing = self.config.timing
+        t_capture = self._next_capture / self._fps()
+        self._next_capture += 1
+        rng = self._timing_rng
+        if timing.drop_fraction > 0.0 and rng.random() < timing.drop_fraction:
+            return  # this frame never arrives
         x, y = self.plant.position_mm
+        if timing.centroid_noise_px > 0.0:
+            mm_per_px = self.camera.config.distance_mm / self.camera.focal_px
+            nx, ny = rng.normal(0.0, timing.centroid_noise_px * mm_per_px, 2)
+            x, y = x + nx, y + ny
+        latency = self._latency_s()
+        if timing.jitter_s > 0.0:
+            latency = max(0.0, latency + float(rng.normal(0.0, timing.jitter_s)))
+        arrival = max(t_capture + latency, self._last_arrival_s)  # frames arrive in order
+        self._last_arrival_s = arrival
         p = self.pose
         rotation = self.solver.rotation(p[3], p[4], p[5]).copy()
-        self._frames.append(
+        frames = self._frames
+        frames.append(
             _Snapshot(
-                self._next_capture,
-                self._next_capture / self._fps(),
+                self._next_capture - 1,
+                t_capture,
+                arrival,
                 rotation,
                 p[:3].copy(),
                 (x, y),
                 self.plant.on_plate,
             )
         )
-        while len(self._frames) > self.config.camera.latency_frames + 2:
-            self._frames.popleft()
-        self._next_capture += 1
+        # A frame is never read once a newer one has arrived.
+        while len(frames) > 1 and frames[1].arrival_s <= self.time_s + 1e-7:
+            frames.popleft()
 
     # -- FrameSource ------------------------------------------------------------------------------
     @_locked
@@ -217,14 +279,16 @@ class SimRig:
         """The newest frame the camera has delivered, or None if it has none new."""
         if self._fail_camera:
             raise SourceError("simulator: camera unplugged (simulated failure)")
-        self._advance_to(self.clock.now())
-        if not self._frames:
+        now = self.clock.now()
+        self._advance_to(now)
+        snap = None
+        for candidate in self._frames:  # the newest that has arrived
+            if candidate.arrival_s > now + 1e-7:
+                break
+            snap = candidate
+        if snap is None or snap.index <= self._delivered:
             return None
-        want = self._frames[-1].index - self.config.camera.latency_frames
-        if want <= self._delivered or want < self._frames[0].index:
-            return None
-        snap = self._frames[want - self._frames[0].index]
-        self._delivered = want
+        self._delivered = snap.index
         ball = self.plant.config.ball
         img = self.camera.render(
             snap.rotation,
@@ -234,7 +298,8 @@ class SimRig:
             ball.colour_bgr,
             ball_visible=snap.visible,
         )
-        return Frame(img.copy(), snap.t_s, snap.index)
+        stamp = snap.arrival_s if self.config.timing.timestamp == "arrival" else snap.t_s
+        return Frame(img.copy(), stamp, snap.index)
 
     # -- ServoBoard ------------------------------------------------------------------------------
     port = "sim://"
