@@ -12,6 +12,7 @@ loop's ``dt_s``; a step that is not positive never updates a derivative or an in
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -349,45 +350,44 @@ class FuzzyController:
 
 
 class _PIDAxis:
-    def __init__(self, tau_s: float) -> None:
+    def __init__(self) -> None:
         self.integral = 0.0
-        self.rate = _LowPassAxis(tau_s)  # the low-passed derivative of the measured position
 
 
 class PIDController:
-    """PID per axis on the position error, for comparison with the fuzzy controllers.
+    """PID per axis on the position error, the baseline beside the fuzzy controllers.
 
-    ``kp`` deg/mm, ``ki`` deg/(mm·s), ``kd`` deg/(mm/s). The derivative is taken on the
-    measured position (no kick on set-point steps) and low-passed at ``derivative_cutoff_hz``.
+    ``kp`` deg/mm, ``ki`` deg/(mm·s), ``kd`` deg/(mm/s). The derivative is the rate of the
+    error as the loop gives it (the estimator's velocity relative to a moving set point, see
+    ``LoopConfig.relative_rate``): no kick on a set-point step, and no drag on a trajectory.
     Anti-windup by clamping: the integral stops growing while the output is saturated in the
-    direction the error pushes it. The defaults (natural frequency 2 rad/s, damping 0.7 on a
-    rolling solid ball, a = 5/7 g sin(tilt)) are a starting point to tune.
+    direction the error pushes it, and only runs within ``integral_band_mm`` of the set point
+    (far away, the proportional part has all the work). The defaults place the poles of a
+    ping-pong ball (a = 3/5·g·sin(tilt), 103 mm/s² per degree) at a natural frequency of
+    5 rad/s with damping 0.8; ``stewart-gui tune --controller pid`` tunes them.
     """
 
     def __init__(
         self,
-        kp: float = 0.033,
-        ki: float = 0.005,
-        kd: float = 0.023,
+        kp: float = 0.24,
+        ki: float = 0.05,
+        kd: float = 0.078,
         *,
-        derivative_cutoff_hz: float = 8.0,
-        output_limit_deg: float = 6.0,
+        output_limit_deg: float = 8.0,
+        integral_band_mm: float = 20.0,
     ) -> None:
         self.kp, self.ki, self.kd = kp, ki, kd
-        self.tau_s = 1.0 / (2.0 * math.pi * derivative_cutoff_hz)
         self.output_limit_deg = output_limit_deg
+        self.integral_band_mm = integral_band_mm
         self.name = "PID"
         self.reset()
 
     def reset(self) -> None:
-        self._axes = {"x": _PIDAxis(self.tau_s), "y": _PIDAxis(self.tau_s)}
+        self._axes = {"x": _PIDAxis(), "y": _PIDAxis()}
 
-    def _axis(self, a: _PIDAxis, pos: float, setpoint: float, dt: float) -> float:
-        error = pos - setpoint
-        if dt > 0.0 or a.rate.p is None:  # a repeated timestamp keeps the last position
-            a.rate.step(pos, dt if dt > 0.0 else None)
-        rate = a.rate.v
-        trial = a.integral + error * dt if dt > 0.0 else a.integral
+    def _axis(self, a: _PIDAxis, error: float, rate: float, dt: float) -> float:
+        integrate = dt > 0.0 and abs(error) <= self.integral_band_mm
+        trial = a.integral + error * dt if integrate else a.integral
         u = self.kp * error + self.ki * trial + self.kd * rate
         limit = self.output_limit_deg
         if abs(u) <= limit or (u > 0) != (error > 0):
@@ -399,15 +399,217 @@ class PIDController:
     def update(
         self, state: BallState, setpoint_mm: tuple[float, float], dt_s: float
     ) -> TiltCommand:
-        u_x = self._axis(self._axes["x"], state.x_mm, setpoint_mm[0], dt_s)
-        u_y = self._axis(self._axes["y"], state.y_mm, setpoint_mm[1], dt_s)
+        u_x = self._axis(self._axes["x"], state.x_mm - setpoint_mm[0], state.vx_mm_s, dt_s)
+        u_y = self._axis(self._axes["y"], state.y_mm - setpoint_mm[1], state.vy_mm_s, dt_s)
         return _tilt(u_x, u_y, self.output_limit_deg)
+
+
+G_MM_S2 = 9810.0
+
+
+@dataclass
+class Compensation:
+    """What :class:`CompensatedController` adds to a controller (all per axis).
+
+    predict: feed the controller the ball as it will be when the servos act on this command
+    (``delay_s`` ahead, by the rolling law from the tilts already commanded). feedforward: add
+    the tilt that gives the set point's own acceleration. integral_gain (deg/(mm·s)): integral
+    action on the predicted error within ``integral_band_mm``, at most ``integral_limit_deg``
+    (a plate that is not level at home, a camera off scale). rolling_factor: k of the ball
+    (3/5 for a ping-pong ball). delay_s: the rig's (set from the rig profile when the loop is
+    built; see :attr:`~stewart_gui.core.sim.profiles.RigProfile.control_delay_s`).
+    """
+
+    predict: bool = True
+    feedforward: bool = True
+    integral_gain: float = 0.0
+    integral_limit_deg: float = 1.5
+    integral_band_mm: float = 20.0
+    rolling_factor: float = 3.0 / 5.0
+    delay_s: float = 0.045
+    output_limit_deg: float = 10.0
+
+    def __post_init__(self) -> None:
+        for name in ("integral_gain", "integral_limit_deg", "integral_band_mm", "delay_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"compensation {name} must be >= 0, not {v}")
+        for name in ("rolling_factor", "output_limit_deg"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"compensation {name} must be > 0, not {v}")
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Compensation:
+        """Read ``[compensation]`` from a ``.control.toml`` file (parsed, never executed)."""
+        import tomllib
+
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise ValueError(f"{path.name}: cannot read ({exc})") from None
+        table = data.get("compensation")
+        if not isinstance(table, dict) or set(data) - {"compensation"}:
+            raise ValueError(f"{path.name}: expected one [compensation] table")
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(table) - known
+        if unknown:
+            raise ValueError(
+                f"{path.name}: unknown key(s) {', '.join(sorted(unknown))} in [compensation] "
+                f"(known: {', '.join(sorted(known))})"
+            )
+        for key, value in table.items():
+            want_bool = isinstance(getattr(cls, key, None), bool)
+            if want_bool != isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{path.name}: [compensation] {key} has the wrong type: {value!r}")
+        try:
+            return cls(**{k: (v if isinstance(v, bool) else float(v)) for k, v in table.items()})
+        except ValueError as exc:
+            raise ValueError(f"{path.name}: {exc}") from None
+
+    def to_toml(self) -> str:
+        import tomli_w
+
+        return tomli_w.dumps({"compensation": dataclasses.asdict(self)})
+
+
+class CompensatedController:
+    """A controller made ready for a real rig's delays: latency-compensating prediction,
+    trajectory feedforward and integral action around any per-axis controller.
+
+    Each update: the ball's state (measured at ``state.t_s``) is carried ``delay_s`` ahead
+    by the rolling law a = −k·g·sin(u) under the tilts this controller has already commanded
+    that will act in that window (each acts ``delay_s`` after the measurement it answered);
+    the set point is carried ahead by its own velocity and acceleration (differences of the
+    set points it was given); the inner controller answers that future; then the feedforward
+    tilt asin(a_set/(k·g)) and the integral are added. Signs: per axis ``u`` pushes the ball
+    toward the axis' negative side (module docstring).
+    """
+
+    def __init__(self, inner: Controller, compensation: Compensation | None = None) -> None:
+        self.inner = inner
+        self.compensation = compensation or Compensation()
+        self.output_limit_deg = self.compensation.output_limit_deg
+        self.name = getattr(inner, "name", "controller")
+        self.reset()
+
+    @property
+    def delay_s(self) -> float:
+        return self.compensation.delay_s
+
+    def set_delay(self, delay_s: float) -> None:
+        """The rig's delay from a true position to the servos acting (s)."""
+        self.compensation = dataclasses.replace(self.compensation, delay_s=float(delay_s))
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self._history: list[tuple[float, float, float]] = []  # (t_s, u_x, u_y) commanded
+        self._sp: list[tuple[float, float, float]] = []  # the last set points (t_s, x, y)
+        self._integral = [0.0, 0.0]
+
+    def _setpoint_motion(self, t: float, sp: tuple[float, float]):
+        """Set point velocity and acceleration (mm/s, mm/s²) per axis, by differences."""
+        h = self._sp
+        if h and t <= h[-1][0]:
+            h[-1] = (h[-1][0], sp[0], sp[1])
+        else:
+            h.append((t, sp[0], sp[1]))
+            if len(h) > 3:
+                del h[0]
+        v = [0.0, 0.0]
+        a = [0.0, 0.0]
+        if len(h) >= 2:
+            (t1, *p1), (t2, *p2) = h[-2], h[-1]
+            v = [(p2[i] - p1[i]) / (t2 - t1) for i in (0, 1)]
+            if len(h) == 3:
+                t0, *p0 = h[0]
+                v0 = [(p1[i] - p0[i]) / (t1 - t0) for i in (0, 1)]
+                a = [(v[i] - v0[i]) / (0.5 * (t2 - t0)) for i in (0, 1)]
+        return v, a
+
+    def _predict(self, t: float, p: list[float], v: list[float]) -> None:
+        """Carry (p, v) from t to t + delay under the commanded tilts (in place)."""
+        comp = self.compensation
+        d = comp.delay_s
+        kg = comp.rolling_factor * G_MM_S2
+        hist = self._history
+        # The command in effect at τ answered the newest measurement at or before τ − d.
+        start = 0
+        for i, (tm, _, _) in enumerate(hist):
+            if tm <= t - d:
+                start = i
+        u = hist[start][1:] if hist and hist[start][0] <= t - d else (0.0, 0.0)
+        tau = t
+        for tm, ux, uy in hist[start:]:
+            edge = tm + d
+            if edge <= tau:
+                u = (ux, uy)
+                continue
+            self._coast(p, v, u, edge - tau, kg)
+            tau, u = edge, (ux, uy)
+        self._coast(p, v, u, t + d - tau, kg)
+
+    @staticmethod
+    def _coast(p: list[float], v: list[float], u, span: float, kg: float) -> None:
+        if span <= 0.0:
+            return
+        for i in (0, 1):
+            a = -kg * math.sin(math.radians(u[i]))
+            p[i] += v[i] * span + 0.5 * a * span * span
+            v[i] += a * span
+
+    def update(
+        self, state: BallState, setpoint_mm: tuple[float, float], dt_s: float
+    ) -> TiltCommand:
+        comp = self.compensation
+        t = state.t_s
+        v_sp, a_sp = self._setpoint_motion(t, setpoint_mm)
+        # The loop gives the velocity relative to a moving set point: the ball's own, back.
+        p = [state.x_mm, state.y_mm]
+        v = [state.vx_mm_s + v_sp[0], state.vy_mm_s + v_sp[1]]
+        sp = list(setpoint_mm)
+        if comp.predict and comp.delay_s > 0.0:
+            self._predict(t, p, v)
+            d = comp.delay_s
+            sp = [sp[i] + v_sp[i] * d + 0.5 * a_sp[i] * d * d for i in (0, 1)]
+            v_sp = [v_sp[i] + a_sp[i] * d for i in (0, 1)]
+        ahead = BallState(t, p[0], p[1], v[0] - v_sp[0], v[1] - v_sp[1])
+        cmd = self.inner.update(ahead, (sp[0], sp[1]), dt_s)
+        u = [-cmd.pitch_deg, cmd.roll_deg]
+        kg = comp.rolling_factor * G_MM_S2
+        for i in (0, 1):
+            if comp.feedforward:
+                u[i] -= math.degrees(math.asin(_clamp(a_sp[i] / kg, 0.5)))
+            error = p[i] - sp[i]
+            if comp.integral_gain > 0.0 and dt_s > 0.0 and abs(error) <= comp.integral_band_mm:
+                self._integral[i] = _clamp(
+                    self._integral[i] + comp.integral_gain * error * dt_s, comp.integral_limit_deg
+                )
+            u[i] += self._integral[i]
+        limit = self.output_limit_deg
+        u = [_clamp(u[0], limit), _clamp(u[1], limit)]
+        hist = self._history
+        if hist and t <= hist[-1][0]:
+            hist[-1] = (hist[-1][0], u[0], u[1])
+        else:
+            hist.append((t, u[0], u[1]))
+        horizon = t - comp.delay_s - 0.5
+        while len(hist) > 2 and hist[1][0] < horizon:
+            del hist[0]
+        return _tilt(u[0], u[1], limit)
+
+
+def compensation_path(rules_path: Path) -> Path:
+    """Where a rule set's compensation lives: ``NAME.control.toml`` beside ``NAME.json``."""
+    return rules_path.with_name(rules_path.stem + ".control.toml")
 
 
 def make_controller(name_or_path: str | Path, **options) -> Controller:
     """A controller from "pid", a shipped preset name (``preset_names()``: fuzzy1, fuzzy2,
     fuzzy3, fuzzy-pd, tuned-pd), a rule-set JSON file or a MATLAB .fis file. ``options`` go to
-    the controller's constructor."""
+    the controller's constructor. A rule set with a ``NAME.control.toml`` beside it (the
+    shipped tuned-pd has one) comes wrapped in a :class:`CompensatedController`."""
     text = str(name_or_path)
     if text == "pid":
         return PIDController(**options)
@@ -417,7 +619,16 @@ def make_controller(name_or_path: str | Path, **options) -> Controller:
             f"unknown controller {text!r}: use 'pid', a preset "
             f"({', '.join(preset_names())}), a rule-set .json or a .fis file"
         )
-    return FuzzyController(load_ruleset(text), **options)
+    fuzzy = FuzzyController(load_ruleset(text), **options)
+    if suffix == ".json":
+        extra = compensation_path(Path(text))
+    else:
+        from stewart_gui.data_files import resources_dir
+
+        extra = compensation_path(resources_dir() / "presets" / f"{text}.json")
+    if extra.is_file():  # the rule set comes with latency compensation, feedforward, integral
+        return CompensatedController(fuzzy, Compensation.from_toml(extra))
+    return fuzzy
 
 
 # ---------------------------------------------------------------------------------------------

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 from numbers import Integral
+from typing import Any
 
 import numpy as np
 
@@ -170,6 +171,24 @@ class ExperimentConfig:
     band_mm: float = 10.0
     control_period_s: float = 0.01
     estimator: str = "lowpass"
+    rig: Any = None  # a RigProfile: when given, its camera, servos and plate replace the above
+
+    def profile(self):
+        """The :class:`~stewart_gui.core.sim.profiles.RigProfile` of this run: ``rig``, or the
+        default twin with this config's camera, frame rate, latency, servo speed and noise."""
+        from stewart_gui.core.sim.profiles import RigProfile
+
+        if self.rig is not None:
+            return self.rig
+        return RigProfile(
+            name="custom",
+            label="From the experiment's options",
+            fps=self.fps,
+            latency_frames=self.latency_frames,
+            servo_speed_s_per_60deg=self.servo_speed_s_per_60deg,
+            noise_sigma=self.noise_sigma,
+            sensor="true" if self.camera == "ideal" else "camera",
+        )
 
     def __post_init__(self) -> None:
         if self.camera not in ("ideal", "virtual"):
@@ -265,31 +284,22 @@ def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, cloc
     sees the virtual camera's frames and the loop ticks once per frame.
     """
     from stewart_gui.core.loop import ControlLoop, IdealSensor, LoopConfig, SimClock, VisionSensor
-    from stewart_gui.core.sim import ball_spec
-    from stewart_gui.core.sim.camera import CameraConfig
-    from stewart_gui.core.sim.plant import PlantConfig
-    from stewart_gui.core.sim.rig import SimConfig, SimRig
-    from stewart_gui.core.sim.servos import ServoSpec
+    from stewart_gui.core.sim.rig import SimRig
 
-    ball = ball_spec(config.ball)
-    sim = SimConfig(
-        plant=PlantConfig(ball=ball, rim=config.rim),
-        servo=ServoSpec(speed_s_per_60deg=config.servo_speed_s_per_60deg),
-        camera=CameraConfig(
-            fps=config.fps, latency_frames=config.latency_frames, noise_sigma=config.noise_sigma
-        ),
-        seed=config.seed,
-    )
+    profile = config.profile()
+    sim = profile.sim_config(seed=config.seed, ball=config.ball, rim=config.rim)
     clock = clock or SimClock()
     rig = SimRig(sim, clock=clock)
     rig.connect()
-    if config.camera == "virtual":
+    if profile.sensor == "camera":
         rig.open()
-        sensor = VisionSensor(rig, _pipeline_for(rig))
-        period = 1.0 / config.fps
+        sensor = VisionSensor(rig, _pipeline_for(rig, profile.camera_scale))
+        period = 1.0 / profile.fps
     else:
         sensor = IdealSensor(rig)
         period = config.control_period_s
+    if hasattr(controller, "set_delay"):  # a latency-compensating controller: tell it the rig's
+        controller.set_delay(profile.control_delay_s)
     loop = ControlLoop(
         sensor=sensor,
         board=rig,
@@ -303,17 +313,18 @@ def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, cloc
     return loop, rig
 
 
-def _pipeline_for(rig):
+def _pipeline_for(rig, scale: float = 1.0):
     """The vision pipeline set up as a user would: the ball's colour learned by clicking on it in
-    a frame of the virtual camera, the plate's size and the camera's focal length given."""
+    a frame of the virtual camera, the plate's size (measured ``scale`` times too large: a
+    camera off scale) and the camera's focal length given."""
     from stewart_gui.core.vision import VisionConfig, VisionPipeline, hsv_range_from_click
 
     return VisionPipeline(
         VisionConfig(
             ball=hsv_range_from_click(*calibration_click(rig)),
             ball_diameter_mm=2 * rig.plant.config.ball.radius_mm,
-            plate_width_mm=rig.plant.config.plate_size_mm,
-            plate_height_mm=rig.plant.config.plate_size_mm,
+            plate_width_mm=rig.plant.config.plate_size_mm * scale,
+            plate_height_mm=rig.plant.config.plate_size_mm * scale,
             camera_focal_px=rig.camera.focal_px,
         )
     )
