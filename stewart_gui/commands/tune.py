@@ -1,4 +1,4 @@
-"""``stewart-gui tune``: tune a fuzzy PD's gains and term placement on the simulator."""
+"""``stewart-gui tune``: tune a fuzzy PD (with its compensation) or the PID on seeded rigs."""
 
 from __future__ import annotations
 
@@ -11,28 +11,48 @@ from pathlib import Path
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "tune",
-        help="optimise a fuzzy PD (gains, output limit, term placement) on seeded "
-        "simulated runs from the four corners",
+        help="optimise a fuzzy PD (gains, output limit, term placement, integral) or the PID "
+        "on seeded simulated rigs, from the four corners and on a circle, on all cores",
     )
     p.add_argument(
         "--controller",
-        default="fuzzy-pd",
+        default="tuned-pd",
         metavar="NAME_OR_FILE",
-        help="the rule set to start from: preset name or JSON file (default fuzzy-pd)",
+        help="the rule set to start from (preset name or JSON file), or 'pid' "
+        "(default tuned-pd)",
     )
-    p.add_argument("--camera", choices=("ideal", "virtual"), default="virtual")
     p.add_argument(
-        "--duration", type=float, default=6.0, metavar="S", help="seconds per run (default 6)"
+        "--rig",
+        action="append",
+        metavar="NAME_OR_FILE",
+        help="rig profile to tune on: a shipped name (see `experiment --list-rigs`) or a .toml "
+        "file, e.g. one `stewart-gui fit` wrote; repeat to tune on several (default: default)",
+    )
+    p.add_argument(
+        "--rigs",
+        type=int,
+        default=1,
+        metavar="N",
+        help="tune over the rig and N-1 seeded variations of it (latency, backlash, level "
+        "bias; default 1: the rig alone)",
+    )
+    p.add_argument(
+        "--duration", type=float, default=5.0, metavar="S", help="seconds per run (default 5)"
     )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--maxiter", type=int, default=60, help="evaluations (default 60)")
     p.add_argument(
-        "--x0",
-        metavar="G_E,G_R,LIMIT,WARP_E,WARP_R",
-        help="start from these parameters instead of the rule set's own",
+        "--budget", "--maxiter", type=int, default=40, help="evaluations (default 40)"
     )
-    p.add_argument("--no-track", action="store_true", help="leave circle tracking out of the cost")
-    p.add_argument("--out", metavar="JSON", help="write the tuned rule set here")
+    p.add_argument(
+        "--workers", type=int, default=None, help="processes (default: every core; 1: serial)"
+    )
+    p.add_argument("--x0", metavar="P1,P2,...", help="start from these parameters")
+    p.add_argument(
+        "--out",
+        metavar="JSON",
+        help="write the tuned rule set here (and its compensation beside it as "
+        "NAME.control.toml); for the PID, its gains as JSON",
+    )
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
 
@@ -45,61 +65,109 @@ def load_ruleset_dict(spec: str) -> dict:
             return json.loads(path.read_text(encoding="utf-8"))
         except json.JSONDecodeError as exc:
             raise ValueError(f"{path}: not valid JSON ({exc})") from None
-    from stewart_gui.core.fuzzy import PRESET_NAMES, load_preset
+    from stewart_gui.core.fuzzy import load_preset, preset_names
 
-    if spec not in PRESET_NAMES:
+    if spec not in preset_names():
         raise ValueError(
-            f"tune starts from a fuzzy PD preset ({', '.join(PRESET_NAMES)}) "
+            f"tune starts from 'pid', a fuzzy PD preset ({', '.join(preset_names())}) "
             f"or a rule-set .json, not {spec!r}"
         )
     return json.loads(load_preset(spec).to_json())
 
 
+def tunable_for(spec: str):
+    """The :mod:`~stewart_gui.core.tuning` tunable for a --controller value."""
+    from stewart_gui.core import tuning
+    from stewart_gui.core.control import Compensation, compensation_path
+    from stewart_gui.data_files import resources_dir
+
+    if spec == "pid":
+        return tuning.PIDTunable()
+    path = Path(spec)
+    extra = compensation_path(
+        path if path.suffix.lower() == ".json" else resources_dir() / "presets" / f"{spec}.json"
+    )
+    comp = Compensation.from_toml(extra) if extra.is_file() else Compensation(integral_gain=0.02)
+    return tuning.FuzzyTunable(load_ruleset_dict(spec), comp)
+
+
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from stewart_gui.core import experiment as ex
+    from stewart_gui.commands._common import parse_numbers
+    from stewart_gui.core import tuning
+    from stewart_gui.core.sim.profiles import load_rig_profile
 
-    base = load_ruleset_dict(args.controller)
-    config = ex.ExperimentConfig(duration_s=args.duration, seed=args.seed, camera=args.camera)
-    x0 = None
-    if args.x0:
-        from stewart_gui.commands._common import parse_numbers
+    if args.budget < 1 or args.rigs < 1 or (args.workers is not None and args.workers < 1):
+        raise ValueError("--budget, --rigs and --workers must be at least 1")
+    tunable = tunable_for(args.controller)
+    args.rig = args.rig or ["default"]
+    rigs = [r for name in args.rig for r in tuning.seeded_rigs(load_rig_profile(name), args.rigs)]
+    x0 = parse_numbers(args.x0, len(tunable.names), "--x0") if args.x0 else None
+    bar = tqdm(
+        total=args.budget,
+        desc="tuning",
+        unit="eval",
+        disable=args.json or not sys.stderr.isatty(),
+        file=sys.stderr,
+    )
 
-        x0 = parse_numbers(args.x0, len(ex.TUNE_PARAMS), "--x0")
-    bar = tqdm(total=args.maxiter, desc="tuning", unit="eval", disable=args.json, file=sys.stderr)
-
-    def progress(n, params, cost):
+    def progress(n, params, cost, best):
         bar.update(1)
-        bar.set_postfix_str(f"cost {cost:.3f} at " + ",".join(f"{p:.3g}" for p in params))
+        bar.set_postfix_str(f"best {best:.3f}, last {cost:.3f}")
 
-    best, cost, history = ex.tune(
-        base, config, x0=x0, maxiter=args.maxiter, track=not args.no_track, progress=progress
+    result = tuning.tune_controller(
+        tunable,
+        rigs,
+        budget=args.budget,
+        duration_s=args.duration,
+        seed=args.seed,
+        workers=args.workers,
+        x0=x0,
+        progress=progress,
     )
     bar.close()
-    tuned = ex.apply_tuning(base, best, name=f"{base.get('name', 'fuzzy')} (tuned)")
-    tuned["description"] = (
-        f"{base.get('name', 'The rule set')} tuned by `stewart-gui tune` on the simulator "
-        f"({args.camera} camera, {args.duration:g} s runs from the four corners"
-        f"{'' if args.no_track else ' and an 80 mm circle'}, seed {args.seed}): "
-        + ", ".join(f"{n} {v:.4g}" for n, v in zip(ex.TUNE_PARAMS, best))
-        + ". "
-        + base.get("description", "")
-    )
-    if args.out:
-        Path(args.out).write_text(json.dumps(tuned, indent=2) + "\n", encoding="utf-8")
-    result = {
-        "params": dict(zip(ex.TUNE_PARAMS, best.tolist())),
-        "cost": cost,
-        "evaluations": len(history),
+    best = result.params
+    if args.out and result.history:
+        _write(Path(args.out), tunable, best, args)
+    out = {
+        "params": dict(zip(result.names, best.tolist())),
+        "cost": result.cost,
+        "evaluations": len(result.history),
+        "stopped": result.stopped,
+        "rigs": [r.name for r in rigs],
         "out": args.out,
     }
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(json.dumps(out, indent=2))
     else:
-        print(f"best cost {cost:.3f} after {len(history)} evaluations")
-        for n, v in result["params"].items():
+        what = "stopped: best so far" if result.stopped else "best"
+        print(f"{what} cost {result.cost:.3f} after {len(result.history)} evaluations")
+        for n, v in out["params"].items():
             print(f"  {n:<18} {v:.4g}")
         if args.out:
             print(f"wrote {args.out}")
-    return 0
+    return 130 if result.stopped else 0
+
+
+def _write(path: Path, tunable, best, args) -> None:
+    from stewart_gui.core import tuning
+    from stewart_gui.core.control import compensation_path
+
+    note = (
+        f"tuned by `stewart-gui tune` on rig {', '.join(args.rig)} ({args.rigs} seeded each), {args.duration:g} s "
+        f"runs from the four corners and an 80 mm / 8 s circle, seed {args.seed}: "
+        + ", ".join(f"{n} {v:.4g}" for n, v in zip(tunable.names, best))
+    )
+    if isinstance(tunable, tuning.PIDTunable):
+        gains = dict(zip(tunable.names, best.tolist()))
+        path.write_text(json.dumps({**gains, "description": note}, indent=2) + "\n", "utf-8")
+        return
+    base = tunable.ruleset
+    tuned = tunable.tuned_ruleset(best, name=base.get("name", "fuzzy"))
+    original = base.get("description", "")
+    if "The paper's" in original:  # a tuned set's description: keep the original's part
+        original = original[original.index("The paper's") :]
+    tuned["description"] = f"{base.get('name', 'The rule set')} {note}. {original}"
+    path.write_text(json.dumps(tuned, indent=2) + "\n", encoding="utf-8")
+    compensation_path(path).write_text(tunable.tuned_compensation(best).to_toml(), "utf-8")

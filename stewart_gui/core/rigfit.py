@@ -1,0 +1,379 @@
+"""Fit the twin to a rig: test tilts to run, and a fit of a recorded run to a rig profile.
+
+The excitation (:func:`excitation_tilt_deg`, :class:`ExcitedController`): while a controller
+holds the ball near the centre, tilt doublets are added on one axis at a time, small and slow,
+then larger and faster (+A for T, then −A for T: the ball ends where it started, at rest), so
+the record shows the delay (every doublet), the servos' rate limit (the 10° reversals) and the
+rolling gain and level bias (the ball's accelerations). About 8 s.
+
+The fit (:func:`fit_recording`) reads what the loop's :class:`~stewart_gui.core.loop.Recorder`
+wrote: per row the frame's timestamp, the ball as measured (set point − error) and the tilt the
+loop sent. Per axis it models the plate's tilt as the sent tilt through the servos (a rate limit,
+as the worst servo of the geometry turns per degree of tilt, and a first-order lag) and the
+ball's acceleration as K·sin(tilt + bias); the measured position is that ball ``delay`` earlier.
+The record is cut in 1 s windows; in each, the ball's own starting position and speed are
+removed by least squares, so errors do not pile up; what remains is the model's misfit.
+Nelder–Mead minimises it over the delay, the servo speed, K and the two biases (the servo lag
+is taken from its rating: at 30–60 frames/s a lag looks the same as that much more delay).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from stewart_gui.core.sim.plant import G_MM_S2
+
+#: (axis, amplitude deg, half-period s) of each doublet, with a rest of REST_S after each.
+DOUBLETS = (
+    ("pitch", 1.0, 0.4),
+    ("roll", 1.0, 0.4),
+    ("pitch", 3.0, 0.25),
+    ("roll", 3.0, 0.25),
+    ("pitch", 5.0, 0.15),
+    ("roll", 5.0, 0.15),
+    ("pitch", -5.0, 0.15),
+    ("roll", -5.0, 0.15),
+)
+#: The holding controller's share of the tilt is limited to this, so that with the test tilt the
+#: plate stays inside its workspace (a saturated servo would hide its speed).
+HOLD_LIMIT_DEG = 6.0
+REST_S = 0.6
+LEAD_S = 0.5  # the controller alone first
+
+
+def excitation_duration_s() -> float:
+    return LEAD_S + sum(2 * t + REST_S for _, _, t in DOUBLETS)
+
+
+def excitation_tilt_deg(t_s: float) -> tuple[float, float]:
+    """The test tilt (roll, pitch) added at ``t_s`` after the excitation started."""
+    t = t_s - LEAD_S
+    if t < 0:
+        return 0.0, 0.0
+    for axis, amp, half in DOUBLETS:
+        if t < 2 * half:
+            u = amp if t < half else -amp
+            return (u, 0.0) if axis == "roll" else (0.0, u)
+        t -= 2 * half + REST_S
+    return 0.0, 0.0
+
+
+class ExcitedController:
+    """A controller with the test tilts added (from its first update), for recording a run
+    that :func:`fit_recording` can fit."""
+
+    def __init__(self, inner) -> None:
+        self.inner = inner
+        self.output_limit_deg = HOLD_LIMIT_DEG + max(abs(a) for _, a, _ in DOUBLETS)
+        self.name = f"{getattr(inner, 'name', 'controller')} + test tilts"
+        self.reset()
+
+    def set_delay(self, delay_s: float) -> None:
+        if hasattr(self.inner, "set_delay"):
+            self.inner.set_delay(delay_s)
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self._t0: float | None = None
+
+    def update(self, state, setpoint_mm, dt_s):
+        from stewart_gui.core.control import TiltCommand
+
+        if self._t0 is None:
+            self._t0 = state.t_s
+        cmd = self.inner.update(state, setpoint_mm, dt_s)
+        roll, pitch = excitation_tilt_deg(state.t_s - self._t0)
+        hold = HOLD_LIMIT_DEG
+        return TiltCommand(
+            max(-hold, min(hold, cmd.roll_deg)) + roll, max(-hold, min(hold, cmd.pitch_deg)) + pitch
+        )
+
+
+@dataclass
+class Recording:
+    """A recorded run, as the fit needs it (seconds, mm, degrees)."""
+
+    t_s: np.ndarray
+    x_mm: np.ndarray
+    y_mm: np.ndarray
+    roll_deg: np.ndarray
+    pitch_deg: np.ndarray
+
+
+def read_recording(path: str | Path) -> Recording:
+    """The columns of a Recorder CSV; ValueError naming what is missing or wrong."""
+    path = Path(path)
+    need = ("t_s", "setpoint_x_mm", "setpoint_y_mm", "error_x_mm", "error_y_mm")
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            reader = csv.reader(fh)
+            header = next(reader, None)
+            if header is None:
+                raise ValueError(f"{path.name}: empty file")
+            missing = [c for c in (*need, "roll_deg", "pitch_deg") if c not in header]
+            if missing:
+                raise ValueError(
+                    f"{path.name}: not a recording of the loop (no column {', '.join(missing)})"
+                )
+            cols = {c: header.index(c) for c in (*need, "roll_deg", "pitch_deg")}
+            rows = []
+            for n, row in enumerate(reader, start=2):
+                try:
+                    rows.append([float(row[i]) for i in cols.values()])
+                except (ValueError, IndexError):
+                    raise ValueError(f"{path.name}: line {n} is not a row of numbers") from None
+    except OSError as exc:
+        raise ValueError(f"cannot read {path}: {exc.strerror or exc}") from None
+    data = np.array(rows, float).reshape(-1, len(cols))
+    if len(data) < 60 or not np.all(np.isfinite(data)):
+        raise ValueError(f"{path.name}: needs at least 60 finite rows to fit, has {len(data)}")
+    c = list(cols)
+    t = data[:, c.index("t_s")]
+    if np.any(np.diff(t) <= 0):
+        order = np.argsort(t, kind="stable")
+        data, t = data[order], t[order]
+        keep = np.concatenate([[True], np.diff(t) > 0])
+        data, t = data[keep], t[keep]
+    return Recording(
+        t,
+        data[:, c.index("setpoint_x_mm")] - data[:, c.index("error_x_mm")],
+        data[:, c.index("setpoint_y_mm")] - data[:, c.index("error_y_mm")],
+        data[:, c.index("roll_deg")],
+        data[:, c.index("pitch_deg")],
+    )
+
+
+@dataclass
+class FitResult:
+    """What the fit found (with the rating it assumed for the servo lag)."""
+
+    fps: float
+    latency_ms: float
+    servo_speed_s_per_60deg: float
+    servo_lag_ms: float
+    rolling_gain_mm_s2: float
+    level_roll_deg: float
+    level_pitch_deg: float
+    noise_mm: float
+    residual_mm: float
+
+    def to_dict(self) -> dict:
+        from dataclasses import asdict
+
+        return asdict(self)
+
+
+_STEP_S = 0.002
+RIM_MARGIN_MM = 100.0  # windows with the ball further out than this are left out
+
+
+class _ServoReplay:
+    """The plate's tilt on a fine grid as six servos of a given speed make it from the sent
+    tilts: the twin's own :class:`~stewart_gui.core.sim.servos.ServoBank` fed the inverse
+    kinematics of each row, the tilt from the servo angles through the inverse Jacobian at
+    home (what :class:`~stewart_gui.core.sim.rig.SimRig` converges to)."""
+
+    def __init__(self, rec: Recording, geometry, lag_s: float, dead_band_deg: float) -> None:
+        from stewart_gui.core.geometry import PlatformGeometry, Pose
+        from stewart_gui.core.kinematics import servo_jacobian
+        from stewart_gui.core.loop import PoseSolver
+
+        self.geometry = geometry or PlatformGeometry.default()
+        solver = PoseSolver(self.geometry)
+        self.home = np.asarray(solver.angles_deg(0.0, 0.0), float)
+        self.targets = np.array(
+            [solver.angles_deg(r, p) for r, p in zip(rec.roll_deg, rec.pitch_deg)], float
+        )
+        ok = np.all(np.isfinite(self.targets), axis=1)
+        self.targets[~ok] = self.home
+        self.jinv = np.linalg.inv(servo_jacobian(self.geometry, Pose()))[3:5]
+        self.lag_s = lag_s
+        self.dead_band_deg = dead_band_deg
+        self.t = rec.t_s - rec.t_s[0]
+        self.grid = np.arange(-0.3, self.t[-1] + _STEP_S, _STEP_S)
+        self.row_of_step = np.searchsorted(self.t, self.grid, side="right") - 1
+
+    def tilts_deg(self, speed: float) -> np.ndarray:
+        """(roll, pitch) per grid step for servos of ``speed`` s/60°."""
+        from stewart_gui.core.sim.servos import ServoBank, ServoSpec
+
+        g = self.geometry
+        spec = ServoSpec(speed, self.lag_s, self.dead_band_deg, 0.0)
+        bank = ServoBank(spec, g.servo_min_deg, g.servo_max_deg, self.home)
+        out = np.empty((len(self.grid), 6))
+        last = -2
+        for i, row in enumerate(self.row_of_step.tolist()):
+            if row != last and row >= 0:
+                bank.command(self.targets[row])
+                last = row
+            out[i] = bank.step(_STEP_S)
+        return (out - self.home) @ self.jinv.T
+
+
+class _Fitter:
+    """The misfit of (delay, servo speed); gain, bias, parallax and each window's start and
+    speed enter linearly and are solved by least squares for each pair."""
+
+    def __init__(self, rec: Recording, servos: _ServoReplay) -> None:
+        self.rec = rec
+        self.servos = servos
+        self.t = servos.t
+        self.grid = servos.grid
+        windows = [
+            np.flatnonzero((self.t >= a) & (self.t < a + 1.0))
+            for a in np.arange(0.2, self.t[-1] - 0.5, 1.0)
+        ]
+        # A window where the ball came near the rim may hold a bounce: not the rolling law.
+        near = np.maximum(np.abs(rec.x_mm), np.abs(rec.y_mm)) > RIM_MARGIN_MM
+        self.windows = [w for w in windows if len(w) >= 10 and not near[w].any()]
+        self.rows = np.concatenate(self.windows) if self.windows else np.zeros(0, int)
+        # Per window a start and a speed: the same columns for every model.
+        n = len(self.rows)
+        trend = np.zeros((n, 2 * len(self.windows)))
+        start = 0
+        for k, w in enumerate(self.windows):
+            trend[start : start + len(w), 2 * k] = 1.0
+            trend[start : start + len(w), 2 * k + 1] = self.t[w] - self.t[w[0]]
+            start += len(w)
+        self.trend = trend
+        self._curves: dict[float, list] = {}
+
+    def _axis_curves(self, speed: float):
+        """Per axis (x from pitch, y from roll): double integrals of sin(tilt) and cos(tilt)
+        and sin(tilt) itself, on the grid, for servos of ``speed`` s/60°."""
+        if speed not in self._curves:
+            out = []
+            tilts = self.servos.tilts_deg(speed)
+            for theta, sign in ((tilts[:, 1], 1.0), (tilts[:, 0], -1.0)):
+                rad = np.radians(theta)
+                sin, cos = np.sin(rad), np.cos(rad)
+                twice = lambda f: np.cumsum(np.cumsum(f)) * _STEP_S * _STEP_S  # noqa: E731
+                out.append((sign * twice(sin), sign * twice(cos), sign * sin))
+            self._curves = {speed: out}  # keep one: the search moves on
+        return self._curves[speed]
+
+    def solve(self, delay: float, speed: float):
+        """(mean square misfit, [(gain, bias_rad, parallax) for x, y], residuals)."""
+        at = self.t[self.rows] - delay
+        total = 0.0
+        found = []
+        resid = []
+        for meas, (x_sin, x_cos, shift) in zip(
+            (self.rec.x_mm, self.rec.y_mm), self._axis_curves(speed)
+        ):
+            basis = np.column_stack(
+                [np.interp(at, self.grid, c) for c in (x_sin, x_cos, shift)] + [self.trend]
+            )
+            y = meas[self.rows]
+            coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+            r = y - basis @ coef
+            total += float(np.mean(r * r))
+            gain = float(coef[0])
+            found.append((gain, float(coef[1] / gain) if gain else 0.0, float(coef[2])))
+            resid.append(r)
+        return total / 2.0, found, np.concatenate(resid)
+
+
+def fit_recording(
+    rec: Recording,
+    *,
+    servo_lag_ms: float = 20.0,
+    dead_band_deg: float = 0.2,
+    rolling_factor: float = 3.0 / 5.0,
+    geometry=None,
+) -> FitResult:
+    """Fit delay, servo speed, rolling gain, level bias and noise to a recorded run."""
+    fitter = _Fitter(rec, _ServoReplay(rec, geometry, servo_lag_ms / 1000.0, dead_band_deg))
+    if not fitter.windows:
+        raise ValueError("the recording is too short to fit (needs a few seconds)")
+    dt = np.diff(rec.t_s)
+    period = float(np.median(dt))
+    for _ in range(5):  # frames the loop skipped count as whole periods
+        period = float(dt.sum() / np.maximum(1.0, np.round(dt / period)).sum())
+    # A coarse grid of (delay, speed), then a finer one around the best.
+    best = (math.inf, 0.0, 0.0)
+    for delays, speeds in (
+        (np.arange(0.0, 0.3, 0.005), np.geomspace(0.06, 0.6, 13)),
+        (None, None),
+    ):
+        if delays is None:
+            d0, s0 = best[1], best[2]
+            delays = np.arange(max(0.0, d0 - 0.006), d0 + 0.0061, 0.001)
+            speeds = s0 * np.geomspace(0.85, 1.18, 12)
+        for speed in speeds:
+            for delay in delays:
+                cost = fitter.solve(float(delay), float(speed))[0]
+                if cost < best[0]:
+                    best = (cost, float(delay), float(speed))
+    _, delay, speed = best
+    _, ((gain_x, bias_pitch, _), (gain_y, bias_roll, _)), resid = fitter.solve(delay, speed)
+    gain = 0.5 * (gain_x + gain_y)
+    rms = float(np.sqrt(np.mean(resid * resid)))
+    # Successive differences of the misfit see the frame-to-frame noise, not slow model error.
+    noise = float(np.std(np.diff(resid)) / math.sqrt(2.0))
+    # A row's command goes out on the loop's next tick after its frame arrives: on average
+    # half a period later than its timestamp. The rest of the delay is the camera's.
+    latency = max(0.0, delay - 0.5 * period)
+    return FitResult(
+        fps=1.0 / period,
+        latency_ms=latency * 1000.0,
+        servo_speed_s_per_60deg=speed,
+        servo_lag_ms=servo_lag_ms,
+        rolling_gain_mm_s2=gain,
+        level_roll_deg=math.degrees(bias_roll),
+        level_pitch_deg=math.degrees(bias_pitch),
+        noise_mm=noise,
+        residual_mm=rms,
+    )
+
+
+def profile_from_fit(fit: FitResult, *, name: str = "fitted", base=None):
+    """A rig profile with what the fit found (the rest from ``base``, default the default
+    twin's): frame rate, latency stamped on arrival, servo speed and lag, level bias, noise."""
+    from stewart_gui.core.sim.profiles import RigProfile
+
+    base = base or RigProfile()
+    mm_per_px = 800.0 / (0.8 * 480 * 800.0 / 300.0)  # the virtual camera's: see CameraConfig
+    return base.replace(
+        name=name,
+        label=f"Fitted ({name})",
+        description=(
+            "Written by `stewart-gui fit`: "
+            f"{fit.fps:.1f} fps, latency {fit.latency_ms:.0f} ms, servos "
+            f"{fit.servo_speed_s_per_60deg:.3f} s/60° (lag {fit.servo_lag_ms:g} ms assumed), "
+            f"rolling gain {fit.rolling_gain_mm_s2:.0f} mm/s², level bias roll "
+            f"{fit.level_roll_deg:+.2f}° pitch {fit.level_pitch_deg:+.2f}°, noise "
+            f"{fit.noise_mm:.2f} mm."
+        ),
+        fps=min(1000.0, max(1.0, round(fit.fps, 2))),
+        latency_ms=round(min(1000.0, fit.latency_ms), 1),
+        timestamp="arrival",
+        servo_speed_s_per_60deg=round(min(5.0, max(0.01, fit.servo_speed_s_per_60deg)), 4),
+        servo_lag_ms=fit.servo_lag_ms,
+        level_roll_deg=round(max(-5.0, min(5.0, fit.level_roll_deg)), 3),
+        level_pitch_deg=round(max(-5.0, min(5.0, fit.level_pitch_deg)), 3),
+        centroid_noise_px=round(min(20.0, fit.noise_mm / mm_per_px), 3),
+    )
+
+
+def record_excitation(profile, csv_path, *, seed: int = 0, controller: str = "tuned-pd"):
+    """Run the test tilts on the twin of ``profile`` and record them to ``csv_path`` (what the
+    app records on hardware). Returns the run's :class:`~stewart_gui.core.experiment.RunResult`."""
+    from stewart_gui.core import experiment as ex
+    from stewart_gui.core.control import make_controller
+    from stewart_gui.core.loop import Recorder
+
+    config = ex.ExperimentConfig(duration_s=excitation_duration_s(), seed=seed, rig=profile)
+    recorder = Recorder(csv_path)
+    try:
+        return ex.run_experiment(
+            lambda: ExcitedController(make_controller(controller)), (0.0, 0.0), config,
+            recorder=recorder,
+        )
+    finally:
+        recorder.close()
