@@ -18,8 +18,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--controller",
         default="tuned-pd",
         metavar="NAME_OR_FILE",
-        help="the rule set to start from (preset name or JSON file), or 'pid' "
-        "(default tuned-pd)",
+        help="the rule set to start from (preset name or JSON file), or 'pid' (default tuned-pd)",
     )
     p.add_argument(
         "--rig",
@@ -40,9 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--duration", type=float, default=5.0, metavar="S", help="seconds per run (default 5)"
     )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument(
-        "--budget", "--maxiter", type=int, default=40, help="evaluations (default 40)"
-    )
+    p.add_argument("--budget", "--maxiter", type=int, default=40, help="evaluations (default 40)")
     p.add_argument(
         "--workers", type=int, default=None, help="processes (default: every core; 1: serial)"
     )

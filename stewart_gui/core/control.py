@@ -73,7 +73,7 @@ class Controller(Protocol):
 
 
 def _clamp(v: float, limit: float) -> float:
-    return -limit if v < -limit else limit if v > limit else v
+    return -limit if v < -limit else min(v, limit)
 
 
 def _tilt(u_x: float, u_y: float, limit: float) -> TiltCommand:

@@ -26,8 +26,6 @@ from pathlib import Path
 
 import numpy as np
 
-from stewart_gui.core.sim.plant import G_MM_S2
-
 #: (axis, amplitude deg, half-period s) of each doublet, with a rest of REST_S after each.
 DOUBLETS = (
     ("pitch", 1.0, 0.4),
@@ -252,7 +250,7 @@ class _Fitter:
             for theta, sign in ((tilts[:, 1], 1.0), (tilts[:, 0], -1.0)):
                 rad = np.radians(theta)
                 sin, cos = np.sin(rad), np.cos(rad)
-                twice = lambda f: np.cumsum(np.cumsum(f)) * _STEP_S * _STEP_S  # noqa: E731
+                twice = lambda f: np.cumsum(np.cumsum(f)) * _STEP_S * _STEP_S
                 out.append((sign * twice(sin), sign * twice(cos), sign * sin))
             self._curves = {speed: out}  # keep one: the search moves on
         return self._curves[speed]
@@ -372,7 +370,9 @@ def record_excitation(profile, csv_path, *, seed: int = 0, controller: str = "tu
     recorder = Recorder(csv_path)
     try:
         return ex.run_experiment(
-            lambda: ExcitedController(make_controller(controller)), (0.0, 0.0), config,
+            lambda: ExcitedController(make_controller(controller)),
+            (0.0, 0.0),
+            config,
             recorder=recorder,
         )
     finally:

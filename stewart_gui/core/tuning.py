@@ -27,8 +27,8 @@ import numpy as np
 
 from stewart_gui.core import experiment as ex
 from stewart_gui.core.control import (
-    Compensation,
     CompensatedController,
+    Compensation,
     FuzzyController,
     PIDController,
 )
@@ -117,9 +117,7 @@ class Job:
 
 def run_job(job: Job) -> dict:
     """A worker's part: run one job, return its metrics as a dict."""
-    config = ex.ExperimentConfig(
-        duration_s=job.duration_s, seed=job.seed, band_mm=5.0, rig=job.rig
-    )
+    config = ex.ExperimentConfig(duration_s=job.duration_s, seed=job.seed, band_mm=5.0, rig=job.rig)
     factory = job.tunable.factory(np.asarray(job.params))
     if job.start_mm is None:
         path = ex.circle()

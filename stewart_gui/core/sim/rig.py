@@ -50,7 +50,6 @@ from stewart_gui.core.sim.plant import BallPlant, PlantConfig, ball_spec
 from stewart_gui.core.sim.servos import ServoBank, ServoSpec
 from stewart_gui.core.sources import Frame, SourceError
 
-
 TIMESTAMPS = ("capture", "arrival")
 
 
