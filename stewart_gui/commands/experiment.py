@@ -62,6 +62,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="servo speed rating (default 0.17 s/60°)",
     )
     p.add_argument(
+        "--rig",
+        metavar="NAME_OR_FILE",
+        help="rig profile: a shipped name (--list-rigs) or a .toml file such as `stewart-gui "
+        "fit` writes; it replaces --camera, --fps, --latency and --servo-speed",
+    )
+    p.add_argument("--list-rigs", action="store_true", help="list the shipped rig profiles")
+    p.add_argument(
         "--estimator",
         default="lowpass",
         choices=("raw", "lowpass", "kalman"),
@@ -113,8 +120,21 @@ def run(args: argparse.Namespace) -> int:
     from stewart_gui.core import experiment as ex
     from stewart_gui.core.loop import Recorder
 
+    if args.list_rigs:
+        from stewart_gui.core.sim.profiles import load_rig_profile, rig_profile_names
+
+        for name in rig_profile_names():
+            p = load_rig_profile(name)
+            print(f"{name:<14} {p.label}: {p.description}")
+        return 0
+    rig = None
+    if args.rig:
+        from stewart_gui.core.sim.profiles import load_rig_profile
+
+        rig = load_rig_profile(args.rig)
     duration = args.duration if args.duration is not None else (60.0 if args.paper else 30.0)
     config = ex.ExperimentConfig(
+        rig=rig,
         duration_s=duration,
         seed=args.seed,
         camera=args.camera,
@@ -141,16 +161,18 @@ def run(args: argparse.Namespace) -> int:
     factories = {name: ex.controller_factory(name) for name in names}
 
     if args.video:
-        if args.camera != "virtual":
+        if config.profile().sensor != "camera":
             raise ValueError("--video needs the virtual camera (--camera virtual)")
-        _check_video(Path(args.video), config.fps)
+        _check_video(Path(args.video), config.profile().fps)
     jobs = [(name, start) for name in names for start in starts]
     results: dict[str, list] = {name: [] for name in names}
     bar = tqdm(jobs, desc="runs", unit="run", disable=args.json or len(jobs) < 2, file=sys.stderr)
     for i, (name, start) in enumerate(bar):
         bar.set_postfix_str(f"{name} from {start[0]:.0f},{start[1]:.0f}")
         recorder = (
-            Recorder(None, video_path=args.video, fps=config.fps) if args.video and i == 0 else None
+            Recorder(None, video_path=args.video, fps=config.profile().fps)
+            if args.video and i == 0
+            else None
         )
         try:
             results[name].append(
@@ -178,7 +200,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.json:
         out = {
-            "config": vars(config),
+            "config": {**vars(config), "rig": config.profile().to_dict()},
             "controllers": {
                 name: {
                     "summary": ex.summarise(runs),
@@ -246,10 +268,15 @@ def _fmt(v, unit="", none="never") -> str:
 
 
 def _print_table(results, config, ex, *, tracking: bool) -> None:
+    rig = config.profile()
+    camera = (
+        "true position"
+        if rig.sensor == "true"
+        else f"camera {rig.fps:g} fps, {rig.latency_s * 1000:.0f} ms latency"
+    )
     print(
-        f"{config.camera} camera, {config.fps:g} fps, {config.latency_frames} frame latency, "
-        f"servos {config.servo_speed_s_per_60deg:g} s/60°, {config.duration_s:g} s per run, "
-        f"seed {config.seed}, band {config.band_mm:g} mm"
+        f"rig {rig.name} ({camera}, servos {rig.servo_speed_s_per_60deg:g} s/60°), "
+        f"{config.duration_s:g} s per run, seed {config.seed}, band {config.band_mm:g} mm"
     )
     print(
         f"{'controller':<12} {'start':>12} {'settled':>9} {'band pk':>9} {'band rms':>9} "

@@ -36,6 +36,10 @@ DOUBLETS = (
     ("roll", 5.0, 0.15),
     ("pitch", -5.0, 0.15),
     ("roll", -5.0, 0.15),
+    ("pitch", 8.0, 0.12),
+    ("roll", 8.0, 0.12),
+    ("pitch", -8.0, 0.12),
+    ("roll", -8.0, 0.12),
 )
 #: The holding controller's share of the tilt is limited to this, so that with the test tilt the
 #: plate stays inside its workspace (a saturated servo would hide its speed).
