@@ -416,8 +416,10 @@ class Compensation:
     the tilt that gives the set point's own acceleration. integral_gain (deg/(mm·s)): integral
     action on the predicted error within ``integral_band_mm``, at most ``integral_limit_deg``
     (a plate that is not level at home, a camera off scale). rolling_factor: k of the ball
-    (3/5 for a ping-pong ball). delay_s: the rig's (set from the rig profile when the loop is
-    built; see :attr:`~stewart_gui.core.sim.profiles.RigProfile.control_delay_s`).
+    (3/5 for a ping-pong ball). delay_s: the rig's, from the moment a measured position was
+    true to the servos acting (set from the rig profile when the loop is built; see
+    :attr:`~stewart_gui.core.sim.profiles.RigProfile.control_delay_s`); stamp_lag_s: how much
+    of it is before the measurement's timestamp (a webcam stamped on arrival: its latency).
     """
 
     predict: bool = True
@@ -427,10 +429,19 @@ class Compensation:
     integral_band_mm: float = 20.0
     rolling_factor: float = 3.0 / 5.0
     delay_s: float = 0.045
+    stamp_lag_s: float = 0.0
     output_limit_deg: float = 10.0
 
     def __post_init__(self) -> None:
-        for name in ("integral_gain", "integral_limit_deg", "integral_band_mm", "delay_s"):
+        if self.stamp_lag_s > self.delay_s:
+            raise ValueError("compensation stamp_lag_s cannot exceed delay_s")
+        for name in (
+            "integral_gain",
+            "integral_limit_deg",
+            "integral_band_mm",
+            "delay_s",
+            "stamp_lag_s",
+        ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"compensation {name} must be >= 0, not {v}")
@@ -498,9 +509,12 @@ class CompensatedController:
     def delay_s(self) -> float:
         return self.compensation.delay_s
 
-    def set_delay(self, delay_s: float) -> None:
-        """The rig's delay from a true position to the servos acting (s)."""
-        self.compensation = dataclasses.replace(self.compensation, delay_s=float(delay_s))
+    def set_delay(self, delay_s: float, stamp_lag_s: float = 0.0) -> None:
+        """The rig's delay from a true position to the servos acting, and the part of it
+        before the measurement's timestamp (s)."""
+        self.compensation = dataclasses.replace(
+            self.compensation, delay_s=float(delay_s), stamp_lag_s=float(stamp_lag_s)
+        )
 
     def reset(self) -> None:
         self.inner.reset()
@@ -529,26 +543,28 @@ class CompensatedController:
         return v, a
 
     def _predict(self, t: float, p: list[float], v: list[float]) -> None:
-        """Carry (p, v) from t to t + delay under the commanded tilts (in place)."""
+        """Carry (p, v), true at t − stamp_lag, to t + action delay under the commanded tilts
+        (in place); a command answering the measurement stamped t_m acts from t_m + action."""
         comp = self.compensation
-        d = comp.delay_s
+        act = comp.delay_s - comp.stamp_lag_s
+        t0 = t - comp.stamp_lag_s
         kg = comp.rolling_factor * G_MM_S2
         hist = self._history
-        # The command in effect at τ answered the newest measurement at or before τ − d.
+        # The command in effect at τ answered the newest measurement stamped at or before τ − act.
         start = 0
         for i, (tm, _, _) in enumerate(hist):
-            if tm <= t - d:
+            if tm + act <= t0:
                 start = i
-        u = hist[start][1:] if hist and hist[start][0] <= t - d else (0.0, 0.0)
-        tau = t
+        u = hist[start][1:] if hist and hist[start][0] + act <= t0 else (0.0, 0.0)
+        tau = t0
         for tm, ux, uy in hist[start:]:
-            edge = tm + d
+            edge = tm + act
             if edge <= tau:
                 u = (ux, uy)
                 continue
             self._coast(p, v, u, edge - tau, kg)
             tau, u = edge, (ux, uy)
-        self._coast(p, v, u, t + d - tau, kg)
+        self._coast(p, v, u, t + act - tau, kg)
 
     @staticmethod
     def _coast(p: list[float], v: list[float], u, span: float, kg: float) -> None:
@@ -571,7 +587,7 @@ class CompensatedController:
         sp = list(setpoint_mm)
         if comp.predict and comp.delay_s > 0.0:
             self._predict(t, p, v)
-            d = comp.delay_s
+            d = comp.delay_s - comp.stamp_lag_s  # the set point is known at the stamp
             sp = [sp[i] + v_sp[i] * d + 0.5 * a_sp[i] * d * d for i in (0, 1)]
             v_sp = [v_sp[i] + a_sp[i] * d for i in (0, 1)]
         ahead = BallState(t, p[0], p[1], v[0] - v_sp[0], v[1] - v_sp[1])

@@ -299,7 +299,7 @@ def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, cloc
         sensor = IdealSensor(rig)
         period = config.control_period_s
     if hasattr(controller, "set_delay"):  # a latency-compensating controller: tell it the rig's
-        controller.set_delay(profile.control_delay_s)
+        controller.set_delay(profile.control_delay_s, profile.stamp_lag_s)
     loop = ControlLoop(
         sensor=sensor,
         board=rig,

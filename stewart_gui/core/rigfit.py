@@ -75,9 +75,9 @@ class ExcitedController:
         self.name = f"{getattr(inner, 'name', 'controller')} + test tilts"
         self.reset()
 
-    def set_delay(self, delay_s: float) -> None:
+    def set_delay(self, delay_s: float, stamp_lag_s: float = 0.0) -> None:
         if hasattr(self.inner, "set_delay"):
-            self.inner.set_delay(delay_s)
+            self.inner.set_delay(delay_s, stamp_lag_s)
 
     def reset(self) -> None:
         self.inner.reset()

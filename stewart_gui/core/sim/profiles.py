@@ -119,6 +119,12 @@ class RigProfile:
         lag = 0.0 if self.ideal_servos else self.servo_lag_ms / 1000.0
         return self.latency_s + wait + lag
 
+    @property
+    def stamp_lag_s(self) -> float:
+        """The part of :attr:`control_delay_s` before a frame's timestamp: the latency of a
+        camera stamped on arrival, nothing for one stamped at exposure."""
+        return self.latency_s if self.timestamp == "arrival" and self.sensor == "camera" else 0.0
+
     def replace(self, **changes: Any) -> RigProfile:
         """A copy with ``changes`` (attribute names), checked like a file's values."""
         new = dataclasses.replace(self, **changes)
