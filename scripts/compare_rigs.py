@@ -1,0 +1,155 @@
+"""The comparison table: every controller on every rig profile, beside the physical bound.
+
+Each cell runs the controller from the four corners (settling into the 5 mm band, overshoot,
+steady band) and along the 80 mm / 8 s circle (RMS error after the first 2 s), seeded, on
+all cores (the tuner's process pool). Prints a Markdown table for docs/paper-reproduction.md
+and docs/performance.md; ``--lost N`` also counts lost balls in N seeded runs per rig.
+
+    python scripts/compare_rigs.py [--rig NAME ...] [--controller NAME ...] [--lost 100]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+CONTROLLERS = ("fuzzy1", "fuzzy2", "fuzzy3", "fuzzy-pd", "tuned-pd", "pid", "pd")
+RIGS = (
+    "ideal",
+    "default",
+    "fast-camera",
+    "webcam",
+    "servo",
+    "bias",
+    "drag",
+    "rolling",
+    "plate-motion",
+    "real-webcam",
+)
+
+
+@dataclass(frozen=True)
+class NamedController:
+    """A picklable controller factory by name ("pd": the PID without its integral)."""
+
+    name: str
+
+    def __call__(self):
+        from stewart_gui.core.control import PIDController, make_controller
+
+        if self.name == "pd":
+            return PIDController(ki=0.0)
+        return make_controller(self.name)
+
+
+@dataclass(frozen=True)
+class Run:
+    controller: str
+    rig: str
+    start_mm: tuple[float, float] | None  # None: the circle
+    seed: int = 0
+    duration_s: float = 6.0
+
+
+def run_one(job: Run) -> tuple[Run, dict]:
+    from stewart_gui.core import experiment as ex
+    from stewart_gui.core.sim.profiles import load_rig_profile
+
+    config = ex.ExperimentConfig(
+        duration_s=job.duration_s, seed=job.seed, band_mm=5.0, rig=load_rig_profile(job.rig)
+    )
+    factory = NamedController(job.controller)
+    if job.start_mm is None:
+        path = ex.circle()
+        result = ex.run_experiment(factory, path.position(0.0), config, trajectory=path)
+    else:
+        result = ex.run_experiment(factory, job.start_mm, config)
+    return job, result.metrics.to_dict()
+
+
+def _cell(corners: list[dict], circle: dict | None) -> str:
+    settle = [m["settling_time_s"] for m in corners]
+    lost = sum(m["ball_lost"] for m in corners + ([circle] if circle else []))
+    if lost:
+        return f"lost {lost}"
+    text = (
+        f"{max(settle):.2f} s"
+        if all(s is not None for s in settle)
+        else f"{sum(s is not None for s in settle)}/4 settled"
+    )
+    text += f", {max(m['overshoot_pct'] for m in corners):.0f} %"
+    text += f", ±{max(m['band_peak_mm'] for m in corners):.1f}"
+    if circle is not None and circle["tracking_rms_mm"] is not None:
+        text += f", ○ {circle['tracking_rms_mm']:.1f}"
+    return text
+
+
+def main(argv=None) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    from physical_bound import bound_s
+
+    from stewart_gui.core import experiment as ex
+    from stewart_gui.core.sim.profiles import load_rig_profile
+
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--rig", action="append")
+    p.add_argument("--controller", action="append")
+    p.add_argument("--lost", type=int, default=0, metavar="N", help="seeded runs per rig")
+    p.add_argument("--workers", type=int, default=None)
+    args = p.parse_args(argv)
+    rigs = args.rig or list(RIGS)
+    controllers = args.controller or list(CONTROLLERS)
+    jobs = [
+        Run(c, r, s, 0, 16.0 if s is None else 6.0)
+        for c in controllers
+        for r in rigs
+        for s in [None, *ex.corner_starts()]
+    ]
+    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
+        results = list(pool.map(run_one, jobs, chunksize=1))
+        lost_jobs = []
+        if args.lost:
+            import numpy as np
+
+            rng = np.random.default_rng(14)
+            for r in rigs:
+                for seed in range(args.lost):
+                    x, y = rng.uniform(-110, 110, 2)
+                    lost_jobs.append(Run("tuned-pd", r, (float(x), float(y)), seed, 6.0))
+            lost_results = list(pool.map(run_one, lost_jobs, chunksize=4))
+    table: dict[tuple[str, str], dict] = {}
+    for job, m in results:
+        cell = table.setdefault((job.controller, job.rig), {"corners": [], "circle": None})
+        if job.start_mm is None:
+            cell["circle"] = m
+        else:
+            cell["corners"].append(m)
+    print("| controller | " + " | ".join(rigs) + " |")
+    print("|---|" + "---|" * len(rigs))
+    for c in controllers:
+        cells = [_cell(table[c, r]["corners"], table[c, r]["circle"]) for r in rigs]
+        print(f"| {c} | " + " | ".join(cells) + " |")
+    bounds = [f"{bound_s(load_rig_profile(r), 10.0):.2f} s" for r in rigs]
+    print("| physical bound (10° tilt) | " + " | ".join(bounds) + " |")
+    if args.lost:
+        print()
+        for r in rigs:
+            ms = [m for job, m in lost_results if job.rig == r]
+            lost = sum(m["ball_lost"] for m in ms)
+            settled = [m["settling_time_s"] for m in ms if m["settling_time_s"] is not None]
+            print(
+                f"- {r}: tuned-pd from {len(ms)} seeded random starts: {lost} balls lost, "
+                f"{len(settled)} settled (worst {max(settled):.2f} s)"
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
