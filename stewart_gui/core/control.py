@@ -433,8 +433,6 @@ class Compensation:
     output_limit_deg: float = 10.0
 
     def __post_init__(self) -> None:
-        if self.stamp_lag_s > self.delay_s:
-            raise ValueError("compensation stamp_lag_s cannot exceed delay_s")
         for name in (
             "integral_gain",
             "integral_limit_deg",
@@ -449,6 +447,8 @@ class Compensation:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"compensation {name} must be > 0, not {v}")
+        if self.stamp_lag_s > self.delay_s:
+            raise ValueError("compensation stamp_lag_s cannot exceed delay_s")
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Compensation:

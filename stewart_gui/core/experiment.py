@@ -283,51 +283,53 @@ def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, cloc
     simulation (the GUI: ``loop.start()``). With ``camera="virtual"`` the real vision pipeline
     sees the virtual camera's frames and the loop ticks once per frame.
     """
-    from stewart_gui.core.loop import ControlLoop, IdealSensor, LoopConfig, SimClock, VisionSensor
+    from stewart_gui.core.loop import SimClock
+    from stewart_gui.core.rig import SimulatedRig, build_loop
     from stewart_gui.core.sim.rig import SimRig
 
     profile = config.profile()
-    sim = profile.sim_config(seed=config.seed, ball=config.ball, rim=config.rim)
-    clock = clock or SimClock()
-    rig = SimRig(sim, clock=clock)
-    rig.connect()
-    if profile.sensor == "camera":
-        rig.open()
-        sensor = VisionSensor(rig, _pipeline_for(rig, profile.camera_scale))
-        period = 1.0 / profile.fps
-    else:
-        sensor = IdealSensor(rig)
-        period = config.control_period_s
+    sim = SimRig(
+        profile.sim_config(seed=config.seed, ball=config.ball, rim=config.rim),
+        clock=clock or SimClock(),
+    )
+    sim.connect()
+    virtual = profile.sensor == "camera"
+    if virtual:
+        sim.open()
     if hasattr(controller, "set_delay"):  # a latency-compensating controller: tell it the rig's
         controller.set_delay(profile.control_delay_s, profile.stamp_lag_s)
-    loop = ControlLoop(
-        sensor=sensor,
-        board=rig,
-        controller=controller,
+    loop = build_loop(
+        SimulatedRig(sim),
+        controller,
         estimator=estimator or _estimator(config.estimator),
-        geometry=rig.geometry,
-        calibration=rig.calibration,
-        clock=clock,
-        config=LoopConfig(period_s=period, telemetry_s=config.duration_s + 1.0),
+        vision_config=_vision_config_for(sim, profile.camera_scale) if virtual else None,
+        ideal_sensor=not virtual,
+        period_s=None if virtual else config.control_period_s,
+        telemetry_s=config.duration_s + 1.0,
     )
-    return loop, rig
+    return loop, sim
 
 
-def _pipeline_for(rig, scale: float = 1.0):
-    """The vision pipeline set up as a user would: the ball's colour learned by clicking on it in
-    a frame of the virtual camera, the plate's size (measured ``scale`` times too large: a
+def _vision_config_for(rig, scale: float = 1.0):
+    """The vision settings a user would make: the ball's colour learned by clicking on it in a
+    frame of the virtual camera, the plate's size (measured ``scale`` times too large: a
     camera off scale) and the camera's focal length given."""
-    from stewart_gui.core.vision import VisionConfig, VisionPipeline, hsv_range_from_click
+    from stewart_gui.core.vision import VisionConfig, hsv_range_from_click
 
-    return VisionPipeline(
-        VisionConfig(
-            ball=hsv_range_from_click(*calibration_click(rig)),
-            ball_diameter_mm=2 * rig.plant.config.ball.radius_mm,
-            plate_width_mm=rig.plant.config.plate_size_mm * scale,
-            plate_height_mm=rig.plant.config.plate_size_mm * scale,
-            camera_focal_px=rig.camera.focal_px,
-        )
+    return VisionConfig(
+        ball=hsv_range_from_click(*calibration_click(rig)),
+        ball_diameter_mm=2 * rig.plant.config.ball.radius_mm,
+        plate_width_mm=rig.plant.config.plate_size_mm * scale,
+        plate_height_mm=rig.plant.config.plate_size_mm * scale,
+        camera_focal_px=rig.camera.focal_px,
     )
+
+
+def _pipeline_for(rig):
+    """A vision pipeline set up as :func:`_vision_config_for` says."""
+    from stewart_gui.core.vision import VisionPipeline
+
+    return VisionPipeline(_vision_config_for(rig))
 
 
 def calibration_click(rig) -> tuple[np.ndarray, int, int]:

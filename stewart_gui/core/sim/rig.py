@@ -214,6 +214,11 @@ class SimRig:
         self._tilt_rates[:] = (roll, pitch, *rates)
         self.plant.set_tilt(roll, pitch, rates, accels)
 
+    @property
+    def latency_s(self) -> float:
+        """The camera's mean latency, glass to software (s)."""
+        return self._latency_s()
+
     def _latency_s(self) -> float:
         timing = self.config.timing
         if timing.latency_s is not None:
