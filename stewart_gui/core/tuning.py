@@ -153,7 +153,7 @@ def cost_of(results: Sequence[dict], targets: TuneTargets, duration_s: float) ->
         cost += settle if settle is not None else 2.0 * duration_s
         cost += 3.0 * max(0.0, settle - targets.settle_s) if settle is not None else 0.0
         cost += 0.05 * max(0.0, m["overshoot_pct"] - 0.6 * targets.overshoot_pct)
-        cost += 0.3 * max(0.0, m["band_peak_mm"] - 0.6 * targets.steady_band_mm)
+        cost += 1.0 * max(0.0, m["band_peak_mm"] - 0.6 * targets.steady_band_mm)
         cost += 50.0 if m["ball_lost"] else 0.0
     cost /= max(1, len(corners))
     circles = [m for m in results if m["circle"]]
