@@ -159,13 +159,14 @@ def test_tune_runs_a_few_evaluations_and_writes_a_loadable_rule_set(tmp_path):
     out = tmp_path / "tuned.json"
     r = run_cli(
         "tune",
-        "--camera",
+        "--rig",
         "ideal",
         "--duration",
         "2",
-        "--maxiter",
+        "--budget",
         "3",
-        "--no-track",
+        "--workers",
+        "1",
         "--out",
         str(out),
         "--json",
@@ -173,6 +174,7 @@ def test_tune_runs_a_few_evaluations_and_writes_a_loadable_rule_set(tmp_path):
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
     assert data["evaluations"] >= 3
+    assert (tmp_path / "tuned.control.toml").is_file()  # its compensation, beside it
     r = run_cli(
         "experiment",
         "--controller",

@@ -1,15 +1,19 @@
-"""The shipped tuned controller meets the issue's targets in a seeded experiment.
+"""The shipped tuned controller (tuned-pd: a fuzzy PD with latency compensation, trajectory
+feedforward and integral action) meets issue 14's targets in seeded experiments.
 
-Virtual camera at 60 fps with one frame of latency and the real vision pipeline, servos rated
-0.17 s/60°, a ping-pong ball on the 300 mm plate: from every corner it settles within 5 mm in
-≤ 2.5 s, its steady band stays ≤ 3 mm, it overshoots ≤ 10 %, and it tracks an 80 mm circle of
-period 8 s with RMS error ≤ 8 mm. (Paper's Fuzzy PD: a 10 mm band, settled after 40 s.)
+All four corners, 5 mm band; circle r 80 mm, T 8 s.
+- Default twin (60 fps, one frame, 0.17 s/60°): settle ≤ 1.1 s, overshoot ≤ 5 %, circle RMS
+  ≤ 1.0 mm. (The physical bound at a 10° tilt limit, scripts/physical_bound.py: 0.68 s.)
+- Realistic webcam rig (30 fps, 80 ± 15 ms, drops, centroid noise, worn servos, static bias,
+  drag, plate motion): settle ≤ 2.0 s, steady band ≤ 2 mm, circle RMS ≤ 3 mm, and no ball lost
+  in 100 seeded runs from random starts.
 """
 
 from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from stewart_gui.core.experiment import (
@@ -19,17 +23,13 @@ from stewart_gui.core.experiment import (
     corner_starts,
     run_experiment,
 )
+from stewart_gui.core.sim.profiles import load_rig_profile
 from stewart_gui.data_files import resource_path
 
-CONFIG = ExperimentConfig(
-    camera="virtual",
-    fps=60.0,
-    latency_frames=1,
-    servo_speed_s_per_60deg=0.17,
-    duration_s=6.0,
-    band_mm=5.0,
-    seed=0,
-)
+pytestmark = pytest.mark.slow
+
+DEFAULT = ExperimentConfig(duration_s=6.0, band_mm=5.0, seed=0, rig=load_rig_profile("default"))
+WEBCAM = ExperimentConfig(duration_s=6.0, band_mm=5.0, seed=0, rig=load_rig_profile("real-webcam"))
 
 
 @pytest.fixture(scope="module")
@@ -38,19 +38,44 @@ def tuned():
 
 
 @pytest.mark.parametrize("start", corner_starts())
-def test_settles_within_5_mm_in_2_5_s_from_every_corner(tuned, start):
-    m = run_experiment(tuned, start, CONFIG).metrics
+def test_default_twin_settles_in_1_1_s_with_5_percent_overshoot(tuned, start):
+    m = run_experiment(tuned, start, DEFAULT).metrics
     assert not m.ball_lost
-    assert m.settled and m.settling_time_s <= 2.5
-    assert m.band_peak_mm <= 3.0
-    assert m.overshoot_pct <= 10.0
+    assert m.settled and m.settling_time_s <= 1.1
+    assert m.overshoot_pct <= 5.0
 
 
-def test_tracks_an_80_mm_circle_of_period_8_s(tuned):
+def test_default_twin_tracks_the_circle_within_1_mm_rms(tuned):
     path = circle(80.0, 8.0)
-    cfg = ExperimentConfig(**{**vars(CONFIG), "duration_s": 16.0})
+    cfg = ExperimentConfig(**{**vars(DEFAULT), "duration_s": 16.0})
     m = run_experiment(tuned, path.position(0.0), cfg, trajectory=path).metrics
-    assert m.tracking_rms_mm <= 8.0
+    assert m.tracking_rms_mm <= 1.0
+
+
+@pytest.mark.parametrize("start", corner_starts())
+def test_webcam_rig_settles_in_2_s_with_a_2_mm_steady_band(tuned, start):
+    m = run_experiment(tuned, start, WEBCAM).metrics
+    assert not m.ball_lost
+    assert m.settled and m.settling_time_s <= 2.0
+    assert m.band_peak_mm <= 2.0
+
+
+def test_webcam_rig_tracks_the_circle_within_3_mm_rms(tuned):
+    path = circle(80.0, 8.0)
+    cfg = ExperimentConfig(**{**vars(WEBCAM), "duration_s": 16.0})
+    m = run_experiment(tuned, path.position(0.0), cfg, trajectory=path).metrics
+    assert m.tracking_rms_mm <= 3.0
+
+
+def test_webcam_rig_loses_no_ball_in_100_seeded_runs(tuned):
+    rng = np.random.default_rng(14)
+    lost = []
+    for seed in range(100):
+        start = tuple(float(v) for v in rng.uniform(-110.0, 110.0, 2))
+        cfg = ExperimentConfig(**{**vars(WEBCAM), "seed": seed, "duration_s": 3.0})
+        if run_experiment(tuned, start, cfg).metrics.ball_lost:
+            lost.append((seed, start))
+    assert lost == []
 
 
 def test_preset_is_a_rule_set_json_that_says_where_it_came_from():
@@ -58,3 +83,4 @@ def test_preset_is_a_rule_set_json_that_says_where_it_came_from():
     assert data["schema_version"] >= 1
     assert "stewart-gui tune" in data["description"]
     assert {b["signal"] for b in data["binding"]["inputs"].values()} == {"error", "rate"}
+    assert resource_path("presets", "tuned-pd.control.toml").is_file()

@@ -51,6 +51,8 @@ def test_tuned_preset_is_a_controller_and_an_experiment_spec_by_name():
     u_x = ev.evaluate({"x": gains["x"] * 30.0, "dx": gains["dx"] * -60.0})["roll"]
     u_y = ev.evaluate({"x": gains["x"] * -20.0, "dx": gains["dx"] * 15.0})["roll"]
     for controller in (make_controller("tuned-pd"), controller_factory("tuned-pd")()):
+        # the rule set's part (tuned-pd comes wrapped in its latency compensation, issue 14)
+        controller = getattr(controller, "inner", controller)
         cmd = controller.update(state, (0.0, 0.0), 0.01)
         assert cmd.pitch_deg == pytest.approx(-u_x, abs=1e-12)
         assert cmd.roll_deg == pytest.approx(u_y, abs=1e-12)
