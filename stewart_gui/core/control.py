@@ -16,7 +16,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 from stewart_gui.core.fuzzy import (
     Binding,
@@ -474,8 +474,11 @@ class Compensation:
             want_bool = isinstance(getattr(cls, key, None), bool)
             if want_bool != isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f"{path.name}: [compensation] {key} has the wrong type: {value!r}")
+        values: dict[str, Any] = {
+            k: (v if isinstance(v, bool) else float(v)) for k, v in table.items()
+        }
         try:
-            return cls(**{k: (v if isinstance(v, bool) else float(v)) for k, v in table.items()})
+            return cls(**values)
         except ValueError as exc:
             raise ValueError(f"{path.name}: {exc}") from None
 

@@ -299,14 +299,13 @@ def fit_recording(
         period = float(dt.sum() / np.maximum(1.0, np.round(dt / period)).sum())
     # A coarse grid of (delay, speed), then a finer one around the best.
     best = (math.inf, 0.0, 0.0)
-    for delays, speeds in (
-        (np.arange(0.0, 0.3, 0.005), np.geomspace(0.06, 0.6, 13)),
-        (None, None),
-    ):
-        if delays is None:
+    for fine in (False, True):
+        if fine:
             d0, s0 = best[1], best[2]
             delays = np.arange(max(0.0, d0 - 0.006), d0 + 0.0061, 0.001)
             speeds = s0 * np.geomspace(0.85, 1.18, 12)
+        else:
+            delays, speeds = np.arange(0.0, 0.3, 0.005), np.geomspace(0.06, 0.6, 13)
         for speed in speeds:
             for delay in delays:
                 cost = fitter.solve(float(delay), float(speed))[0]

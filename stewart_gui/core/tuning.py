@@ -221,7 +221,7 @@ def tune_controller(
     if start.shape != (len(tunable.names),) or not np.all(start > 0):
         raise ValueError(f"start parameters must be {len(tunable.names)} positive numbers")
     history: list[tuple[list[float], float]] = []
-    best = [start, math.inf]
+    best_params, best_cost = start, math.inf
 
     class _Stop(Exception):
         pass
@@ -229,6 +229,7 @@ def tune_controller(
     pool = make_pool(workers) if (workers or os.cpu_count() or 1) > 1 else None
 
     def cost(z: np.ndarray) -> float:
+        nonlocal best_params, best_cost
         if should_stop is not None and should_stop():
             raise _Stop
         params = np.exp(z)
@@ -244,10 +245,10 @@ def tune_controller(
                 jobs = jobs_for(tunable, params, rigs, duration_s=duration_s, seed=seed)
                 c = cost_of(evaluate(pool, jobs), targets, duration_s)
         history.append((params.tolist(), c))
-        if c < best[1]:
-            best[:] = [params, c]
+        if c < best_cost:
+            best_params, best_cost = params, c
         if progress is not None:
-            progress(len(history), params, c, best[1])
+            progress(len(history), params, c, best_cost)
         return c
 
     stopped = False
@@ -269,4 +270,4 @@ def tune_controller(
     finally:
         if pool is not None:
             pool.shutdown(wait=not stopped, cancel_futures=True)
-    return TuneResult(tunable.names, np.asarray(best[0]), float(best[1]), history, stopped)
+    return TuneResult(tunable.names, np.asarray(best_params), best_cost, history, stopped)
