@@ -1,8 +1,8 @@
 """The comparison table: every controller on every rig profile, beside the physical bound.
 
-Each cell runs the controller from the four corners (settling into the 5 mm band, overshoot,
-steady band) and along the 80 mm / 8 s circle (RMS error after the first 2 s), seeded, on
-all cores (the tuner's process pool). Prints a Markdown table for docs/paper-reproduction.md
+Each cell runs the controller from the corners (5 s: the worst settling time into the 5 mm
+band, overshoot, steady band) and along the 80 mm / 8 s circle (12 s: RMS error after the first
+2 s), seeded, on all cores. Prints a Markdown table for docs/paper-reproduction.md
 and docs/performance.md; ``--lost N`` also counts lost balls in N seeded runs per rig.
 
     python scripts/compare_rigs.py [--rig NAME ...] [--controller NAME ...] [--lost 100]
@@ -103,14 +103,18 @@ def main(argv=None) -> int:
     p.add_argument("--controller", action="append")
     p.add_argument("--lost", type=int, default=0, metavar="N", help="seeded runs per rig")
     p.add_argument("--workers", type=int, default=None)
+    p.add_argument(
+        "--corners", type=int, default=4, choices=(1, 2, 4), help="corners per cell (default 4)"
+    )
     args = p.parse_args(argv)
     rigs = args.rig or list(RIGS)
     controllers = args.controller or list(CONTROLLERS)
+    corners = ex.corner_starts()[:: 4 // args.corners]
     jobs = [
-        Run(c, r, s, 0, 16.0 if s is None else 6.0)
+        Run(c, r, s, 0, 12.0 if s is None else 5.0)
         for c in controllers
         for r in rigs
-        for s in [None, *ex.corner_starts()]
+        for s in [None, *corners]
     ]
     with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
         results = list(pool.map(run_one, jobs, chunksize=1))

@@ -25,11 +25,11 @@ from scipy.optimize import brentq
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stewart_gui.core.geometry import PlatformGeometry  # noqa: E402
-from stewart_gui.core.loop import PoseSolver  # noqa: E402
-from stewart_gui.core.sim.plant import G_MM_S2, ball_spec  # noqa: E402
-from stewart_gui.core.sim.profiles import RigProfile, load_rig_profile  # noqa: E402
-from stewart_gui.core.sim.servos import ServoBank, ServoSpec  # noqa: E402
+from stewart_gui.core.geometry import PlatformGeometry
+from stewart_gui.core.loop import PoseSolver
+from stewart_gui.core.sim.plant import G_MM_S2, ball_spec
+from stewart_gui.core.sim.profiles import RigProfile, load_rig_profile
+from stewart_gui.core.sim.servos import ServoBank, ServoSpec
 
 STEP_S = 0.001
 
