@@ -209,6 +209,19 @@ class SimulatorPane(QWidget):
         self.start_combo.setObjectName("combo_experiment_start")
         self.start_combo.addItems(["four corners", "one corner", "circle (80 mm, 8 s)"])
         row.addWidget(self.start_combo)
+        row.addWidget(QLabel("on"))
+        self.rig_combo = QComboBox(exp_box)  # rig profiles (issue 14): the knobs above, or one
+        self.rig_combo.setObjectName("combo_rig_profile")
+        self.rig_combo.addItem("the rig above", "")
+        from stewart_gui.core.sim.profiles import load_rig_profile, rig_profile_names
+
+        for name in rig_profile_names():
+            profile = load_rig_profile(name)
+            self.rig_combo.addItem(profile.label, name)
+            self.rig_combo.setItemData(
+                self.rig_combo.count() - 1, profile.description, Qt.ItemDataRole.ToolTipRole
+            )
+        row.addWidget(self.rig_combo)
         row.addWidget(QLabel("for"))
         self.duration = self._spin(exp_box, "spin_duration", 1, 120, 10, " s", 0)
         row.addWidget(self.duration)
@@ -314,6 +327,7 @@ class SimulatorPane(QWidget):
             rim=sim.rim,
             noise_sigma=sim.noise_sigma,
             estimator=self.session.settings.estimator,
+            rig=self._rig_profile(),
         )
         choice = self.start_combo.currentIndex()
         starts = list(corner_starts(self.session.settings.plate_size_mm))
@@ -363,6 +377,15 @@ class SimulatorPane(QWidget):
                 self._results.append(result)
         except Exception as exc:  # reported in the pane, never a traceback in the GUI
             self._error = str(exc)
+
+    def _rig_profile(self):
+        """The rig profile chosen for experiments, or None for the knobs of the rig box."""
+        name = self.rig_combo.currentData()
+        if not name:
+            return None
+        from stewart_gui.core.sim.profiles import load_rig_profile
+
+        return load_rig_profile(name)
 
     def cancel_experiment(self) -> None:
         """Ask the running experiment to stop (it ends within one tick); the runs done are kept."""

@@ -152,6 +152,20 @@ def test_experiment_runs_headless_and_fills_the_table(window, qtbot):
     assert "1 run(s) done" in pane.message.text()
 
 
+def test_an_experiment_runs_on_the_chosen_rig_profile(window, qtbot):
+    pane = window.panes["dock_simulator"]
+    combo = pane.rig_combo
+    combo.setCurrentIndex(combo.findData("webcam"))
+    assert pane._rig_profile().fps == 30.0  # the profile's camera, not the knobs'
+    pane.start_combo.setCurrentIndex(1)
+    pane.duration.setValue(2)
+    assert pane.run_experiment()
+    qtbot.waitUntil(lambda: not pane.experiment_running, timeout=60000)
+    assert pane.table.rowCount() == 1
+    combo.setCurrentIndex(0)
+    assert pane._rig_profile() is None
+
+
 def test_progress_advances_within_a_run_and_cancel_stops_it(window, qtbot):
     pane = window.panes["dock_simulator"]
     pane.start_combo.setCurrentIndex(0)  # four corners
