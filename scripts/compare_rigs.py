@@ -80,7 +80,7 @@ def _cell(corners: list[dict], circle: dict | None) -> str:
     text = (
         f"{max(settle):.2f} s"
         if all(s is not None for s in settle)
-        else f"{sum(s is not None for s in settle)}/4 settled"
+        else f"{sum(s is not None for s in settle)}/{len(settle)} settled"
     )
     text += f", {max(m['overshoot_pct'] for m in corners):.0f} %"
     text += f", ±{max(m['band_peak_mm'] for m in corners):.1f}"
