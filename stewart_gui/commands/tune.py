@@ -30,10 +30,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--rigs",
         type=int,
-        default=1,
+        default=3,
         metavar="N",
-        help="tune over the rig and N-1 seeded variations of it (latency, backlash, level "
-        "bias; default 1: the rig alone)",
+        help="tune over each rig and N-1 seeded variations of it (latency ±25 %%, up to 0.5° "
+        "more backlash, up to 0.3° of level bias each way; default 3; 1: the rig alone)",
     )
     p.add_argument(
         "--duration", type=float, default=5.0, metavar="S", help="seconds per run (default 5)"

@@ -161,6 +161,8 @@ def test_tune_runs_a_few_evaluations_and_writes_a_loadable_rule_set(tmp_path):
         "tune",
         "--rig",
         "ideal",
+        "--rigs",
+        "1",
         "--duration",
         "2",
         "--budget",
