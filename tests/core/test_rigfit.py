@@ -1,5 +1,9 @@
 """The fit finds a twin's hidden latency, servo speed and level bias from a recording of the
-test tilts (the recording made as the app makes one on hardware: the loop's Recorder CSV)."""
+test tilts (the recording made as the app makes one on hardware: the loop's Recorder CSV).
+
+The hidden rig is a webcam stamped on arrival (the latency invisible to the software) without
+jitter: with the typical webcam's 15 ms of jitter the latency and bias still come out within
+10 ms and 0.1°, but the servo speed only within about 20 % (see docs/paper-reproduction.md)."""
 
 from __future__ import annotations
 
@@ -18,10 +22,10 @@ HIDDEN = load_rig_profile("webcam").replace(
 )
 
 
-@pytest.fixture(scope="module")
-def fitted(tmp_path_factory):
+@pytest.fixture(scope="module", params=[3, 4])
+def fitted(tmp_path_factory, request):
     path = tmp_path_factory.mktemp("fit") / "run.csv"
-    run = rigfit.record_excitation(HIDDEN, path, seed=3)
+    run = rigfit.record_excitation(HIDDEN, path, seed=request.param)
     assert not run.metrics.ball_lost
     return path, rigfit.fit_recording(rigfit.read_recording(path))
 
@@ -31,11 +35,6 @@ def test_the_fit_finds_the_hidden_latency_within_10_ms(fitted):
     assert fit.latency_ms == pytest.approx(65.0, abs=10.0)
 
 
-@pytest.mark.xfail(
-    reason="not met yet: at 30 fps the misfit is flat in servo speed within about ±20 % "
-    "(the rate limit shows only in the 10-16° reversals), so the fit lands 10-25 % off",
-    strict=False,
-)
 def test_the_fit_finds_the_hidden_servo_speed_within_10_percent(fitted):
     _, fit = fitted
     assert fit.servo_speed_s_per_60deg == pytest.approx(0.21, rel=0.10)
