@@ -64,8 +64,8 @@ def test_webcam_rig_settles_in_2_s_from_every_corner(webcam_corners):
 
 
 @pytest.mark.xfail(
-    reason="not met from one corner: the backlash limit cycle peaks at 2.08 mm from "
-    "(-120, -120) (1.4-1.9 mm from the others)",
+    reason="not met: the backlash and dead-band limit cycle peaks at 1.5-2.7 mm (seeds 0-2, "
+    "four corners; 2.003 mm at seed 0)",
     strict=False,
 )
 def test_webcam_rig_steady_band_within_2_mm(webcam_corners):
