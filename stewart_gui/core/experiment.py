@@ -588,13 +588,3 @@ def apply_tuning(ruleset: dict, params, *, name: str | None = None) -> dict:
     if name:
         d["name"] = name
     return d
-
-
-def controller_factory_from_dict(ruleset: dict):
-    """A factory of fresh fuzzy controllers for a rule-set dict (validated now)."""
-    from stewart_gui.core.control import FuzzyController
-    from stewart_gui.core.fuzzy import RuleSet
-
-    rs = RuleSet.from_dict(ruleset)
-    FuzzyController(rs)  # refuse an invalid set now, with its message
-    return lambda: FuzzyController(rs)
