@@ -512,6 +512,15 @@ class CompensatedController:
     def delay_s(self) -> float:
         return self.compensation.delay_s
 
+    @property
+    def last_inputs(self) -> dict:
+        """What the inner (fuzzy) controller was fed last, for the GUI's live point."""
+        return getattr(self.inner, "last_inputs", {})
+
+    @property
+    def defaulted(self) -> bool:
+        return bool(getattr(self.inner, "defaulted", False))
+
     def set_delay(self, delay_s: float, stamp_lag_s: float = 0.0) -> None:
         """The rig's delay from a true position to the servos acting, and the part of it
         before the measurement's timestamp (s)."""
@@ -638,16 +647,22 @@ def make_controller(name_or_path: str | Path, **options) -> Controller:
             f"unknown controller {text!r}: use 'pid', a preset "
             f"({', '.join(preset_names())}), a rule-set .json or a .fis file"
         )
-    fuzzy = FuzzyController(load_ruleset(text), **options)
-    if suffix == ".json":
+    return with_compensation(FuzzyController(load_ruleset(text), **options), text)
+
+
+def with_compensation(controller: Controller, name_or_path: str | Path) -> Controller:
+    """``controller`` wrapped in a :class:`CompensatedController` if the rule set it was made
+    from (a preset name or a .json path) has a ``NAME.control.toml`` beside it; else itself."""
+    text = str(name_or_path)
+    if Path(text).suffix.lower() == ".json":
         extra = compensation_path(Path(text))
     else:
         from stewart_gui.data_files import resources_dir
 
         extra = compensation_path(resources_dir() / "presets" / f"{text}.json")
     if extra.is_file():  # the rule set comes with latency compensation, feedforward, integral
-        return CompensatedController(fuzzy, Compensation.from_toml(extra))
-    return fuzzy
+        return CompensatedController(controller, Compensation.from_toml(extra))
+    return controller
 
 
 # ---------------------------------------------------------------------------------------------

@@ -209,7 +209,7 @@ class Station:
         self._ruleset = edited
         self.settings.ruleset_json = edited.to_json()
         if self.loop is not None:
-            self.loop.set_controller(controller)
+            self.loop.set_controller(self._compensated(controller))
         self.ruleset_edited.emit(edit)
 
     def make_controller(self):
@@ -218,7 +218,21 @@ class Station:
 
         if self.ruleset is None:
             return make_controller("pid", **self.settings.pid_gains)
-        return FuzzyController(self.ruleset)
+        return self._compensated(FuzzyController(self.ruleset))
+
+    def _compensated(self, controller):
+        """tuned-pd (issue 14) comes with its latency compensation, told this rig's delay."""
+        from stewart_gui.core.control import with_compensation
+
+        controller = with_compensation(controller, self.settings.controller)
+        rig = self.rig
+        if hasattr(controller, "set_delay") and rig is not None:
+            latency = rig.camera_latency_s
+            on_arrival = rig.simulator is None or rig.source is not rig.simulator
+            controller.set_delay(
+                latency + 0.5 / rig.frame_rate_hz + 0.02, latency if on_arrival else 0.0
+            )
+        return controller
 
     def controller_spec(self) -> dict:
         """The current controller as plain data (for another process): ``{"kind": "pid",

@@ -95,6 +95,11 @@ class _WatchedController:
     def reset(self) -> None:
         self._inner.reset()
 
+    def set_delay(self, delay_s: float, stamp_lag_s: float = 0.0) -> None:
+        """Pass the experiment rig's delay on to a latency-compensating controller."""
+        if hasattr(self._inner, "set_delay"):
+            self._inner.set_delay(delay_s, stamp_lag_s)
+
     def update(self, state, setpoint_mm, dt_s):
         if self._cancel.is_set():
             raise _Cancelled

@@ -127,3 +127,16 @@ def test_a_refused_edit_changes_nothing(station):
         station.apply_edit(_SetGain("dx", -1.0))
     assert station.loop.controller is before and station.settings.ruleset_json == saved
     assert station.ruleset.binding.inputs["dx"].gain == 3.0
+
+
+def test_tuned_pd_runs_compensated_for_the_simulators_delay(station):
+    from stewart_gui.core.control import CompensatedController
+
+    station.set_controller("tuned-pd")
+    c = station.make_controller()
+    assert isinstance(c, CompensatedController)
+    # one frame at 60 fps, stamped at capture: 1/60 + half a frame of waiting + 20 ms of lag
+    assert c.delay_s == pytest.approx(1 / 60 + 0.5 / 60 + 0.02)
+    assert c.compensation.stamp_lag_s == 0.0
+    station.set_controller("fuzzy-pd")
+    assert not isinstance(station.make_controller(), CompensatedController)
