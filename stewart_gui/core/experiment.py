@@ -171,13 +171,21 @@ class ExperimentConfig:
     band_mm: float = 10.0
     control_period_s: float = 0.01
     estimator: str = "lowpass"
-    rig: Any = None  # a RigProfile: when given, its camera, servos and plate replace the above
+    # a RigProfile, a profile's name or file, or its fields as a dict (plain data for another
+    # process): when given, its camera, servos and plate replace the fields above
+    rig: Any = None
 
     def profile(self):
         """The :class:`~stewart_gui.core.sim.profiles.RigProfile` of this run: ``rig``, or the
         default twin with this config's camera, frame rate, latency, servo speed and noise."""
-        from stewart_gui.core.sim.profiles import RigProfile
+        from stewart_gui.core.sim.profiles import RigProfile, load_rig_profile
 
+        if isinstance(self.rig, str):
+            return load_rig_profile(self.rig)
+        if isinstance(self.rig, dict):
+            profile = RigProfile(**self.rig)
+            profile.check()
+            return profile
         if self.rig is not None:
             return self.rig
         return RigProfile(

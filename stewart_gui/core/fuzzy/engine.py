@@ -1,4 +1,8 @@
-"""The compiled Mamdani engine: a rule set turned into index arrays, evaluated without state.
+"""The compiled engine: a rule set turned into index arrays, evaluated without state.
+
+Sugeno systems: each firing rule's activation (firing strength times weight) weights its
+output function (constant, or linear in the clipped inputs); ``wtaver`` divides the weighted
+sum by the activations' sum, ``wtsum`` does not (MATLAB's evalfis).
 
 ``compile_ruleset(ruleset)`` returns an :class:`Evaluator`. It reproduces scikit-fuzzy's
 ``ControlSystemSimulation.compute()`` (semantics "skfuzzy": each output set is sampled on the
@@ -15,9 +19,11 @@ Only numpy is imported (scikit-fuzzy lives in :mod:`.skfuzzy_bridge`).
 from __future__ import annotations
 
 import math
+import threading
 from bisect import bisect_left, bisect_right
+from collections import OrderedDict
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -45,6 +51,71 @@ class Inference:
     memberships: dict[str, dict[str, float]]
     cuts: dict[str, dict[str, float]]
     aggregated: dict[str, tuple[np.ndarray, np.ndarray]]
+    #: Sugeno: each output's value of every rule's output function (NaN where a rule does
+    #: not name that output); empty for Mamdani
+    rule_outputs: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def _universe(lo: float, hi: float, n: int, semantics: str) -> np.ndarray:
+    """The output samples: numpy's linspace (skfuzzy's universes) or MATLAB's, which rounds
+    differently (``lo + (k * (hi - lo)) / (n - 1)``; ties in mom/som/lom depend on it)."""
+    if semantics != "matlab":
+        return np.linspace(lo, hi, n)
+    u = lo + (np.arange(n) * (hi - lo)) / (n - 1)
+    u[-1] = hi
+    return u
+
+
+def _rule_tables(ruleset: RuleSet, output: str, term_names: list[str]):
+    """Which rules feed which term of ``output``: (term row, rule index) pairs as two arrays,
+    and a padded matrix of rule indices per term row (padding: the index of a 0.0 appended
+    to the activations)."""
+    pairs = [
+        (term_names.index(c.label), r)
+        for r, rule in enumerate(ruleset.rules)
+        for c in rule.consequents
+        if c.variable == output
+    ]
+    rows = np.array([p[0] for p in pairs], dtype=np.intp)
+    rules = np.array([p[1] for p in pairs], dtype=np.intp)
+    width = max([1, *(sum(1 for p in pairs if p[0] == k) for k in range(len(term_names)))])
+    table = np.full((len(term_names), width), len(ruleset.rules), dtype=np.intp)
+    for k in range(len(term_names)):
+        rules_k = [p[1] for p in pairs if p[0] == k]
+        table[k, : len(rules_k)] = rules_k
+    return rows, rules, table
+
+
+class _SugenoOutput:
+    """Compiled data for one Sugeno output: its terms' output functions as coefficients."""
+
+    def __init__(self, ruleset: RuleSet, index: int) -> None:
+        var = ruleset.outputs[index]
+        self.name = var.name
+        self.default = var.default_value
+        self.span = var.range[1] - var.range[0]
+        self.term_names = var.term_names()
+        n_in = len(ruleset.inputs)
+        #: per term: the input coefficients (None for a constant) and the constant
+        self.coefs: list[list[float] | None] = []
+        self.consts: list[float] = []
+        for t in var.terms:
+            p = [float(v) for v in t.params]
+            self.coefs.append(p[:n_in] if t.shape == "linear" else None)
+            self.consts.append(p[-1])
+        self.all_constant = all(c is None for c in self.coefs)
+        self.pair_rows, self.pair_rules, self.term_rules = _rule_tables(
+            ruleset, var.name, self.term_names
+        )
+
+    def values(self, x: list[float]) -> list[float]:
+        """Every term's output function at the (clipped) inputs ``x``."""
+        if self.all_constant:
+            return self.consts
+        return [
+            c if a is None else c + sum(ai * xi for ai, xi in zip(a, x))
+            for a, c in zip(self.coefs, self.consts)
+        ]
 
 
 class _Output:
@@ -55,29 +126,25 @@ class _Output:
         s = ruleset.settings
         self.name = var.name
         self.default = var.default_value
-        named = {c.term for r in ruleset.rules for c in r.consequents if c.variable == var.name}
-        terms = [t for t in var.terms if t.name in named]  # skfuzzy skips unnamed terms
-        self.term_names = [t.name for t in terms]
-        self.universe = np.linspace(var.range[0], var.range[1], s.output_samples)
-        self.mf = np.array([evaluate_mf(t.shape, t.params, self.universe) for t in terms])
-        self.mf = self.mf.reshape(len(terms), len(self.universe))
-        self.du = np.diff(self.universe)
-        # which rules feed which term: (term row, rule index) pairs, and a padded matrix
-        pairs = [
-            (self.term_names.index(c.term), r)
-            for r, rule in enumerate(ruleset.rules)
-            for c in rule.consequents
+        named = {
+            (c.term, c.negated)
+            for r in ruleset.rules
+            for c in r.consequents
             if c.variable == var.name
-        ]
-        self.pair_rows = np.array([p[0] for p in pairs], dtype=np.intp)
-        self.pair_rules = np.array([p[1] for p in pairs], dtype=np.intp)
-        width = max([sum(1 for p in pairs if p[0] == k) for k in range(len(terms))] or [1])
-        pad = len(ruleset.rules)  # index of a 0.0 appended to the activations
-        table = np.full((len(terms), width), pad, dtype=np.intp)
-        for k in range(len(terms)):
-            rules_k = [p[1] for p in pairs if p[0] == k]
-            table[k, : len(rules_k)] = rules_k
-        self.term_rules = table
+        }
+        # the output sets the rules name (skfuzzy skips unnamed terms): terms, then complements
+        sets = [(t, neg) for neg in (False, True) for t in var.terms if (t.name, neg) in named]
+        self.term_names = [f"not {t.name}" if neg else t.name for t, neg in sets]
+        self.universe = _universe(var.range[0], var.range[1], s.output_samples, s.semantics)
+        rows = []
+        for t, neg in sets:
+            mu = evaluate_mf(t.shape, t.params, self.universe)
+            rows.append(1.0 - mu if neg else mu)
+        self.mf = np.array(rows).reshape(len(sets), len(self.universe))
+        self.du = np.diff(self.universe)
+        self.pair_rows, self.pair_rules, self.term_rules = _rule_tables(
+            ruleset, var.name, self.term_names
+        )
         self._prepare_fast_centroid()
 
     def _prepare_fast_centroid(self) -> None:
@@ -277,10 +344,14 @@ class _Output:
 class Evaluator:
     """A compiled rule set. Build with :func:`compile_ruleset`."""
 
+    #: evaluators built so far (:func:`compile_count`)
+    built = 0
+
     def __init__(self, ruleset: RuleSet) -> None:
         errors = ruleset.errors()
         if errors:
             raise ValueError(f"rule set {ruleset.name!r} is not valid: {errors[0].message}")
+        Evaluator.built += 1
         s = ruleset.settings
         self.name = ruleset.name
         self.semantics = s.semantics
@@ -314,14 +385,28 @@ class Evaluator:
         self._or_pos = np.array(or_pos, dtype=np.intp)
         self._all_and = not or_pos
         self._weights = np.array([r.weight for r in ruleset.rules], dtype=float)
-        self._outputs = [_Output(ruleset, i) for i in range(len(ruleset.outputs))]
+        self.sugeno = s.kind == "sugeno"
+        self._wtsum = s.defuzzification == "wtsum"
+        self._outputs: list = [
+            (_SugenoOutput if self.sugeno else _Output)(ruleset, i)
+            for i in range(len(ruleset.outputs))
+        ]
         self._compile_python_rules(ruleset, offsets)
-        self._fast = (
+        self._sugeno_direct = (
+            self.sugeno
+            and len(self._outputs) == 1
+            and not self._negations
+            and not self._always_rules
+        )
+        self._pair_table = (
+            self._compile_pair_table(ruleset, offsets) if self._sugeno_direct else None
+        )
+        self._fast = not self.sugeno and (
             s.semantics == "skfuzzy"
             and s.defuzzification == "centroid"
             and all(o.unimodal for o in self._outputs)
         )
-        self._output_spans = {o.name: o.universe[-1] - o.universe[0] for o in self._outputs}
+        self._output_spans = {v.name: float(v.range[1] - v.range[0]) for v in ruleset.outputs}
 
     def _compile_python_rules(self, ruleset: RuleSet, offsets: dict) -> None:
         """Rules as tuples for the scalar path, where plain Python beats numpy's call cost.
@@ -344,12 +429,16 @@ class Evaluator:
                 offsets[(c.variable, c.term)] + (n if c.negated else 0) for c in r.antecedents
             )
             is_or = r.connective == "or" and len(slots) > 1
+            # 0: one antecedent; 1 and 3: two joined by AND as min or as product; 2: any other
+            pair_and = len(slots) == 2 and not is_or
             kind = (
                 0
                 if len(slots) == 1
-                else (1 if len(slots) == 2 and not is_or and self.settings.and_op == "min" else 2)
+                else (1 if self.settings.and_op == "min" else 3)
+                if pair_and
+                else 2
             )
-            cons = tuple(rows[(c.variable, c.term)] for c in r.consequents)
+            cons = tuple(rows[(c.variable, c.label)] for c in r.consequents)
             rule = (kind, slots[0], slots[-1], slots, is_or, r.weight, cons)
             plain = [j for j in slots if j < n]
             if is_or or not plain:
@@ -357,15 +446,113 @@ class Evaluator:
             else:
                 self._rules_by_slot[plain[0]].append(rule)
 
+    def _compile_pair_table(self, ruleset: RuleSet, offsets: dict) -> list[dict] | None:
+        """For a two-input system whose every rule ANDs one term of each input: per term of
+        the first input, {term slot of the second: [(weight, output term row)]}, so that only
+        the rules whose two memberships are both above zero are visited. None otherwise."""
+        if len(ruleset.inputs) != 2:
+            return None
+        first = [offsets[(ruleset.inputs[0].name, t)] for t in ruleset.inputs[0].term_names()]
+        table: list[dict] = [{} for _ in first]
+        row = {t: k for k, t in enumerate(self._outputs[0].term_names)}
+        a, b = ruleset.inputs[0].name, ruleset.inputs[1].name
+        for r in ruleset.rules:
+            names = [c.variable for c in r.antecedents]
+            if len(r.antecedents) != 2 or sorted(names) != sorted([a, b]) or a == b:
+                return None
+            ca, cb = sorted(r.antecedents, key=lambda c: c.variable != a)
+            hits = table[offsets[(a, ca.term)]].setdefault(offsets[(b, cb.term)], [])
+            hits.extend((r.weight, row[c.label]) for c in r.consequents)
+        self._split = len(first)
+        return table
+
     def _cuts(self, mu: list[float]) -> list[list[float]]:
         """Each output term's accumulated activation (max over the rules naming it)."""
-        ext = mu + [1.0 - m for m in mu] if self._negations else mu
         cuts = [[0.0] * len(o.term_names) for o in self._outputs]
+        for f, cons in self._fired(mu):
+            for j, k in cons:
+                c = cuts[j]
+                if f > c[k]:
+                    c[k] = f
+        return cuts
+
+    def _sugeno(self, values: list[float]) -> tuple[list[float], bool]:
+        """Sugeno outputs (output order) for clipped input values, and whether some output
+        took its default (no rule naming it fired)."""
+        outs = self._outputs
+        num = [0.0] * len(outs)
+        den = [0.0] * len(outs)
+        zs = [o.values(values) for o in outs]
+        mu = self._memberships(values)
+        if self._pair_table is not None:  # two inputs, one term of each per rule
+            z, n0, d0 = zs[0], 0.0, 0.0
+            split, table = self._split, self._pair_table
+            use_min = self.settings.and_op == "min"
+            second = [(j, m) for j, m in enumerate(mu[split:], split) if m > 0.0]
+            for i, m_a in enumerate(mu[:split]):
+                if m_a > 0.0:
+                    hits_a = table[i]
+                    for j, m_b in second:
+                        hits = hits_a.get(j)
+                        if hits is not None:
+                            f = (m_a if m_a < m_b else m_b) if use_min else m_a * m_b
+                            for weight, k in hits:
+                                a = f * weight
+                                n0 += a * z[k]
+                                d0 += a
+            num[0], den[0] = n0, d0
+        elif self._sugeno_direct:  # one output, plain AND rules: accumulate as they fire
+            z, n0, d0 = zs[0], 0.0, 0.0
+            by_slot = self._rules_by_slot
+            for j, m in enumerate(mu):
+                if m > 0.0:
+                    for kind, s0, s1, slots, _, weight, cons in by_slot[j]:
+                        if kind == 3:
+                            f = mu[s0] * mu[s1]
+                        elif kind == 1:
+                            f, b = mu[s0], mu[s1]
+                            if b < f:
+                                f = b
+                        elif kind == 0:
+                            f = mu[s0]
+                        else:
+                            f = self._strength(slots, False, mu)
+                        if f > 0.0:
+                            f *= weight
+                            for _, k in cons:
+                                n0 += f * z[k]
+                                d0 += f
+            num[0], den[0] = n0, d0
+        else:
+            for f, cons in self._fired(mu):
+                for j, k in cons:
+                    num[j] += f * zs[j][k]
+                    den[j] += f
+        result, defaulted = [], False
+        for o, n, d in zip(outs, num, den):
+            if d > 0.0:
+                result.append(n if self._wtsum else n / d)
+            else:
+                result.append(o.default)
+                defaulted = True
+        return result, defaulted
+
+    def _strength(self, slots: tuple, is_or: bool, ext: list[float]) -> float:
+        """A rule's firing strength from its antecedent slots (any number, AND or OR)."""
         s = self.settings
+        vals = [ext[j] for j in slots]
+        if is_or:
+            return max(vals) if s.or_op == "max" else 1.0 - math.prod(1.0 - v for v in vals)
+        return min(vals) if s.and_op == "min" else math.prod(vals)
+
+    def _fired(self, mu: list[float]) -> list[tuple[float, tuple]]:
+        """(activation, consequents) of every rule that fires for the memberships ``mu``."""
+        ext = mu + [1.0 - m for m in mu] if self._negations else mu
         by_slot = self._rules_by_slot
         candidates = [rule for j, m in enumerate(mu) if m > 0.0 for rule in by_slot[j]]
         if self._always_rules:
             candidates += self._always_rules
+        fired = []
         for kind, s0, s1, slots, is_or, weight, cons in candidates:
             if kind == 1:
                 f, b = ext[s0], ext[s1]
@@ -373,19 +560,13 @@ class Evaluator:
                     f = b
             elif kind == 0:
                 f = ext[s0]
+            elif kind == 3:
+                f = ext[s0] * ext[s1]
             else:
-                vals = [ext[j] for j in slots]
-                if is_or:
-                    f = max(vals) if s.or_op == "max" else 1.0 - math.prod(1.0 - v for v in vals)
-                else:
-                    f = min(vals) if s.and_op == "min" else math.prod(vals)
+                f = self._strength(slots, is_or, ext)
             if f > 0.0:
-                f *= weight
-                for j, k in cons:
-                    c = cuts[j]
-                    if f > c[k]:
-                        c[k] = f
-        return cuts
+                fired.append((f * weight, cons))
+        return fired
 
     # -- public -----------------------------------------------------------------------------
 
@@ -398,6 +579,13 @@ class Evaluator:
         to have their names appended to it.
         """
         values = self._values(inputs)
+        if self.sugeno:
+            result, fell_back = self._sugeno(values)
+            if fell_back and defaulted is not None:
+                defaulted.extend(
+                    o.name for o, v in zip(self._outputs, self._sugeno_defaulted(values)) if v
+                )
+            return dict(zip(self.output_names, result))
         if self._fast:
             out = {}
             for o, cut in zip(self._outputs, self._cuts(self._memberships(values))):
@@ -416,6 +604,8 @@ class Evaluator:
             if v - v != 0.0:  # NaN or infinite
                 raise ValueError(f"inputs must be finite numbers, got {raw}")
             values.append(lo if v < lo else hi if v > hi else v)
+        if self.sugeno:
+            return self._sugeno(values)
         if not self._fast:
             fell_back: list[str] = []
             out = self._evaluate_slow(values, fell_back)
@@ -440,13 +630,37 @@ class Evaluator:
                 defaulted.append(o.name)
         return out
 
+    def _sugeno_defaulted(self, values: list[float]) -> list[bool]:
+        """Per output: whether no rule naming it fired."""
+        act = self._activation(self._memberships(values))[1]
+        return [not (act[o.pair_rules] > 0.0).any() for o in self._outputs]
+
     def infer(self, inputs: Mapping[str, float]) -> Inference:
-        """One inference with its intermediate results (firing strengths, sets, defaults)."""
+        """One inference with its intermediate results (firing strengths, sets, defaults).
+
+        For a Sugeno output, ``aggregated`` holds each rule's output-function value (x) and
+        activation (y), sorted by x: the impulses whose weighted average (or sum) it is.
+        """
         values = self._values(inputs)
         mu = self._memberships(values)
         firing, act = self._activation(mu)
         outputs, cuts, aggregated, defaulted = {}, {}, {}, []
-        for o in self._outputs:
+        rule_outputs: dict[str, np.ndarray] = {}
+        if self.sugeno:
+            result, _ = self._sugeno(values)
+            for o, value, fell_back in zip(self._outputs, result, self._sugeno_defaulted(values)):
+                outputs[o.name] = value
+                z = np.array(o.values(values))[o.pair_rows]
+                w = act[o.pair_rules]
+                per_rule = np.full(self.rule_count, np.nan)
+                per_rule[o.pair_rules] = z
+                rule_outputs[o.name] = per_rule
+                order = np.argsort(z, kind="stable")
+                aggregated[o.name] = (z[order], w[order])
+                cuts[o.name] = dict(zip(o.term_names, act[o.term_rules].max(axis=1).tolist()))
+                if fell_back:
+                    defaulted.append(o.name)
+        for o in self._outputs if not self.sugeno else ():
             value, x, y, cut, fell_back = self._defuzz(o, act)
             outputs[o.name] = value
             aggregated[o.name] = (x, y)
@@ -457,7 +671,16 @@ class Evaluator:
         for name, terms in zip(self.input_names, self._term_names):
             memberships[name] = dict(zip(terms, mu[k : k + len(terms)]))
             k += len(terms)
-        return Inference(outputs, tuple(defaulted), firing, act[:-1], memberships, cuts, aggregated)
+        return Inference(
+            outputs,
+            tuple(defaulted),
+            firing,
+            act[:-1],
+            memberships,
+            cuts,
+            aggregated,
+            rule_outputs,
+        )
 
     def evaluate_many(self, inputs: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         """:meth:`evaluate` over arrays (broadcast together), e.g. for a control surface."""
@@ -538,9 +761,35 @@ class Evaluator:
         return value, x, y, cut, False
 
 
+_COMPILED: OrderedDict[str, Evaluator] = OrderedDict()
+_COMPILED_KEEP = 8
+_COMPILED_LOCK = threading.Lock()
+
+
 def compile_ruleset(ruleset: RuleSet) -> Evaluator:
-    """Compile a valid rule set into a stateless, thread-safe :class:`Evaluator`."""
-    return Evaluator(ruleset)
+    """Compile a valid rule set into a stateless, thread-safe :class:`Evaluator`.
+
+    The last few evaluators are kept by the rule set's content: an evaluator never changes,
+    so the controller swapped in after an edit and the editor's views of that edit share
+    one compile.
+    """
+    key = ruleset.to_json()
+    with _COMPILED_LOCK:
+        found = _COMPILED.get(key)
+        if found is not None:
+            _COMPILED.move_to_end(key)
+            return found
+    ev = Evaluator(ruleset)
+    with _COMPILED_LOCK:
+        _COMPILED[key] = ev
+        while len(_COMPILED) > _COMPILED_KEEP:
+            _COMPILED.popitem(last=False)
+    return ev
+
+
+def compile_count() -> int:
+    """How many evaluators have been built (not found in the cache) so far."""
+    return Evaluator.built
 
 
 # -- scikit-fuzzy semantics -----------------------------------------------------------------
@@ -635,6 +884,10 @@ def _matlab_defuzz(x: np.ndarray, y: np.ndarray, method: str) -> float | None:
 # -- lookup table -----------------------------------------------------------------------------
 
 
+#: the most grid points a lookup table may hold (5 per axis: up to 7 inputs)
+MAX_TABLE_POINTS = 100_000
+
+
 class LookupTable:
     """The evaluator's outputs precomputed on a grid over the inputs, interpolated linearly.
 
@@ -646,6 +899,11 @@ class LookupTable:
     def __init__(self, evaluator: Evaluator, points_per_axis: int | None = None) -> None:
         n_in = len(evaluator.input_names)
         n = points_per_axis or max(5, min(129, round(20000 ** (1.0 / n_in))))
+        if n**n_in > MAX_TABLE_POINTS:
+            raise ValueError(
+                f"a lookup table of {n} points per axis over {n_in} inputs would hold "
+                f"{n**n_in:.3g} points (at most {MAX_TABLE_POINTS}); use the exact engine"
+            )
         self.input_names = list(evaluator.input_names)
         self.output_names = list(evaluator.output_names)
         self.points_per_axis = n
@@ -660,7 +918,7 @@ class LookupTable:
         self._corners = [[(c >> (n_in - 1 - d)) & 1 for d in range(n_in)] for c in range(2**n_in)]
         self._inv_step = [1.0 / st for st in self._step]
         if n_in == 2:
-            self.evaluate = self._evaluate_2d  # the common case, unrolled for speed
+            self.evaluate = self._evaluate_2d  # type: ignore[method-assign]  # unrolled 2-D case
         self.max_error, self.max_error_fraction = self._measure(evaluator, axes)
 
     def _measure(self, evaluator: Evaluator, axes: list[np.ndarray]):
