@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 from numbers import Integral
+from typing import Any
 
 import numpy as np
 
@@ -170,6 +171,32 @@ class ExperimentConfig:
     band_mm: float = 10.0
     control_period_s: float = 0.01
     estimator: str = "lowpass"
+    # a RigProfile, a profile's name or file, or its fields as a dict (plain data for another
+    # process): when given, its camera, servos and plate replace the fields above
+    rig: Any = None
+
+    def profile(self):
+        """The :class:`~stewart_gui.core.sim.profiles.RigProfile` of this run: ``rig``, or the
+        default twin with this config's camera, frame rate, latency, servo speed and noise."""
+        from stewart_gui.core.sim.profiles import RigProfile, load_rig_profile
+
+        if isinstance(self.rig, str):
+            return load_rig_profile(self.rig)
+        if isinstance(self.rig, dict):
+            profile = RigProfile(**self.rig)
+            profile.check()
+            return profile
+        if self.rig is not None:
+            return self.rig
+        return RigProfile(
+            name="custom",
+            label="From the experiment's options",
+            fps=self.fps,
+            latency_frames=self.latency_frames,
+            servo_speed_s_per_60deg=self.servo_speed_s_per_60deg,
+            noise_sigma=self.noise_sigma,
+            sensor="true" if self.camera == "ideal" else "camera",
+        )
 
     def __post_init__(self) -> None:
         if self.camera not in ("ideal", "virtual"):
@@ -265,30 +292,25 @@ def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, cloc
     sees the virtual camera's frames and the loop ticks once per frame.
     """
     from stewart_gui.core.loop import SimClock
-    from stewart_gui.core.rig import SimulatedRig, build_loop, sim_config
+    from stewart_gui.core.rig import SimulatedRig, build_loop
     from stewart_gui.core.sim.rig import SimRig
 
+    profile = config.profile()
     sim = SimRig(
-        sim_config(
-            ball=config.ball,
-            rim=config.rim,
-            servo_s_per_60deg=config.servo_speed_s_per_60deg,
-            fps=config.fps,
-            latency_frames=config.latency_frames,
-            noise_sigma=config.noise_sigma,
-            seed=config.seed,
-        ),
+        profile.sim_config(seed=config.seed, ball=config.ball, rim=config.rim),
         clock=clock or SimClock(),
     )
     sim.connect()
-    virtual = config.camera == "virtual"
+    virtual = profile.sensor == "camera"
     if virtual:
         sim.open()
+    if hasattr(controller, "set_delay"):  # a latency-compensating controller: tell it the rig's
+        controller.set_delay(profile.control_delay_s, profile.stamp_lag_s)
     loop = build_loop(
         SimulatedRig(sim),
         controller,
         estimator=estimator or _estimator(config.estimator),
-        vision_config=_vision_config_for(sim) if virtual else None,
+        vision_config=_vision_config_for(sim, profile.camera_scale) if virtual else None,
         ideal_sensor=not virtual,
         period_s=None if virtual else config.control_period_s,
         telemetry_s=config.duration_s + 1.0,
@@ -296,16 +318,17 @@ def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, cloc
     return loop, sim
 
 
-def _vision_config_for(rig):
+def _vision_config_for(rig, scale: float = 1.0):
     """The vision settings a user would make: the ball's colour learned by clicking on it in a
-    frame of the virtual camera, the plate's size and the camera's focal length given."""
+    frame of the virtual camera, the plate's size (measured ``scale`` times too large: a
+    camera off scale) and the camera's focal length given."""
     from stewart_gui.core.vision import VisionConfig, hsv_range_from_click
 
     return VisionConfig(
         ball=hsv_range_from_click(*calibration_click(rig)),
         ball_diameter_mm=2 * rig.plant.config.ball.radius_mm,
-        plate_width_mm=rig.plant.config.plate_size_mm,
-        plate_height_mm=rig.plant.config.plate_size_mm,
+        plate_width_mm=rig.plant.config.plate_size_mm * scale,
+        plate_height_mm=rig.plant.config.plate_size_mm * scale,
         camera_focal_px=rig.camera.focal_px,
     )
 
@@ -573,111 +596,3 @@ def apply_tuning(ruleset: dict, params, *, name: str | None = None) -> dict:
     if name:
         d["name"] = name
     return d
-
-
-def controller_factory_from_dict(ruleset: dict):
-    """A factory of fresh fuzzy controllers for a rule-set dict (validated now)."""
-    from stewart_gui.core.control import FuzzyController
-    from stewart_gui.core.fuzzy import RuleSet
-
-    rs = RuleSet.from_dict(ruleset)
-    FuzzyController(rs)  # refuse an invalid set now, with its message
-    return lambda: FuzzyController(rs)
-
-
-@dataclass
-class TuneTargets:
-    """What the tuned controller should reach (the issue's targets)."""
-
-    band_mm: float = 5.0
-    settle_s: float = 2.5
-    steady_band_mm: float = 3.0
-    overshoot_pct: float = 10.0
-    tracking_rms_mm: float = 8.0
-    max_tilt_deg: float = 8.0  # keep the tilt gentle: the paper's ±5-6°, a little more
-
-
-def tuning_cost(
-    runs: list[RunResult],
-    targets: TuneTargets,
-    duration_s: float,
-    tracking: RunResult | None = None,
-) -> float:
-    """Lower is better: settling time, plus penalties past each target, plus a lost ball."""
-    cost = 0.0
-    for r in runs:
-        m = r.metrics
-        cost += m.settling_time_s if m.settled else 2.0 * duration_s
-        cost += 2.0 * max(0.0, m.settling_time_s - targets.settle_s) if m.settled else 0.0
-        cost += 0.1 * max(0.0, m.overshoot_pct - 0.5 * targets.overshoot_pct)
-        cost += max(0.0, m.band_peak_mm - 0.7 * targets.steady_band_mm)
-        cost += 50.0 if m.ball_lost else 0.0
-    if tracking is not None:
-        rms = tracking.metrics.tracking_rms_mm
-        cost += 0.5 * (rms if rms is not None else 100.0)
-    return cost / max(1, len(runs))
-
-
-def tune(
-    ruleset: dict,
-    config: ExperimentConfig,
-    *,
-    x0=None,
-    maxiter: int = 60,
-    targets: TuneTargets | None = None,
-    track: bool = True,
-    progress=None,
-):
-    """Nelder–Mead over :data:`TUNE_PARAMS` (in log space), each evaluation a set of seeded runs
-    from the four corners (and a circle to track). Returns ``(best_params, best_cost, history)``.
-    """
-    from scipy.optimize import minimize
-
-    targets = targets or TuneTargets()
-    cfg = ExperimentConfig(**{**vars(config), "band_mm": targets.band_mm})
-    starts = corner_starts()
-    history: list[tuple[list[float], float]] = []
-    x0 = np.asarray(x0 if x0 is not None else base_tuning(ruleset), float)
-
-    def cost(z: np.ndarray) -> float:
-        params = np.exp(z)
-        if params[2] > targets.max_tilt_deg:  # outside the allowed tilt: steer back
-            return 1e3 * params[2] / targets.max_tilt_deg
-        try:
-            factory = controller_factory_from_dict(apply_tuning(ruleset, params))
-        except ValueError:  # the parameters make an invalid rule set
-            return 1e3
-        runs = [run_experiment(factory, s, cfg) for s in starts]
-        tr = None
-        if track:
-            path = circle()
-            tr = run_experiment(
-                factory,
-                path.position(0.0),
-                ExperimentConfig(**{**vars(cfg), "duration_s": 2 * path.period_s}),
-                trajectory=path,
-            )
-        c = tuning_cost(runs, targets, cfg.duration_s, tr)
-        history.append((params.tolist(), c))
-        if progress is not None:
-            progress(len(history), params, c)
-        return c
-
-    res = minimize(
-        cost,
-        np.log(x0),
-        method="Nelder-Mead",
-        options={
-            "maxfev": maxiter,
-            "xatol": 1e-3,
-            "fatol": 1e-3,
-            "initial_simplex": _simplex(np.log(x0)),
-        },
-    )
-    return np.exp(res.x), float(res.fun), history
-
-
-def _simplex(z0: np.ndarray) -> np.ndarray:
-    """Initial simplex with ±40 % steps on each parameter (log space), deterministic."""
-    steps = np.eye(len(z0)) * math.log(1.4)
-    return np.vstack([z0, z0 + steps])

@@ -21,6 +21,7 @@ import queue as queue_module
 import sys
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 #: Seconds of wall time between two progress messages from the job.
@@ -76,6 +77,11 @@ class _WatchedController:
     def reset(self) -> None:
         self._inner.reset()
 
+    def set_delay(self, delay_s: float, stamp_lag_s: float = 0.0) -> None:
+        """Pass the experiment rig's delay on to a latency-compensating controller."""
+        if hasattr(self._inner, "set_delay"):
+            self._inner.set_delay(delay_s, stamp_lag_s)
+
     def update(self, state, setpoint_mm, dt_s):
         self._ticks += 1
         if self._ticks % CANCEL_CHECK_TICKS == 0:
@@ -96,9 +102,12 @@ def controller_factory(spec: dict):
         make_controller("pid", **gains)  # refuse bad gains now, with the message
         return lambda: make_controller("pid", **gains)
     if kind == "fuzzy":
+        from stewart_gui.core.control import with_compensation
+
         ruleset = RuleSet.from_json(str(spec.get("ruleset_json", "")))
         FuzzyController(ruleset)
-        return lambda: FuzzyController(ruleset)
+        name = str(spec.get("name", ""))  # tuned-pd comes with its compensation (issue 14)
+        return lambda: with_compensation(FuzzyController(ruleset), name)
     raise ValueError(f"not a controller spec: {spec!r}")
 
 
@@ -177,8 +186,6 @@ def _tune(plan: dict, config, cancel, send, on_time) -> dict:
     """Tune the plan's fuzzy rule set: one row per evaluation; the best rule set at the end."""
     import json
 
-    from stewart_gui.core import experiment as ex
-
     spec = plan["controller"]
     if spec.get("kind") != "fuzzy":
         raise ValueError("tuning needs a fuzzy PD controller (PID has no rule set to tune)")
@@ -192,7 +199,8 @@ def _tune(plan: dict, config, cancel, send, on_time) -> dict:
                 "type": "row",
                 "index": n - 1,
                 "evaluation": n,
-                "params": [float(p) for p in params],
+                # the rule set's parameters (TUNE_PARAMS; the integral gain is the 6th)
+                "params": [float(p) for p in params][:5],
                 "cost": float(cost),
             }
         )
@@ -200,11 +208,35 @@ def _tune(plan: dict, config, cancel, send, on_time) -> dict:
         if cancel.is_set():
             raise Cancelled
 
-    # The tuner builds its controllers itself: a cancel is seen between evaluations.
-    best, cost, _history = ex.tune(
-        base, config, maxiter=maxiter, track=bool(options.get("track", False)), progress=progress
+    # The tuner (core.tuning, issue 14) builds its controllers itself: a cancel is seen
+    # between evaluations. One process: this job is a daemon, which may not start a pool.
+    from stewart_gui.core import tuning
+    from stewart_gui.core.control import Compensation, compensation_path
+    from stewart_gui.data_files import resources_dir
+
+    name = str(spec.get("name", ""))
+    extra = compensation_path(
+        Path(name)
+        if name.lower().endswith(".json")
+        else resources_dir() / "presets" / f"{name}.json"
     )
-    tuned = ex.apply_tuning(base, best, name=f"{base.get('name', 'fuzzy')} (tuned)")
+    comp = (
+        Compensation.from_toml(extra)
+        if name and extra.is_file()
+        else Compensation(integral_gain=0.02)
+    )
+    tunable = tuning.FuzzyTunable(base, comp)
+    result = tuning.tune_controller(
+        tunable,
+        [config.profile()],
+        budget=maxiter,
+        duration_s=config.duration_s,
+        seed=config.seed,
+        workers=1,
+        progress=lambda n, params, cost, _best: progress(n, params, cost),
+    )
+    best, cost = result.params, result.cost
+    tuned = tunable.tuned_ruleset(best, name=f"{base.get('name', 'fuzzy')} (tuned)")
     return {"best_params": [float(p) for p in best], "best_cost": float(cost), "ruleset": tuned}
 
 

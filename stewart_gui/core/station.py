@@ -252,7 +252,7 @@ class Station:
         self._ruleset = edited
         self.settings.ruleset_json = edited.to_json()
         if self.loop is not None:
-            self.loop.set_controller(controller)
+            self.loop.set_controller(self._compensated(controller))
         self.ruleset_edited.emit(edit)
 
     def make_controller(self):
@@ -261,14 +261,33 @@ class Station:
 
         if self.ruleset is None:
             return make_controller("pid", **self.settings.pid_gains)
-        return FuzzyController(self.ruleset)
+        return self._compensated(FuzzyController(self.ruleset))
+
+    def _compensated(self, controller):
+        """tuned-pd (issue 14) comes with its latency compensation, told this rig's delay."""
+        from stewart_gui.core.control import with_compensation
+
+        controller = with_compensation(controller, self.settings.controller)
+        rig = self.rig
+        if hasattr(controller, "set_delay") and rig is not None:
+            latency = rig.camera_latency_s
+            on_arrival = rig.simulator is None or rig.source is not rig.simulator
+            controller.set_delay(
+                latency + 0.5 / rig.frame_rate_hz + 0.02, latency if on_arrival else 0.0
+            )
+        return controller
 
     def controller_spec(self) -> dict:
         """The current controller as plain data (for another process): ``{"kind": "pid",
         "gains": {...}}`` or ``{"kind": "fuzzy", "ruleset_json": "..."}``."""
         if self.ruleset is None:
             return {"kind": "pid", "gains": dict(self.settings.pid_gains)}
-        return {"kind": "fuzzy", "ruleset_json": self.ruleset.to_json()}
+        # "name": where the rule set came from, so tuned-pd keeps its compensation (issue 14)
+        return {
+            "kind": "fuzzy",
+            "ruleset_json": self.ruleset.to_json(),
+            "name": str(self.settings.controller),
+        }
 
     def set_pid_gains(self, **gains: float) -> None:
         """New PID gains (kp, ki, kd); the running loop takes them at its next tick."""
@@ -1096,9 +1115,11 @@ class Station:
         duration_s: float,
         trajectory: dict | None = None,
         tune: dict | None = None,
+        rig: str | None = None,
     ):
-        """An experiment (or tuning) plan on the simulator as the settings configure it, with
-        the current controller: plain data for :meth:`start_experiment`.
+        """An experiment (or tuning) plan on the simulator as the settings configure it (or on
+        the rig profile ``rig`` names, issue 14), with the current controller: plain data for
+        :meth:`start_experiment`.
 
         Raises ValueError when a condition is impossible (checked here, before a process starts).
         """
@@ -1116,7 +1137,9 @@ class Station:
             rim=sim.rim,
             noise_sigma=sim.noise_sigma,
             estimator=self.settings.estimator,
+            rig=rig or None,
         )
+        config.profile()  # an unknown profile is refused here, with its message
         checked = [list(check_start(s, config)) for s in starts]
         return ExperimentPlan(
             controller=self.controller_spec(),

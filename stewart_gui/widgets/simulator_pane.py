@@ -198,6 +198,19 @@ class SimulatorPane(QWidget):
             ]
         )
         row.addWidget(self.start_combo)
+        row.addWidget(QLabel("on"))
+        self.rig_combo = QComboBox(exp_box)  # rig profiles (issue 14): the knobs, or one
+        self.rig_combo.setObjectName("combo_rig_profile")
+        self.rig_combo.addItem("the rig's knobs", "")
+        from stewart_gui.core.sim.profiles import load_rig_profile, rig_profile_names
+
+        for name in rig_profile_names():
+            profile = load_rig_profile(name)
+            self.rig_combo.addItem(profile.label, name)
+            self.rig_combo.setItemData(
+                self.rig_combo.count() - 1, profile.description, Qt.ItemDataRole.ToolTipRole
+            )
+        row.addWidget(self.rig_combo)
         row.addWidget(QLabel("for"))
         self.duration = self._spin(exp_box, "spin_duration", 1, 120, 10, " s", 0)
         row.addWidget(self.duration)
@@ -312,7 +325,11 @@ class SimulatorPane(QWidget):
             tune = {"maxiter": TUNE_EVALUATIONS, "track": False}
         try:
             plan = self.session.experiment_plan(
-                starts, duration_s=float(self.duration.value()), trajectory=trajectory, tune=tune
+                starts,
+                duration_s=float(self.duration.value()),
+                trajectory=trajectory,
+                tune=tune,
+                rig=self.rig_combo.currentData() or None,
             )
             self._job = self.session.start_experiment(plan)
         except (ValueError, OSError) as exc:
