@@ -87,8 +87,7 @@ def _sim_hints(sim: SimRig) -> dict[str, Any]:
 
 
 def _sim_latency_s(sim: SimRig) -> float:
-    cam = sim.config.camera
-    return float(cam.latency_frames) / float(cam.fps)
+    return sim.latency_s
 
 
 class SimulatedRig:
