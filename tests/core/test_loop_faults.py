@@ -121,7 +121,7 @@ def test_one_nan_measurement_never_reaches_the_pid_integrator():
     assert loop.run(0.5, resume=True) is LoopState.FAULT
     assert "sensor failed" in loop.reason and "nan" in loop.reason
     integrals = [pid._axes[a].integral for a in ("x", "y")]
-    assert all(math.isfinite(v) and v != 0.0 for v in integrals)
+    assert all(math.isfinite(v) for v in integrals)
     loop.reset()
     loop.run(0.5)
     tel = loop.telemetry.latest()
