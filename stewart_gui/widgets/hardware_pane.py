@@ -14,7 +14,6 @@ from PySide6.QtCore import Qt, QTimer
 from PySide6.QtWidgets import (
     QComboBox,
     QDoubleSpinBox,
-    QFileDialog,
     QGroupBox,
     QHeaderView,
     QLabel,
@@ -28,6 +27,7 @@ from PySide6.QtWidgets import (
 )
 
 from stewart_gui.core.station import board_choices, source_choices
+from stewart_gui.widgets import dialogs
 from stewart_gui.widgets.reflow import FlowRow
 from stewart_gui.widgets.style import on_screen
 
@@ -311,7 +311,7 @@ class HardwarePane(QWidget):
         )
 
     def _on_browse(self) -> None:
-        path, _ = QFileDialog.getOpenFileName(
+        path, _ = dialogs.get_open_file_name(
             self, "Video file", "", "Videos (*.mp4 *.avi *.mov *.mkv);;All files (*)"
         )
         if path:

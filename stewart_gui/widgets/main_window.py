@@ -29,6 +29,7 @@ from PySide6.QtWidgets import (
 
 from stewart_gui import settings as settings_io
 from stewart_gui.core.station import board_choices, source_choices
+from stewart_gui.widgets.estop import HEARTBEAT_TIMEOUT_S, EstopGuard
 from stewart_gui.widgets.panes import PANE_REGISTRY
 from stewart_gui.widgets.session import Session
 from stewart_gui.widgets.style import ESTOP_STYLE, STATE_COLOURS
@@ -86,6 +87,14 @@ class MainWindow(QMainWindow):
         self._build_docks(pane_factories)
         self._build_menus()
         self._fit_to_screen()
+        # Esc in any dialog or popup, the E-STOP button under a popup, modal windows, heartbeat.
+        self.estop_guard = EstopGuard(
+            self,
+            estop=self.session.estop,
+            is_running=lambda: self.session.running,
+            button=lambda: self.findChild(QWidget, "button_estop"),
+            heartbeat=self._on_heartbeat,
+        )
         self.welcome = None
         if not session.settings.welcome_dismissed:
             self._build_welcome()
@@ -132,7 +141,8 @@ class MainWindow(QMainWindow):
         # Esc must work whichever pane has the focus.
         self.action_estop.setShortcutContext(Qt.ShortcutContext.ApplicationShortcut)
         self.action_estop.setToolTip("Emergency stop: level the platform and stop the loop (Esc)")
-        self.action_estop.triggered.connect(self.session.estop)
+        # Through the E-STOP guard (one path for every E-STOP gesture), made below.
+        self.action_estop.triggered.connect(lambda: self.estop_guard.trigger("E-STOP button"))
         bar.addAction(self.action_estop)
         estop_button = bar.widgetForAction(self.action_estop)
         estop_button.setObjectName("button_estop")
@@ -353,7 +363,9 @@ class MainWindow(QMainWindow):
     # ------------------------------------------------------------------ layout
     def restore_layout(self) -> bool:
         """Put docks and window where the last session left them; False if nothing was saved."""
-        saved = settings_io.load_layout(self.session.config_dir)
+        saved, problem = settings_io.load_layout_checked(self.session.config_dir)
+        if problem:
+            self.session.message_posted.emit(problem, 15000)
         if saved is None:
             return False
         geometry, state = saved
@@ -407,6 +419,10 @@ class MainWindow(QMainWindow):
         self.reason_label.setText(f"  {reason}" if state in ("FAULT", "E-STOP") else "")
         self.reason_label.setStyleSheet(f"color: {colour}; font-weight: bold;")
         running = state == "RUNNING"
+        loop = self.session.loop
+        if running and loop is not None:  # on hardware, a frozen GUI must not leave it alone
+            on_hardware = self.session.board is not self.session.simulator
+            loop.watch_heartbeat(HEARTBEAT_TIMEOUT_S if on_hardware else None)
         self.action_start.setEnabled(self.session.available and not running)
         self.action_stop.setEnabled(running)
         if reason and state in ("FAULT", "E-STOP"):
@@ -422,6 +438,10 @@ class MainWindow(QMainWindow):
         for line in reversed(self.messages):
             menu.addAction(line)
         self.messages_button.setText(f"Messages ({len(self.messages)})")
+
+    def _on_heartbeat(self) -> None:
+        if self.session.loop is not None:
+            self.session.loop.heartbeat()
 
     def _on_status_tick(self) -> None:
         rates = self.session.rates()
@@ -440,6 +460,7 @@ class MainWindow(QMainWindow):
         if not self._closing:
             self._closing = True
             self._status_timer.stop()
+            self.estop_guard.remove()
             try:
                 self.save_all()
             except OSError as exc:  # a read-only folder must not keep the window open

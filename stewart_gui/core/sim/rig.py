@@ -39,6 +39,7 @@ from stewart_gui.core.boards import (
     BoardStatus,
     LinkCounters,
     PulseLimits,
+    check_pulses,
     register_board,
 )
 from stewart_gui.core.geometry import PlatformGeometry, Pose
@@ -227,10 +228,16 @@ class SimRig:
 
     def _track_pose(self, angles: np.ndarray, iterations: int) -> None:
         pose = self.pose
+        if not np.all(np.isfinite(angles)):
+            return  # no servo angles to follow (nothing moves the plate)
         for _ in range(iterations):
             guess = self.solver.angles_deg(pose[3], pose[4], pose[5], pose[:3])
-            if not np.all(np.isfinite(guess)):
-                return
+            if not (np.all(np.isfinite(guess)) and np.all(np.isfinite(pose))):
+                # The estimate left the workspace (servo angles no pose matches): start again
+                # from home, always reachable, instead of staying jammed at the last tilt.
+                pose[:] = 0.0
+                self._pose_error_deg = math.inf
+                continue
             residual = angles - guess
             self._pose_error_deg = float(np.abs(residual).max())
             pose += self._jinv @ residual
@@ -332,7 +339,9 @@ class SimRig:
 
     @_locked
     def write_pulses(self, pulses_us) -> None:
-        """Command the servos (µs); in ideal mode the plate is there at once."""
+        """Command the servos (µs); in ideal mode the plate is there at once. Anything but six
+        numbers is a PulseError (a BoardError), as on every board."""
+        pulses_us = check_pulses(pulses_us)
         if self._fail_board:
             self._connected = False
             self._counters.errors += 1
@@ -345,7 +354,7 @@ class SimRig:
                 s.pulse_to_angle(p)
                 for s, p in zip(
                     self.calibration.servos,
-                    pulses_us.tolist() if isinstance(pulses_us, np.ndarray) else pulses_us,
+                    pulses_us,
                 )
             ]
         )
