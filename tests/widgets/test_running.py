@@ -76,8 +76,9 @@ def test_a_lost_board_faults_with_a_message_and_reconnecting_recovers(running, q
     session.simulator.fail_board(True)  # the board is unplugged
     qtbot.waitUntil(lambda: session.state == "FAULT", timeout=3000)
     assert "board lost" in session.reason
-    assert "FAULT" in running.statusBar().currentMessage()
-    assert "board lost" in running.reason_label.text()
+    # The loop thread's state change reaches the window queued: wait for it, don't race it.
+    qtbot.waitUntil(lambda: "FAULT" in running.statusBar().currentMessage(), timeout=3000)
+    qtbot.waitUntil(lambda: "board lost" in running.reason_label.text(), timeout=3000)
     hardware = running.panes["dock_hardware"]
     hardware.connect_button.click()  # plugged back in: Connect
     assert "connected" in hardware.link_label.text()
