@@ -261,7 +261,7 @@ def test_a_lost_camera_faults_with_a_message(running, qtbot):
     session.simulator.fail_camera(True)  # the camera is unplugged
     qtbot.waitUntil(lambda: session.state == "FAULT", timeout=3000)
     assert "camera lost" in session.reason
-    assert "camera lost" in running.reason_label.text()
+    qtbot.waitUntil(lambda: "camera lost" in running.reason_label.text(), timeout=3000)
     session.simulator.fail_camera(False)
     running.action_start.trigger()
     qtbot.waitUntil(lambda: session.running, timeout=3000)
