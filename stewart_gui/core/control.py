@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 from stewart_gui.core.fuzzy import (
     Binding,
@@ -89,6 +89,9 @@ class _TwoAxis:
 
     def __init__(self) -> None:
         self.reset()
+
+    def _axis(self) -> Any:
+        raise NotImplementedError
 
     def reset(self) -> None:
         self._x, self._y = self._axis(), self._axis()
@@ -307,8 +310,8 @@ class FuzzyController:
     def _run(self, values: list[float]) -> list[float]:
         """Outputs (in the rule set's order) for input values (in its order)."""
         if self._lut is not None:
-            out = self._lut.evaluate(dict(zip(self.evaluator.input_names, values)))
-            return [out[n] for n in self.evaluator.output_names]
+            named = self._lut.evaluate(dict(zip(self.evaluator.input_names, values)))
+            return [named[n] for n in self.evaluator.output_names]
         out, fell_back = self.evaluator._evaluate_values(values)
         if fell_back:
             self.defaulted = True

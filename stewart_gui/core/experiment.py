@@ -283,6 +283,7 @@ def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, cloc
     clock = clock or SimClock()
     rig = SimRig(sim, clock=clock)
     rig.connect()
+    sensor: VisionSensor | IdealSensor
     if config.camera == "virtual":
         rig.open()
         sensor = VisionSensor(rig, _pipeline_for(rig))
@@ -470,7 +471,7 @@ PAPER_RESULTS = {
 
 def summarise(runs: list[RunResult]) -> dict:
     """Aggregate runs of one controller: how many settled, worst settling time and band."""
-    settled = [r.metrics.settling_time_s for r in runs if r.metrics.settled]
+    settled = [t for r in runs if (t := r.metrics.settling_time_s) is not None]
     return {
         "runs": len(runs),
         "settled": len(settled),
@@ -609,8 +610,9 @@ def tuning_cost(
     cost = 0.0
     for r in runs:
         m = r.metrics
-        cost += m.settling_time_s if m.settled else 2.0 * duration_s
-        cost += 2.0 * max(0.0, m.settling_time_s - targets.settle_s) if m.settled else 0.0
+        t = m.settling_time_s
+        cost += t if t is not None else 2.0 * duration_s
+        cost += 2.0 * max(0.0, t - targets.settle_s) if t is not None else 0.0
         cost += 0.1 * max(0.0, m.overshoot_pct - 0.5 * targets.overshoot_pct)
         cost += max(0.0, m.band_peak_mm - 0.7 * targets.steady_band_mm)
         cost += 50.0 if m.ball_lost else 0.0

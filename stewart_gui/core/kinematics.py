@@ -173,6 +173,7 @@ def servo_jacobian(geometry: PlatformGeometry, pose: Pose) -> np.ndarray:
     alpha = np.radians(ik.servo_angles_deg)
     beta = np.radians(geometry.servo_beta_deg)
     a = geometry.horn_length
+    assert ik.platform_points is not None and ik.horn_tips is not None  # set by inverse_kinematics
     diff = ik.platform_points - ik.horn_tips  # q − A
     dtip = np.column_stack(
         [-a * np.sin(alpha) * np.cos(beta), -a * np.sin(alpha) * np.sin(beta), a * np.cos(alpha)]
@@ -284,7 +285,8 @@ def max_tilt_deg(
 
 def tilt_limits(geometry: PlatformGeometry, z: float = 0.0) -> TiltLimits:
     """Largest roll and largest pitch reachable (each alone, the smaller of ± sides) at z."""
-    roll_pos, pitch_pos, roll_neg, pitch_neg = max_tilt_deg(geometry, [0.0, 90.0, 180.0, 270.0], z)
+    sides = np.asarray(max_tilt_deg(geometry, np.array([0.0, 90.0, 180.0, 270.0]), z))
+    roll_pos, pitch_pos, roll_neg, pitch_neg = sides
     return TiltLimits(float(min(roll_pos, roll_neg)), float(min(pitch_pos, pitch_neg)), z)
 
 

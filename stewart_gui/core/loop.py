@@ -353,7 +353,7 @@ class Recorder:
             self._csv.writerow(fields)
         self.video_path = Path(video_path) if video_path else None
         self._fps = fps
-        self._video = None
+        self._video: Any = None  # a cv2.VideoWriter once the first frame arrives
         self.rows = 0
         self.frames = 0
 
@@ -465,7 +465,7 @@ class ControlLoop:
         self.board = board
         self.estimator = estimator
         self.clock = clock or WallClock()
-        self.controller = None
+        self.controller: Any = None  # a control.Controller, set just below
         self.set_controller(controller)
         self.set_setpoint(setpoint)
         capacity = max(16, int(math.ceil(self.config.telemetry_s / self.config.period_s)))

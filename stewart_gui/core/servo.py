@@ -76,6 +76,14 @@ _FIELDS = ("neutral_us", "us_per_deg", "direction", "trim_deg", "min_us", "max_u
 class ServoCalibrationSet:
     """Calibrations of the six servos, vectorised for the control loop."""
 
+    # One array per field of _FIELDS (six values each), set by _refresh().
+    _neutral_us: np.ndarray
+    _us_per_deg: np.ndarray
+    _direction: np.ndarray
+    _trim_deg: np.ndarray
+    _min_us: np.ndarray
+    _max_us: np.ndarray
+
     def __init__(self, servos: list[ServoCalibration] | None = None) -> None:
         servos = (
             list(servos)

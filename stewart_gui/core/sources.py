@@ -261,6 +261,7 @@ class CameraSource:
         self._reader.stall_timeout_s = self.stall_timeout_s
 
     def _read_reader(self) -> Frame | None:
+        assert self._reader is not None
         try:
             return self._reader.latest()
         except SourceError:
@@ -308,6 +309,20 @@ class _RecordedSource:
 
     # Subclasses: _open_files(), _next_image() -> ndarray | None (None at the end), _rewind(),
     # _skip_one() -> bool, _release().
+    def _open_files(self) -> None:
+        raise NotImplementedError
+
+    def _next_image(self) -> np.ndarray | None:
+        raise NotImplementedError
+
+    def _rewind(self) -> None:
+        raise NotImplementedError
+
+    def _skip_one(self) -> bool:
+        raise NotImplementedError
+
+    def _release(self) -> None:
+        raise NotImplementedError
 
     def open(self) -> None:
         self.close()
@@ -382,16 +397,20 @@ class VideoFileSource(_RecordedSource):
         self.frame_count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
 
     def _next_image(self) -> np.ndarray | None:
+        assert self._cap is not None
         ok, image = self._cap.read()
         return image if ok else None
 
     def _skip_one(self) -> bool:
+        assert self._cap is not None
         return bool(self._cap.grab())
 
     def _rewind(self) -> None:
+        assert self._cap is not None
         self._cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
 
     def _release(self) -> None:
+        assert self._cap is not None
         self._cap.release()
         self._cap = None
 

@@ -139,7 +139,8 @@ class ServoBoard(Protocol):
     ``link_restored`` events.
     """
 
-    connected: bool
+    @property
+    def connected(self) -> bool: ...
 
     def connect(self) -> BoardInfo: ...
     def write_pulses(self, pulses_us: Sequence[float]) -> None: ...
@@ -398,6 +399,7 @@ class SerialBoard:
 
     def _write(self, data: bytes) -> None:
         self._require_port()
+        assert self._ser is not None
         try:
             self._ser.write(data)
         except (serial.SerialException, OSError) as exc:
@@ -406,6 +408,7 @@ class SerialBoard:
 
     def _read_available(self) -> bytes:
         self._require_port()
+        assert self._ser is not None
         try:
             waiting = self._ser.in_waiting
             data = self._ser.read(waiting) if waiting else b""
@@ -427,6 +430,7 @@ class SerialBoard:
             if remaining <= 0:
                 return False
             # Wait for one byte without spinning (reads block up to _POLL_S).
+            assert self._ser is not None  # _read_available() raised if the port closed
             try:
                 first = self._ser.read(1)
             except (serial.SerialException, OSError) as exc:

@@ -46,7 +46,7 @@ ABS_MAX_US = 2500
 MIN_WATCHDOG_MS = 20
 MAX_DECODED = 64
 
-_CRC = Calculator(Crc16.IBM_3740, optimized=True)  # IBM-3740 is CCITT-FALSE's catalogue name
+_CRC = Calculator(Crc16.IBM_3740.value, optimized=True)  # IBM-3740 is CCITT-FALSE's catalogue name
 
 
 def crc16(data: bytes) -> int:
@@ -170,7 +170,7 @@ def parse_ack(payload: bytes) -> Ack:
 def parse_status(payload: bytes) -> Status:
     if len(payload) != 27 + 2 * CHANNELS:
         raise ValueError(f"STATUS of {len(payload)} bytes, expected {27 + 2 * CHANNELS}")
-    head = struct.unpack_from("<6IBH", payload)
+    head: tuple[int, int, int, int, int, int, int, int] = struct.unpack_from("<6IBH", payload)
     return Status(*head, outputs_us=struct.unpack_from("<6H", payload, 27))
 
 

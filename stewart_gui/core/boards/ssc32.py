@@ -128,7 +128,12 @@ class Ssc32Board(SerialBoard):
         if self._query_sent_s is None:
             self._write(b"Q\r")
             self._query_sent_s = time.monotonic()
-        if not self._read_for(0.5, lambda data: (self._rx.extend(data), self._take_q())[1]):
+
+        def take(data: bytes) -> bool:
+            self._rx.extend(data)
+            return self._take_q()
+
+        if not self._read_for(0.5, take):
             raise BoardError(f"{self.port}: no answer to Q")
         self._query_sent_s = None
         return {

@@ -422,10 +422,10 @@ class Evaluator:
             return [out[n] for n in self.output_names], bool(fell_back)
         result, defaulted = [], False
         for o, cut in zip(self._outputs, self._cuts(self._memberships(values))):
-            v = o.fast_centroid(cut)
-            if v is None:
-                v, defaulted = o.default, True
-            result.append(v)
+            centroid = o.fast_centroid(cut)
+            if centroid is None:
+                centroid, defaulted = o.default, True
+            result.append(centroid)
         return result, defaulted
 
     def _evaluate_slow(self, values: list[float], defaulted: list[str] | None) -> dict:
@@ -660,7 +660,7 @@ class LookupTable:
         self._corners = [[(c >> (n_in - 1 - d)) & 1 for d in range(n_in)] for c in range(2**n_in)]
         self._inv_step = [1.0 / st for st in self._step]
         if n_in == 2:
-            self.evaluate = self._evaluate_2d  # the common case, unrolled for speed
+            self.evaluate = self._evaluate_2d  # type: ignore[method-assign]  # the common case, unrolled for speed
         self.max_error, self.max_error_fraction = self._measure(evaluator, axes)
 
     def _measure(self, evaluator: Evaluator, axes: list[np.ndarray]):

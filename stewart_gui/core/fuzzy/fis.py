@@ -136,6 +136,8 @@ def parse_fis(text: str, name: str = "fis") -> RuleSet:
         if not kv:
             raise FisError(f"line {lineno}: cannot read {line!r}")
         target = system if section == "System" else current
+        if target is None:
+            raise FisError(f"line {lineno}: {line!r} is outside a section")
         target[kv.group(1)] = (kv.group(2).strip(), lineno)
     return _build(system, system_line, variables, rule_lines, name, ours)
 
@@ -420,8 +422,8 @@ def format_fis(ruleset: RuleSet) -> str:
             ants.append(-idx if mine and mine[0].negated else idx)
         cons = []
         for v in ruleset.outputs:
-            mine = [c for c in r.consequents if c.variable == v.name]
-            cons.append(v.term_names().index(mine[0].term) + 1 if mine else 0)
+            theirs = [c for c in r.consequents if c.variable == v.name]
+            cons.append(v.term_names().index(theirs[0].term) + 1 if theirs else 0)
         conn = 1 if r.connective == "and" or len(r.antecedents) == 1 else 2
         lines.append(
             f"{' '.join(map(str, ants))}, {' '.join(map(str, cons))} ({_num(r.weight)}) : {conn}"

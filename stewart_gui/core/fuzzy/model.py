@@ -328,11 +328,11 @@ class RuleSet:
         for c in rule.antecedents:
             out.extend(self._ref_problems(c.variable, c.term, want_input=True))
         seen = set()
-        for c in rule.consequents:
-            out.extend(self._ref_problems(c.variable, c.term, want_input=False))
-            if c.variable in seen:
-                out.append(f"names output {c.variable!r} twice")
-            seen.add(c.variable)
+        for q in rule.consequents:
+            out.extend(self._ref_problems(q.variable, q.term, want_input=False))
+            if q.variable in seen:
+                out.append(f"names output {q.variable!r} twice")
+            seen.add(q.variable)
         return out
 
     def _ref_problems(self, var: str, term: str, *, want_input: bool) -> list[str]:
@@ -463,9 +463,9 @@ class RuleSet:
                 cells.append(cell)
                 for dim in range(len(cell)):
                     for step in (-1, 1):
-                        nb = list(cell)
-                        nb[dim] += step
-                        nb = tuple(nb)
+                        moved = list(cell)
+                        moved[dim] += step
+                        nb = tuple(moved)
                         if 0 <= nb[dim] < n and mask[nb] and not seen[nb]:
                             seen[nb] = True
                             queue.append(nb)
@@ -536,9 +536,8 @@ class RuleSet:
         users = [
             i
             for i, r in enumerate(self.rules, start=1)
-            if any(
-                c.variable == variable and c.term == term for c in [*r.antecedents, *r.consequents]
-            )
+            if any(c.variable == variable and c.term == term for c in r.antecedents)
+            or any(c.variable == variable and c.term == term for c in r.consequents)
         ]
         if users:
             raise EditRefused(
@@ -619,7 +618,7 @@ class RuleSet:
 
     def to_dict(self) -> dict:
         def var(v: Variable) -> dict:
-            d = {
+            d: dict[str, Any] = {
                 "name": v.name,
                 "range": [v.range[0], v.range[1]],
                 "unit": v.unit,

@@ -189,7 +189,7 @@ def _pi(a: float, b: float, c: float, d: float) -> ScalarMF:
     return lambda x: rise(x) * fall(x)
 
 
-_SCALAR = {
+_SCALAR: dict[str, Callable[..., ScalarMF]] = {
     "triangle": _tri,
     "trapezoid": _trap,
     "gaussian": _gauss,

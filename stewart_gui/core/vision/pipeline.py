@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import asdict, dataclass, field, fields
+from typing import cast
 
 import cv2
 import numpy as np
@@ -100,7 +101,7 @@ class VisionConfig:
                 or not all(math.isfinite(c) for p in corners for c in p)
             ):
                 raise ValueError("plate_corners_px must be four finite (x, y) points")
-            self.plate_corners_px = corners
+            self.plate_corners_px = cast("tuple[tuple[float, float], ...]", corners)
         if self.camera_focal_px is not None and not (
             math.isfinite(self.camera_focal_px) and self.camera_focal_px > 0
         ):
@@ -318,6 +319,7 @@ class VisionPipeline:
     def _plate_moved(self, frame: np.ndarray) -> bool:
         """Probe just inside and outside each edge's middle: still dark inside, light out?"""
         plate = self._plate
+        assert plate is not None
         xs, ys, inside = plate.probes
         grey = frame[ys, xs].astype(np.float32) @ np.array([0.114, 0.587, 0.299], np.float32)
         return bool(np.any((grey < plate.dark_threshold) != inside))
@@ -357,6 +359,7 @@ class VisionPipeline:
         """Re-detect the plate around where it was (cheaper than the whole frame); None if it
         is not wholly inside that region any more."""
         rows, cols = frame.shape[:2]
+        assert self._plate is not None
         x0, y0, x1, y1 = self._plate.bbox
         x0, y0 = max(0, x0 - _NEAR_PX), max(0, y0 - _NEAR_PX)
         x1, y1 = min(cols, x1 + _NEAR_PX), min(rows, y1 + _NEAR_PX)
@@ -384,6 +387,7 @@ class VisionPipeline:
     def _window(self) -> tuple[int, int, int, int] | None:
         """The tracking window around the last ball position, or None (search the plate)."""
         plate = self._plate
+        assert plate is not None
         full = plate.bbox
         if not self.config.tracking or self._last_ball is None:
             return None
@@ -405,6 +409,7 @@ class VisionPipeline:
         timer.lap("hsv")
         mask = cfg.ball.mask(hsv)
         timer.lap("mask")
+        assert self._plate is not None
         in_plate = cv2.bitwise_and(mask, self._plate.mask[y0:y1, x0:x1])
         if keep_stages:
             # The seed's ROI and grey stages; the contours below come from the same pixels
@@ -433,6 +438,7 @@ class VisionPipeline:
         blocks blurs and halves in one pass), then with the seed's stages at full resolution
         around the few likely blobs."""
         cfg, plate = self.config, self._plate
+        assert plate is not None
         r_exp = self._expected_radius_px(plate.px_per_mm, plate.camera_mm)
         if r_exp < _COARSE_MIN_RADIUS_PX:
             return self._find_ball(frame, plate.bbox, False, timer, {})
@@ -478,6 +484,7 @@ class VisionPipeline:
 
     def _best_candidate(self, contours, shape_hw) -> _Ball | None:
         cfg = self.config
+        assert self._plate is not None
         r_exp = self._expected_radius_px(self._plate.px_per_mm, self._plate.camera_mm)
         a_exp = np.pi * r_exp * r_exp
         h, w = shape_hw
@@ -532,6 +539,7 @@ class VisionPipeline:
 
     def _draw_contours(self, frame, contours, best: _Ball | None) -> np.ndarray:
         out = frame.copy()
+        assert self._plate is not None
         cv2.polylines(
             out,
             [np.round(self._plate.outline_px).astype(np.int32)],

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -57,7 +58,7 @@ def homography(corners_px: np.ndarray, corners_mm: np.ndarray) -> np.ndarray:
     ).astype(np.float64)
 
 
-def apply_homography(h: np.ndarray, points: np.ndarray) -> np.ndarray:
+def apply_homography(h: np.ndarray, points: ArrayLike) -> np.ndarray:
     """Apply a 3x3 homography to N×2 points."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     hom = np.column_stack([pts, np.ones(len(pts))]) @ h.T
@@ -312,7 +313,7 @@ def camera_position_mm(h_img_to_mm: np.ndarray, focal_px: float, image_size) -> 
     return -rot.T @ t
 
 
-def ball_on_plate_mm(seen_mm: np.ndarray, camera_mm: np.ndarray, ball_radius_mm: float):
+def ball_on_plate_mm(seen_mm: ArrayLike, camera_mm: np.ndarray, ball_radius_mm: float):
     """Correct the parallax of a ball's centre one radius above the plate.
 
     ``seen_mm`` is where the ray from the camera through the ball's centre meets the plate;

@@ -188,7 +188,7 @@ def render(scene: SynthScene) -> SynthFrame:
         if scene.noise_sigma:
             noise = np.empty(f.shape, np.float32)
             cv2.setRNGSeed(scene.seed)  # OpenCV's generator: several times numpy's speed
-            cv2.randn(noise, (0.0,) * 3, (float(scene.noise_sigma),) * 3)
+            cv2.randn(noise, (0.0,) * 3, (float(scene.noise_sigma),) * 3)  # type: ignore[call-overload]  # Scalars
             f += noise
         out = np.clip(f, 0, 255).astype(np.uint8)
     center = proj.plate_px(np.zeros((1, 2)))[0]
