@@ -460,7 +460,8 @@ class Circle:
 
 @dataclass(frozen=True)
 class FigureEight:
-    """Lissajous 1:2 figure eight, ``width_mm`` across and ``height_mm`` high, through the centre."""
+    """Lissajous 1:2 figure eight, ``width_mm`` across and ``height_mm`` high, through the
+    centre."""
 
     width_mm: float = 120.0
     height_mm: float = 60.0

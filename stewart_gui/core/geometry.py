@@ -8,12 +8,14 @@ A servo angle of 0 is a level horn; a positive angle lifts the horn's tip.
 from __future__ import annotations
 
 import math
-import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
+
+from stewart_gui.core import toml_compat as tomllib
 
 N_LEGS = 6
 T = TypeVar("T")

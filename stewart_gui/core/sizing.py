@@ -11,11 +11,11 @@ physics written through the Jacobian, so it covers any pose rather than a single
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from stewart_gui.core import toml_compat as tomllib
 from stewart_gui.core.geometry import N_LEGS, PlatformGeometry, Pose, rotation_matrix
 from stewart_gui.core.kinematics import (
     _rotation_derivatives,

@@ -244,7 +244,7 @@ class MainWindow(QMainWindow):
             self.panes.build(name)
 
     def _build_pane(self, name: str) -> QWidget:
-        title = dict((n, t) for n, t, _a in PANES)[name]
+        title = {n: t for n, t, _a in PANES}[name]
         dock = self.docks[name]
         factory = self._factories.get(name)
         try:

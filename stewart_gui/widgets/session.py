@@ -17,7 +17,6 @@ from PySide6.QtCore import QObject, Qt, Signal
 from stewart_gui import settings as settings_io
 from stewart_gui.settings import Settings
 
-
 #: Telemetry kept by the loop: the longest history the plots offer (about 10 MB at 60 Hz).
 TELEMETRY_S = 600.0
 
@@ -77,7 +76,7 @@ class Session(QObject):
 
             self._geometry = PlatformGeometry.default()
             if self.settings.geometry_toml:
-                import tomllib
+                from stewart_gui.core import toml_compat as tomllib
 
                 try:
                     self._geometry = PlatformGeometry.from_dict(

@@ -6,9 +6,9 @@ import json
 
 import numpy as np
 
-from tests.support import run_cli
 from stewart_gui.core.geometry import PlatformGeometry, Pose
 from stewart_gui.core.kinematics import inverse_kinematics
+from tests.support import run_cli
 
 
 def test_ik_json_matches_the_library():

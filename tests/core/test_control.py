@@ -182,7 +182,7 @@ def test_filters_beat_the_raw_difference_on_noise():
         "lowpass": LowPassDerivativeEstimator(3.0),
         "kalman": KalmanEstimator(accel_std_mm_s2=200.0, meas_std_mm=1.0),
     }
-    sq = {k: 0.0 for k in ests}
+    sq = dict.fromkeys(ests, 0.0)
     t = 0.0
     for i in range(2000):
         t += rnd.uniform(0.008, 0.012)

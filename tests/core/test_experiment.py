@@ -83,7 +83,6 @@ def test_too_short_a_trace_is_refused():
 # -- scripted runs on the simulator (ideal sensor, the PID baseline) ----------------------------
 
 from stewart_gui.core.control import PIDController, make_estimator  # noqa: E402
-
 from stewart_gui.core.experiment import (  # noqa: E402
     ExperimentConfig,
     Push,

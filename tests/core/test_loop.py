@@ -7,8 +7,8 @@ import threading
 
 import numpy as np
 import pytest
-from stewart_gui.core.control import PIDController, make_estimator
 
+from stewart_gui.core.control import PIDController, make_estimator
 from stewart_gui.core.geometry import PlatformGeometry, Pose
 from stewart_gui.core.kinematics import inverse_kinematics
 from stewart_gui.core.loop import (

@@ -21,7 +21,6 @@ from a worker, or at a slow rate). Other kinds (the simulator) plug in with
 from __future__ import annotations
 
 import importlib
-
 from collections.abc import Callable
 
 from stewart_gui.core.boards.base import (

@@ -92,7 +92,7 @@ class MaestroBoard(SerialBoard):
         self.first_channel = first_channel
         self.set_multiple = set_multiple
         self.health_interval_s = health_interval_s
-        self.error_counts: dict[str, int] = {name: 0 for name in ERROR_BITS}
+        self.error_counts: dict[str, int] = dict.fromkeys(ERROR_BITS, 0)
         self._rx = bytearray()
         self._query_sent_s: float | None = None
         self._last_query_s = 0.0

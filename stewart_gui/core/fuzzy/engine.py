@@ -667,7 +667,7 @@ class LookupTable:
         centres = np.meshgrid(*[(a[1:] + a[:-1]) / 2.0 for a in axes], indexing="ij")
         rng = np.random.default_rng(0)
         random = [rng.uniform(lo, hi, 500) for lo, hi in evaluator._ranges]
-        err = {name: 0.0 for name in self.output_names}
+        err = dict.fromkeys(self.output_names, 0.0)
         for pts in ([c.ravel() for c in centres], random):
             exact = evaluator.evaluate_many(dict(zip(self.input_names, pts)))
             for j in range(pts[0].size):

@@ -7,9 +7,10 @@ as evalfis does; it has no controller binding (the controller then guesses one).
 What the format cannot hold (the binding, the semantics and output sample count, units and
 outputs' defaults), :func:`write_fis` keeps in ``% stewart-gui KEY {json}`` comment lines at
 the top, which MATLAB skips and :func:`read_fis` reads back: a file we wrote gives the same
-controller as the rule set it came from. Supported: the nine shapes of :mod:`.shapes`, AND / OR rules, weights,
-negated antecedents (negative indices), "don't care" (0), several outputs. Refused, with the
-line number: Sugeno systems, custom methods or shapes, negated consequents.
+controller as the rule set it came from. Supported: the nine shapes of :mod:`.shapes`,
+AND / OR rules, weights, negated antecedents (negative indices), "don't care" (0), several
+outputs. Refused, with the line number: Sugeno systems, custom methods or shapes, negated
+consequents.
 """
 
 from __future__ import annotations

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from stewart_gui.core.boards import BoardDisconnected, ServoBoard, open_board
 from stewart_gui.core.kinematics import forward_kinematics
 from stewart_gui.core.loop import SimClock
 from stewart_gui.core.sim import BALLS, PlantConfig
-from stewart_gui.core.boards import BoardDisconnected, ServoBoard, open_board
 from stewart_gui.core.sim.rig import SimConfig, SimRig
 from stewart_gui.core.sources import FrameSource, SourceError
 
