@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import os
+import site
 import subprocess
 import venv
+from pathlib import Path
 
 import pytest
 
@@ -15,12 +17,23 @@ from tests.support import REPO_ROOT
 @pytest.mark.slow
 def test_wheel_install_runs_ik_from_another_folder(tmp_path):
     env_dir = tmp_path / "venv"
-    # System site-packages supply the dependencies; the project itself is installed for real
-    # (not editable), so its resources must come from inside the installed package. No pip of
-    # its own: the ensurepip one would bring an old setuptools without bdist_wheel.
-    venv.EnvBuilder(system_site_packages=True, with_pip=False).create(env_dir)
+    # The dependencies (and pip, and a setuptools with bdist_wheel) come from the environment
+    # running the tests -- the active venv, not the base interpreter that
+    # system_site_packages=True would inherit -- through a .pth file; the project itself is
+    # installed for real (not editable), so its resources must come from inside the package.
+    venv.EnvBuilder(system_site_packages=False, with_pip=False).create(env_dir)
     bindir = env_dir / ("Scripts" if os.name == "nt" else "bin")
     py = bindir / ("python.exe" if os.name == "nt" else "python")
+    purelib = subprocess.run(
+        [str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    ours = [*site.getsitepackages()]
+    if site.ENABLE_USER_SITE:
+        ours.append(site.getusersitepackages())
+    (Path(purelib) / "_test_env_packages.pth").write_text("\n".join(ours) + "\n")
     build = subprocess.run(
         [
             str(py),

@@ -31,7 +31,7 @@ def test_servo_test_sweeps_every_servo_and_every_update_is_acknowledged(start_vi
     # neutral + 6 servos × 21 steps + neutral
     assert sent == 1 + 6 * 21 + 1 and acked == sent and errors == 0 and clamped == 0
     assert "watchdog_trips=0" in result.stdout and "frames_bad_crc=0" in result.stdout
-    for s in range(6):
+    for s in range(1, 7):  # numbered as in the GUI (s1..s6)
         assert f"servo {s}: 1100 .. 1900 µs (limits 700..2300, neutral 1500)" in result.stdout
 
 

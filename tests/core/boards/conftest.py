@@ -1,20 +1,28 @@
 """A serial device on a real pseudo-terminal whose far end is a small Python responder, for
-boards we cannot build here (Maestro, SSC-32): the drivers use real pyserial on a real tty."""
+boards we cannot build here (Maestro, SSC-32): the drivers use real pyserial on a real tty.
+
+Pseudo-terminals are POSIX-only: on Windows the tests that need ``pty_device`` skip (the rest of
+the folder still runs), so nothing POSIX is imported at the top.
+"""
 
 from __future__ import annotations
 
 import os
 import select
+import sys
 import threading
-import tty
 
 import pytest
+
+HAS_PTY = sys.platform != "win32"
 
 
 class PtyDevice:
     """``respond(data) -> bytes`` sees every chunk the host writes and returns the reply."""
 
     def __init__(self, respond) -> None:
+        import tty  # POSIX only
+
         self.respond = respond
         self.received = bytearray()
         self.master, self._slave = os.openpty()
@@ -53,8 +61,15 @@ class PtyDevice:
                 pass
 
 
+def require_pty() -> None:
+    """Skip the calling test where there are no pseudo-terminals (Windows)."""
+    if not HAS_PTY:
+        pytest.skip("needs a POSIX pseudo-terminal (os.openpty), which Windows lacks")
+
+
 @pytest.fixture
 def pty_device():
+    require_pty()
     devices: list[PtyDevice] = []
 
     def make(respond) -> PtyDevice:

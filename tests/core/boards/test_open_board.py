@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from stewart_gui.core.boards import board_kinds, open_board
+from stewart_gui.core.kinematics import forward_kinematics
 from tests.support import REPO_ROOT
 
 
@@ -29,10 +30,25 @@ def test_sim_board_opens_by_kind_and_moves():
 def test_sim_board_takes_the_options_serial_boards_take():
     from stewart_gui.core.boards import PulseLimits
 
-    board = open_board("sim", "COM3", 115200, limits=PulseLimits.uniform())
-    board.connect()
-    board.neutral()
-    board.close()
+    # A serial port, a baud and pulse limits mean nothing to the simulator: it opens anyway,
+    # reports its calibration's limits (not the ones passed) and goes level on neutral().
+    passed = PulseLimits.uniform(min_us=1200.0, neutral_us=1500.0, max_us=1800.0)
+    board = open_board("sim", "COM3", 115200, limits=passed)
+    info = board.connect()
+    try:
+        assert board.connected
+        cal = board.calibration
+        assert info.limits.min_us == tuple(s.min_us for s in cal.servos)
+        assert info.limits.max_us == tuple(s.max_us for s in cal.servos)
+        assert info.limits != passed
+        board.neutral()
+        # neutral() commands the level pose: the forward kinematics of the commanded horn
+        # angles is a plate with no roll and no pitch
+        pose = forward_kinematics(board.geometry, np.asarray(board.servos.command_deg))
+        assert abs(pose.roll) < 1e-6 and abs(pose.pitch) < 1e-6
+    finally:
+        board.close()
+    assert not board.connected
 
 
 def test_unknown_kind_names_the_known_ones():

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import threading
 import time
+import types
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
+from stewart_gui.core import sources
 from stewart_gui.core.sources import (
     CameraSource,
     FrameSource,
@@ -158,30 +161,38 @@ def test_stream_that_ends_is_reported_and_can_be_reopened(tmp_path):
     camera.close()
 
 
-def test_latest_frame_reader_reports_a_stall(tmp_path):
+def test_latest_frame_reader_reports_a_stall(monkeypatch):
     class Stalled:
         """A capture whose driver hangs in read() (as unplugged cameras can) until released."""
 
         def __init__(self):
-            self.released = False
+            self.released = threading.Event()
 
         def read(self):
-            while not self.released:
-                time.sleep(0.01)
+            self.released.wait()
             return False, None
 
         def release(self):
-            self.released = True
+            self.released.set()
 
+    # The reader's clock is a fake one the test moves: no sleeps, no race with the machine's load.
+    now = [100.0]
+    monkeypatch.setattr(
+        sources, "time", types.SimpleNamespace(monotonic=lambda: now[0], sleep=time.sleep)
+    )
     cap = Stalled()
     reader = LatestFrameReader(cap, "camera 3", stall_timeout_s=0.05)
-    time.sleep(0.08)
+    assert reader.latest() is None  # no frame yet, but not late either
+    now[0] += 0.049
+    assert reader.latest() is None
+    now[0] += 0.002  # 51 ms without a frame
     with pytest.raises(SourceError, match="no frame from camera 3"):
         reader.latest()
-    start = time.monotonic()
-    reader.stop(timeout_s=0.05)  # never waits long on a stuck driver
-    assert time.monotonic() - start < 1.0
-    cap.release()
+    reader.stop(timeout_s=0.05)  # returns although the driver is still stuck in read()
+    assert reader.running and not cap.released.is_set()
+    cap.release()  # the driver lets go: the thread ends and releases the capture itself
+    reader._thread.join(5)
+    assert not reader.running
 
 
 def test_camera_backend_per_platform():
