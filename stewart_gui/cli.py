@@ -42,6 +42,10 @@ def build_parser() -> argparse.ArgumentParser:
             continue
         module = importlib.import_module(f"{commands.__name__}.{info.name}")
         module.register(subparsers)
+    for action in subparsers._choices_actions:  # a description at least as good as the help
+        sub = subparsers.choices[action.dest]
+        if not sub.description:
+            sub.description = action.help
     return parser
 
 

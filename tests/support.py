@@ -14,9 +14,12 @@ from pathlib import Path
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
-def run_cli(*args: str, cwd: Path | None = None, timeout_s: float = 120, **kwargs):
-    """Run ``python -m stewart_gui ARGS`` from this checkout and return the CompletedProcess."""
-    env = dict(os.environ)
+def run_cli(
+    *args: str, cwd: Path | None = None, timeout_s: float = 120, env: dict | None = None, **kwargs
+):
+    """Run ``python -m stewart_gui ARGS`` from this checkout and return the CompletedProcess
+    (``env``: the environment to start from, default this one)."""
+    env = dict(os.environ if env is None else env)
     env["PYTHONPATH"] = str(REPO_ROOT) + os.pathsep + env.get("PYTHONPATH", "")
     return subprocess.run(
         [sys.executable, "-m", "stewart_gui", *args],

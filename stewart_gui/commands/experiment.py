@@ -6,14 +6,30 @@ import argparse
 import sys
 from pathlib import Path
 
+from stewart_gui.commands._args import add_alias, add_command, number, output_file, progress, wrote
 from stewart_gui.commands._common import parse_numbers
+
+#: Longest simulated run: an hour (a run's telemetry is kept in memory).
+MAX_DURATION_S = 3600.0
 
 PAPER_CONTROLLERS = ("fuzzy1", "fuzzy2", "fuzzy3", "fuzzy-pd", "pid")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
-        "experiment", help="run a controller on the simulator from the corners (or --paper)"
+    p = add_command(
+        subparsers,
+        "experiment",
+        help="run a controller on the simulator from the corners (or --paper)",
+        description="Runs a controller on the simulated rig (virtual camera and the real vision "
+        "by default) from the plate's four corners, or from one point, or along a trajectory, "
+        "and prints settling time, band, overshoot and tracking error per run; --paper runs the "
+        "seed paper's five controllers beside its figures.",
+        examples=[
+            "stewart-gui experiment --paper",
+            "stewart-gui experiment --controller tuned-pd --trajectory eight --size-mm 80 "
+            "--period-s 8",
+            "stewart-gui experiment --controller pid --duration-s 10 --json --plot runs.png",
+        ],
     )
     p.add_argument(
         "--controller",
@@ -32,42 +48,71 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="corners|X,Y",
         help="the four corners (default) or one point in mm",
     )
+    duration = number(0.1, MAX_DURATION_S, unit="s")
     p.add_argument(
-        "--duration",
-        type=float,
+        "--duration-s",
+        dest="duration",
+        type=duration,
         default=None,
         metavar="S",
-        help="seconds of simulated time per run (default 30; 60 with --paper)",
+        help=f"seconds of simulated time per run, up to {MAX_DURATION_S:g} "
+        "(default 30; 60 with --paper)",
     )
-    p.add_argument("--seed", type=int, default=0)
+    add_alias(p, "--duration", "duration", type=duration)
+    p.add_argument(
+        "--seed",
+        type=number(0, 2**32 - 1, integer=True),
+        default=0,
+        help="seed of the simulated noise (default 0)",
+    )
     p.add_argument(
         "--camera",
         choices=("ideal", "virtual"),
         default="virtual",
         help="virtual camera + real vision (default) or the true position",
     )
-    p.add_argument("--fps", type=float, default=60.0, help="virtual camera frame rate (default 60)")
     p.add_argument(
-        "--latency",
-        type=int,
-        default=1,
-        metavar="FRAMES",
-        help="camera latency in frames (default 1)",
+        "--fps",
+        type=number(1.0, 1000.0, unit="fps"),
+        default=60.0,
+        help="virtual camera frame rate, 1..1000 (default 60)",
     )
+    latency = number(0, 100, integer=True, unit="frames")
     p.add_argument(
-        "--servo-speed",
-        type=float,
+        "--latency-frames",
+        dest="latency",
+        type=latency,
+        default=1,
+        metavar="N",
+        help="camera latency in frames, 0..100 (default 1)",
+    )
+    add_alias(p, "--latency", "latency", type=latency)
+    speed = number(0.01, 10.0, unit="s/60°")
+    p.add_argument(
+        "--servo-speed-s-per-60deg",
+        dest="servo_speed",
+        type=speed,
         default=0.17,
         metavar="S_PER_60DEG",
-        help="servo speed rating (default 0.17 s/60°)",
+        help="servo speed rating, seconds per 60° (default 0.17)",
     )
+    add_alias(p, "--servo-speed", "servo_speed", type=speed)
     p.add_argument(
         "--estimator",
         default="lowpass",
         choices=("raw", "lowpass", "kalman"),
         help="position/velocity estimator (default lowpass; raw is the paper's)",
     )
-    p.add_argument("--band", type=float, default=10.0, metavar="MM", help="settling band")
+    band = number(0.1, 1000.0, unit="mm")
+    p.add_argument(
+        "--band-mm",
+        dest="band",
+        type=band,
+        default=10.0,
+        metavar="MM",
+        help="settling band (default 10)",
+    )
+    add_alias(p, "--band", "band", type=band)
     p.add_argument(
         "--push", metavar="T,DVX,DVY", help="at T s add (DVX, DVY) mm/s to the ball's velocity"
     )
@@ -77,39 +122,54 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="track this path instead of holding the centre: a circle of radius "
         "--size, a figure eight or a square reaching --size mm either side",
     )
+    size = number(1.0, 1000.0, unit="mm")
     p.add_argument(
-        "--size",
-        type=float,
+        "--size-mm",
+        dest="size",
+        type=size,
         default=80.0,
         metavar="MM",
-        help="how far the trajectory reaches from the centre (default 80 mm)",
+        help="how far the trajectory reaches from the centre (default 80)",
     )
+    add_alias(p, "--size", "size", type=size)
+    period = number(0.1, MAX_DURATION_S, unit="s")
     p.add_argument(
-        "--period",
-        type=float,
+        "--period-s",
+        dest="period",
+        type=period,
         default=8.0,
         metavar="S",
         help="seconds once round the trajectory (default 8)",
     )
+    add_alias(p, "--period", "period", type=period)
     p.add_argument(
         "--circle",
         metavar="R,PERIOD",
         help="short for --trajectory circle --size R --period PERIOD",
     )
     p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.add_argument("--csv", metavar="OUT", help="write the traces (one row per tick) here")
-    p.add_argument("--plot", metavar="PNG", help="save trajectory and error plots here")
+    p.add_argument(
+        "--csv",
+        metavar="OUT",
+        type=output_file(".csv"),
+        help="write the traces (one row per tick) here",
+    )
+    p.add_argument(
+        "--plot",
+        metavar="PNG",
+        type=output_file(".png", ".svg", ".pdf"),
+        help="save trajectory and error plots here (one file per controller with --paper)",
+    )
     p.add_argument(
         "--video",
         metavar="AVI_OR_MP4",
+        type=output_file(".avi", ".mp4"),
         help="save the first run's camera frames (virtual camera) as a video",
     )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from stewart_gui.core import experiment as ex
     from stewart_gui.core.loop import Recorder
 
@@ -146,7 +206,7 @@ def run(args: argparse.Namespace) -> int:
         _check_video(Path(args.video), config.fps)
     jobs = [(name, start) for name in names for start in starts]
     results: dict[str, list] = {name: [] for name in names}
-    bar = tqdm(jobs, desc="runs", unit="run", disable=args.json or len(jobs) < 2, file=sys.stderr)
+    bar = progress(jobs, desc="runs", unit="run", enabled=not args.json and len(jobs) > 1)
     for i, (name, start) in enumerate(bar):
         bar.set_postfix_str(f"{name} from {start[0]:.0f},{start[1]:.0f}")
         recorder = (
@@ -167,14 +227,19 @@ def run(args: argparse.Namespace) -> int:
             if recorder is not None:
                 recorder.close()
 
+    written = []
     if args.csv:
         _write_csv(Path(args.csv), results)
+        written.append(args.csv)
     if args.plot:
         for name, runs in results.items():
             path = Path(args.plot)
             if len(results) > 1:
-                path = path.with_name(f"{path.stem}-{name}{path.suffix or '.png'}")
+                path = path.with_name(f"{path.stem}-{name}{path.suffix}")
             ex.save_plots(runs, path, title=f"{name}, {args.camera} camera, seed {args.seed}")
+            written.append(path)
+    if args.video and Path(args.video).is_file():
+        written.append(args.video)
 
     if args.json:
         out = {
@@ -193,6 +258,8 @@ def run(args: argparse.Namespace) -> int:
         print_json(out)
     else:
         _print_table(results, config, ex, tracking=trajectory is not None)
+    for path in written:
+        wrote(path, json_output=args.json)
     errors = {r.recorder_error for runs in results.values() for r in runs if r.recorder_error}
     for error in sorted(errors):
         print(f"stewart-gui experiment: --video: {error}", file=sys.stderr)

@@ -4,11 +4,17 @@ from __future__ import annotations
 
 import argparse
 
+from stewart_gui.commands._args import add_command
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser(
+    parser = add_command(
+        subparsers,
         "ports",
         help="list serial ports, marking likely boards (Arduino, CH340, FTDI, CP210x, Pololu)",
+        description="The serial ports this machine lists, likely servo boards first, with "
+        "their USB id, what they look like and the --board kind to use with them.",
+        examples=["stewart-gui ports", "stewart-gui ports --likely --json"],
     )
     parser.add_argument("--likely", action="store_true", help="only ports that look like boards")
     parser.add_argument("--json", action="store_true", help="machine-readable output")

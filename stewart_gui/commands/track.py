@@ -6,16 +6,22 @@ import argparse
 import math
 import sys
 
+from stewart_gui.commands._args import add_alias, add_command, number, output_file, wrote
 from stewart_gui.commands._common import parse_numbers
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser(
+    parser = add_command(
+        subparsers,
         "track",
         help="print the ball (px and mm) and plate corners in each frame of a video or folder",
         description="Run the vision pipeline over a recorded run and print, for each frame, the "
         "ball position in pixels and in plate millimetres (+x right, +y up, origin at the plate "
         "centre), or none, and the plate's corners.",
+        examples=[
+            "stewart-gui track run.mp4 --click 320,240 --csv out.csv",
+            "stewart-gui track frames/ --hsv 5,120,120,20,255,255 --json",
+        ],
     )
     parser.add_argument(
         "source",
@@ -48,23 +54,31 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="x1,y1,...,x4,y4",
         help="a fixed plate outline in pixels instead of detecting it",
     )
+    diameter = number(1.0, 1000.0, unit="mm")
     parser.add_argument(
-        "--ball-diameter",
+        "--ball-diameter-mm",
+        dest="ball_diameter",
         metavar="MM",
-        type=float,
+        type=diameter,
         default=40.0,
-        help="the ball's diameter in mm (default 40)",
+        help="the ball's diameter (default 40)",
     )
+    add_alias(parser, "--ball-diameter", "ball_diameter", type=diameter)
     parser.add_argument(
         "--focal-px",
         metavar="F",
-        type=float,
+        type=number(1.0, 1e6, unit="px"),
         help="the camera's focal length in pixels, to correct the ball's parallax",
     )
     parser.add_argument(
-        "--fps", type=float, default=30.0, help="frame rate of an image folder (default 30)"
+        "--fps",
+        type=number(0.1, 10000.0, unit="fps"),
+        default=30.0,
+        help="frame rate of an image folder (default 30)",
     )
-    parser.add_argument("--csv", metavar="OUT", help="also write one CSV row per frame to OUT")
+    parser.add_argument(
+        "--csv", metavar="OUT", type=output_file(), help="also write one CSV row per frame to OUT"
+    )
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
     parser.set_defaults(func=run)
 
@@ -204,6 +218,8 @@ def run(args: argparse.Namespace) -> int:
             indent=1,
         )
         print()
+    if args.csv:
+        wrote(args.csv, json_output=args.json)
     return 0
 
 

@@ -213,7 +213,7 @@ class SizingReport:
             "angular_accel_deg_s2": self.angular_accel_deg_s2,
             "servos": [
                 {
-                    "servo": i,
+                    "servo": i + 1,  # numbered 1..6, as the GUI's s1..s6
                     "static_nm": float(self.static_nm[i]),
                     "static_pose": vars(self.static_pose[i]),
                     "dynamic_nm": float(self.dynamic_nm[i]),

@@ -87,4 +87,4 @@ def test_report_against_rated_servo(geometry):
     assert report.poses_checked > 50
     assert np.all(report.dynamic_nm >= report.static_nm)
     assert report.margin == pytest.approx(specs["sg90"].torque_nm / report.worst_nm)
-    assert report.to_dict()["servos"][0]["servo"] == 0
+    assert [s["servo"] for s in report.to_dict()["servos"]] == [1, 2, 3, 4, 5, 6]
