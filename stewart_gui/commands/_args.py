@@ -10,8 +10,8 @@
   name without its unit stays as a hidden alias (:func:`add_alias`).
 - Servos are numbered 1..6 everywhere the user sees them (as the GUI's s1..s6).
 - :func:`progress`: a progress bar on stderr, only when stderr is a terminal.
-- :func:`wrote`: one ``wrote FILE`` line for each file written (on stderr with ``--json``, so
-  stdout stays one JSON document).
+- :func:`wrote`: one ``wrote FILE`` line on stderr for each file written (stdout stays the
+  command's data).
 """
 
 from __future__ import annotations
@@ -185,5 +185,6 @@ def progress(
 
 
 def wrote(path: str | Path, *, json_output: bool = False) -> None:
-    """Say that ``path`` was written (stderr when stdout carries JSON)."""
-    print(f"wrote {path}", file=sys.stderr if json_output else sys.stdout)
+    """Say that ``path`` was written: on stderr, so stdout stays the command's data (a table,
+    one line per frame, a JSON document) whatever is written beside it."""
+    print(f"wrote {path}", file=sys.stderr)

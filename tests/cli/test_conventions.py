@@ -205,5 +205,5 @@ def test_files_written_are_named(tmp_path):
         str(png),
     )
     assert r.returncode == 0, r.stderr
-    assert f"wrote {csv}" in r.stdout and f"wrote {png}" in r.stdout
+    assert f"wrote {csv}" in r.stderr and f"wrote {png}" in r.stderr
     assert csv.is_file() and png.is_file()

@@ -23,7 +23,7 @@ def test_ik_json_matches_the_library():
 def test_ik_unreachable_exits_nonzero_with_the_legs():
     result = run_cli("ik", "--z", "80")
     assert result.returncode == 1
-    assert "unreachable" in result.stdout and "leg 0" in result.stdout
+    assert "unreachable" in result.stdout and "servo 1: out of reach" in result.stdout
 
 
 def test_bad_input_gives_one_line_and_status_2(tmp_path):
@@ -51,9 +51,9 @@ def test_workspace_and_sizing_print_tables():
 
 def test_non_finite_values_and_unreachable_heights_are_one_line_errors():
     for args, message in (
-        (["ik", "--roll", "nan"], "--roll must be a finite number"),
-        (["ik", "--pitch", "inf"], "--pitch must be a finite number"),
-        (["workspace", "--z", "nan"], "--z must be a finite number"),
+        (["ik", "--roll", "nan"], "--roll: must be between -180 and 180 deg, got nan"),
+        (["ik", "--pitch", "inf"], "--pitch: must be between -180 and 180 deg, got inf"),
+        (["workspace", "--z", "nan"], "--z: must be between -1000 and 1000 mm, got nan"),
         (["workspace", "--z", "1000"], "nothing is reachable at z = 1000 mm"),
     ):
         result = run_cli(*args)

@@ -224,8 +224,8 @@ def test_experiment_saves_the_camera_frames_as_a_video(tmp_path):
 @pytest.mark.parametrize(
     "name, message",
     [
-        ("run.txt", "--video must end in .avi or .mp4"),
-        ("missing/run.avi", "--video: no folder"),
+        ("run.txt", "run.txt: must end in .avi or .mp4"),
+        ("missing/run.avi", "no folder"),
     ],
 )
 def test_a_video_that_cannot_be_written_is_refused_before_the_runs(tmp_path, name, message):

@@ -93,9 +93,9 @@ def test_track_text_and_csv_with_a_typed_range(recording, tmp_path):
         (["--plate-size", "300xinf"], "--plate-size must be positive and finite"),
         (["--click", "10,nan"], "--click must be finite"),
         (["--hsv", "0,0,0,inf,255,255"], "--hsv must be finite"),
-        (["--ball-diameter", "nan"], "sizes must be positive"),
-        (["--focal-px", "nan"], "camera_focal_px must be positive"),
-        (["--fps", "nan"], "--fps must be positive and finite"),
+        (["--ball-diameter", "nan"], "--ball-diameter: must be between 1 and 1000 mm, got nan"),
+        (["--focal-px", "nan"], "--focal-px: must be between 1 and 1e+06 px, got nan"),
+        (["--fps", "nan"], "--fps: must be between 0.1 and 10000 fps, got nan"),
     ],
 )
 def test_track_bad_options_are_one_line_errors(recording, args, message):
