@@ -99,6 +99,8 @@ def run(args: argparse.Namespace) -> int:
         from stewart_gui.commands._common import parse_numbers
 
         x0 = parse_numbers(args.x0, len(ex.TUNE_PARAMS), "--x0")
+        if not all(0 < v <= 1e4 for v in x0):  # the tuner searches in log space
+            raise ValueError(f"--x0 values must be more than 0 and at most 10000, got {args.x0}")
     bar = progress(total=args.maxiter, desc="tuning", unit="eval", enabled=not args.json)
     seen: dict = {"best": None, "cost": float("inf"), "n": 0}
 

@@ -49,6 +49,8 @@ REFUSED = [
     (["track", "frames", "--fps", "0"], "--fps"),
     (["tune", "--maxiter", "0"], "--maxiter", "between 1 and 10000"),
     (["tune", "--duration", "nan"], "--duration", "got nan"),
+    (["tune", "--x0", "1,2,3,4,1e300"], "--x0 values must be more than 0"),
+    (["tune", "--x0", "1,2,-3,4,1"], "--x0 values must be more than 0"),
     (["servo-test", "--board", "sim", "--port", "sim://", "--fraction", "2"], "--fraction"),
     (["servo-test", "--board", "sim", "--port", "sim://", "--rate-hz", "1e9"], "--rate-hz"),
 ]
