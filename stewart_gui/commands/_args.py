@@ -19,7 +19,9 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shutil
 import sys
+import textwrap
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -46,10 +48,12 @@ def add_command(
     if not examples:
         raise ValueError(f"{name}: every subcommand shows at least one example")
     epilog = "examples:\n" + "\n".join(f"  {e}" for e in examples)
+    width = min(100, shutil.get_terminal_size((100, 24)).columns) - 2
+    text = "\n\n".join(textwrap.fill(part, width) for part in description.split("\n\n"))
     return subparsers.add_parser(
         name,
         help=help,
-        description=description,
+        description=text,
         epilog=epilog,
         formatter_class=formatter_class,
         **kwargs,

@@ -120,7 +120,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--trajectory",
         choices=("circle", "eight", "square"),
         help="track this path instead of holding the centre: a circle of radius "
-        "--size, a figure eight or a square reaching --size mm either side",
+        "--size-mm, a figure eight or a square reaching --size-mm either side",
     )
     size = number(1.0, 1000.0, unit="mm")
     p.add_argument(
@@ -145,7 +145,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--circle",
         metavar="R,PERIOD",
-        help="short for --trajectory circle --size R --period PERIOD",
+        help="short for --trajectory circle --size-mm R --period-s PERIOD",
     )
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument(
