@@ -23,8 +23,6 @@ from pathlib import Path
 from typing import Any
 
 SCHEMA_VERSION = 1
-SOURCE_KINDS = ("sim", "camera", "video")
-BOARD_KINDS = ("sim", "firmware", "maestro", "ssc32")
 PID_KEYS = ("kp", "ki", "kd")
 ENV_VAR = "STEWART_GUI_CONFIG_DIR"
 SETTINGS_FILE = "settings.json"
@@ -45,7 +43,8 @@ def config_dir(override: str | os.PathLike | None = None) -> Path:
 
 @dataclass
 class SourceChoice:
-    """Where frames come from: ``kind`` is ``"sim"``, ``"camera"`` or ``"video"``."""
+    """Where frames come from: ``kind`` is a name in ``core.registry.SOURCES`` (``"sim"``,
+    ``"camera"``, ``"video"``)."""
 
     kind: str = "sim"
     camera_index: int = 0
@@ -54,7 +53,8 @@ class SourceChoice:
 
 @dataclass
 class BoardChoice:
-    """Which servo board: ``kind`` is ``"sim"``, ``"firmware"``, ``"maestro"`` or ``"ssc32"``."""
+    """Which servo board: ``kind`` is a name in ``core.registry.BOARDS`` (``"sim"``,
+    ``"firmware"``, ``"maestro"``, ``"ssc32"``)."""
 
     kind: str = "sim"
     port: str = ""
@@ -101,6 +101,10 @@ class Settings:
         A manually fixed plate outline (four [x, y] points), None to detect it.
     setpoint_mm : list
         The set point [x, y] in mm from the plate centre.
+    plots_shown : list
+        The plots the Plots pane shows (names in ``widgets.plots_pane.PLOT_CHOICES``).
+    welcome_dismissed : bool
+        The first-run welcome was closed for good.
     """
 
     schema_version: int = SCHEMA_VERSION
@@ -119,6 +123,8 @@ class Settings:
     board: BoardChoice = field(default_factory=BoardChoice)
     sim: SimSettings = field(default_factory=SimSettings)
     history_s: float = 60.0
+    plots_shown: list = field(default_factory=lambda: ["error", "tilt", "trajectory"])
+    welcome_dismissed: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -130,14 +136,16 @@ class Settings:
         positive numbers, the right number of points), so a hand-edited file cannot leave the
         window unusable.
         """
+        from stewart_gui.core.boards import BOARDS  # the registries: one table per kind
         from stewart_gui.core.control import ESTIMATORS
+        from stewart_gui.core.registry import SOURCES
         from stewart_gui.core.sim.plant import BALLS
 
         defaults = Settings()
         checks = [
-            ("source.kind", lambda v: v in SOURCE_KINDS),
+            ("source.kind", lambda v: v in SOURCES),
             ("source.camera_index", lambda v: v >= 0),
-            ("board.kind", lambda v: v in BOARD_KINDS),
+            ("board.kind", lambda v: v in BOARDS),
             ("board.baud", lambda v: v > 0),
             ("sim.ball", lambda v: v in BALLS),
             ("sim.noise_sigma", lambda v: _finite(v) and v >= 0),
@@ -149,6 +157,7 @@ class Settings:
             ("plate_corners_px", lambda v: v is None or _points(v, 4)),
             ("plate_size_mm", _positive),
             ("history_s", _positive),
+            ("plots_shown", lambda v: all(isinstance(n, str) for n in v)),
             (
                 "pid_gains",
                 lambda v: (

@@ -17,7 +17,6 @@ from PySide6.QtWidgets import (
     QDoubleSpinBox,
     QFileDialog,
     QFormLayout,
-    QHBoxLayout,
     QLabel,
     QPushButton,
     QStackedWidget,
@@ -25,15 +24,9 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from stewart_gui.core.station import controller_choices
+from stewart_gui.widgets.reflow import FlowRow
 from stewart_gui.widgets.style import on_screen
-
-PRESET_LABELS = {
-    "fuzzy1": "Fuzzy 1",
-    "fuzzy2": "Fuzzy 2",
-    "fuzzy3": "Fuzzy 3",
-    "fuzzy-pd": "Fuzzy PD",
-    "tuned-pd": "Tuned PD",
-}
 
 
 class _Switch(QUndoCommand):
@@ -63,15 +56,12 @@ class ControllerPane(QWidget):
         self.session = session
         layout = QVBoxLayout(self)
         layout.setContentsMargins(4, 4, 4, 4)
-        row = QHBoxLayout()
+        row = FlowRow()
         row.addWidget(QLabel("Controller"))
         self.combo = QComboBox(self)
         self.combo.setObjectName("combo_controller")
-        from stewart_gui.core.fuzzy import preset_names
-
-        for name in preset_names():
-            self.combo.addItem(PRESET_LABELS.get(name, name), name)
-        self.combo.addItem("PID", "pid")
+        for name, label in controller_choices():  # the shipped presets, then PID
+            self.combo.addItem(label, name)
         self.combo.setMinimumWidth(140)
         self.combo.activated.connect(self._on_controller_chosen)
         row.addWidget(self.combo)
@@ -115,12 +105,13 @@ class ControllerPane(QWidget):
 
         page = QWidget(self.stack)
         form = QFormLayout(page)
-        form.addRow(
-            QLabel(
-                "PID on the position error, per axis (the baseline the paper's "
-                "fuzzy controllers are compared with)."
-            )
+        note = QLabel(
+            "PID on the position error, per axis (the baseline the paper's "
+            "fuzzy controllers are compared with).",
+            page,
         )
+        note.setWordWrap(True)
+        form.addRow(note)
         defaults = PIDController()
         self.pid_spins: dict[str, QDoubleSpinBox] = {}
         for key, label in (("kp", "kp (°/mm)"), ("ki", "ki (°/(mm·s))"), ("kd", "kd (°/(mm/s))")):
