@@ -136,6 +136,7 @@ for _name, _label, _description in (
     ("fuzzy3", "Fuzzy 3", "the paper's third rule set"),
     ("fuzzy-pd", "Fuzzy PD", "the paper's fuzzy PD"),
     ("tuned-pd", "Tuned PD", "the fuzzy PD tuned on the simulator"),
+    ("sugeno-pd", "Sugeno PD", "a zero-order Sugeno version of the fuzzy PD"),
     ("pid", "PID", "the PID baseline (gains in the Controller pane)"),
 ):
     CONTROLLERS.register(_name, _label, _controller(_name), description=_description)
