@@ -18,7 +18,9 @@ from tests.support import REPO_ROOT, run_cli
 # Subcommands whose module belongs to another part of the project (CONTRIBUTING.md, "Where
 # things go"); their owners bring them to the same style. Until then only the description is
 # required of them.
-OWNED_ELSEWHERE = {"fuzzy", "flash", "fit"}
+OWNED_ELSEWHERE = {"fuzzy", "flash", "fit", "lens", "markers"}
+# Options owned elsewhere whose value has a unit their name does not carry yet.
+UNIT_NAME_PENDING = {("track", "--markers"), ("track", "--marker-inset")}
 
 
 def _subcommands() -> dict[str, argparse.ArgumentParser]:
@@ -67,6 +69,8 @@ def test_units_are_in_the_option_names(name):
         unit = UNIT_METAVARS.get(str(action.metavar))
         if unit:
             longest = max(action.option_strings, key=len)
+            if (name, longest) in UNIT_NAME_PENDING:
+                continue
             assert longest.endswith(unit), f"{name} {longest} {action.metavar}"
 
 
