@@ -4,15 +4,28 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
+
+from stewart_gui.commands._args import add_alias, add_command, number, output_file, progress, wrote
+from stewart_gui.commands._common import print_json
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
+    p = add_command(
+        subparsers,
         "tune",
         help="optimise a fuzzy PD (gains, output limit, term placement, integral) or the PID "
         "on seeded simulated rigs, from the four corners and on a circle, on all cores",
+        description="Tunes a fuzzy PD rule set (input gains, output limit, term placement and "
+        "its compensation) or the PID's gains on seeded simulated rigs: runs from the four "
+        "corners plus an 80 mm / 8 s circle, spread over every core. Prints the best "
+        "parameters; --out saves the tuned controller. Ctrl-C stops early and keeps the best "
+        "found so far.",
+        examples=[
+            "stewart-gui tune --budget 40 --out tuned.json",
+            "stewart-gui tune --rig webcam --rig fast-camera --duration-s 4 --budget 10 --json",
+            "stewart-gui tune --controller pid --out pid.json",
+        ],
     )
     p.add_argument(
         "--controller",
@@ -29,24 +42,48 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--rigs",
-        type=int,
+        type=number(1, 100, integer=True),
         default=3,
         metavar="N",
         help="tune over each rig and N-1 seeded variations of it (latency ±25 %%, up to 0.5° "
         "more backlash, up to 0.3° of level bias each way; default 3; 1: the rig alone)",
     )
+    duration = number(0.5, 600.0, unit="s")
     p.add_argument(
-        "--duration", type=float, default=5.0, metavar="S", help="seconds per run (default 5)"
+        "--duration-s",
+        dest="duration",
+        type=duration,
+        default=5.0,
+        metavar="S",
+        help="seconds per run (default 5)",
     )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--budget", "--maxiter", type=int, default=40, help="evaluations (default 40)")
+    add_alias(p, "--duration", "duration", type=duration)
     p.add_argument(
-        "--workers", type=int, default=None, help="processes (default: every core; 1: serial)"
+        "--seed",
+        type=number(0, 2**32 - 1, integer=True),
+        default=0,
+        help="seed of the simulated runs (default 0)",
+    )
+    budget = number(1, 10000, integer=True)
+    p.add_argument(
+        "--budget",
+        type=budget,
+        default=40,
+        metavar="N",
+        help="evaluations, 1..10000 (default 40)",
+    )
+    add_alias(p, "--maxiter", "budget", type=budget)
+    p.add_argument(
+        "--workers",
+        type=number(1, 256, integer=True),
+        default=None,
+        help="processes (default: every core; 1: serial)",
     )
     p.add_argument("--x0", metavar="P1,P2,...", help="start from these parameters")
     p.add_argument(
         "--out",
         metavar="JSON",
+        type=output_file(".json"),
         help="write the tuned rule set here (and its compensation beside it as "
         "NAME.control.toml); for the PID, its gains as JSON",
     )
@@ -89,30 +126,21 @@ def tunable_for(spec: str):
 
 
 def run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from stewart_gui.commands._common import parse_numbers
     from stewart_gui.core import tuning
     from stewart_gui.core.sim.profiles import load_rig_profile
 
-    if args.budget < 1 or args.rigs < 1 or (args.workers is not None and args.workers < 1):
-        raise ValueError("--budget, --rigs and --workers must be at least 1")
     tunable = tunable_for(args.controller)
     args.rig = args.rig or ["default"]
     rigs = [r for name in args.rig for r in tuning.seeded_rigs(load_rig_profile(name), args.rigs)]
     x0 = parse_numbers(args.x0, len(tunable.names), "--x0") if args.x0 else None
-    bar = tqdm(
-        total=args.budget,
-        desc="tuning",
-        unit="eval",
-        disable=args.json or not sys.stderr.isatty(),
-        file=sys.stderr,
-    )
+    bar = progress(total=args.budget, desc="tuning", unit="eval", enabled=not args.json)
 
-    def progress(n, params, cost, best):
+    def on_eval(n, params, cost, best):
         bar.update(1)
         bar.set_postfix_str(f"best {best:.3f}, last {cost:.3f}")
 
+    # Ctrl-C: tune_controller stops its workers and returns the best so far (result.stopped).
     result = tuning.tune_controller(
         tunable,
         rigs,
@@ -121,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         workers=args.workers,
         x0=x0,
-        progress=progress,
+        progress=on_eval,
     )
     bar.close()
     best = result.params
@@ -133,17 +161,17 @@ def run(args: argparse.Namespace) -> int:
         "evaluations": len(result.history),
         "stopped": result.stopped,
         "rigs": [r.name for r in rigs],
-        "out": args.out,
+        "out": str(args.out) if args.out else None,
     }
     if args.json:
-        print(json.dumps(out, indent=2))
+        print_json(out)
     else:
         what = "stopped: best so far" if result.stopped else "best"
         print(f"{what} cost {result.cost:.3f} after {len(result.history)} evaluations")
         for n, v in out["params"].items():
             print(f"  {n:<18} {v:.4g}")
-        if args.out:
-            print(f"wrote {args.out}")
+    if args.out and result.history:
+        wrote(args.out, json_output=args.json)
     return 130 if result.stopped else 0
 
 

@@ -91,6 +91,9 @@ class _TwoAxis:
     def __init__(self) -> None:
         self.reset()
 
+    def _axis(self) -> Any:
+        raise NotImplementedError
+
     def reset(self) -> None:
         self._x, self._y = self._axis(), self._axis()
         self._t: float | None = None
@@ -311,8 +314,8 @@ class FuzzyController:
     def _run(self, values: list[float]) -> list[float]:
         """Outputs (in the rule set's order) for input values (in its order)."""
         if self._lut is not None:
-            out = self._lut.evaluate(dict(zip(self.evaluator.input_names, values)))
-            return [out[n] * g for n, g in zip(self.evaluator.output_names, self._scales)]
+            named = self._lut.evaluate(dict(zip(self.evaluator.input_names, values)))
+            return [named[n] * g for n, g in zip(self.evaluator.output_names, self._scales)]
         out, fell_back = self.evaluator._evaluate_values(values)
         if fell_back:
             self.defaulted = True

@@ -491,7 +491,7 @@ PAPER_RESULTS = {
 
 def summarise(runs: list[RunResult]) -> dict:
     """Aggregate runs of one controller: how many settled, worst settling time and band."""
-    settled = [r.metrics.settling_time_s for r in runs if r.metrics.settled]
+    settled = [t for r in runs if (t := r.metrics.settling_time_s) is not None]
     return {
         "runs": len(runs),
         "settled": len(settled),

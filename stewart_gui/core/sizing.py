@@ -11,11 +11,11 @@ physics written through the Jacobian, so it covers any pose rather than a single
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from stewart_gui.core import toml_compat as tomllib
 from stewart_gui.core.geometry import N_LEGS, PlatformGeometry, Pose, rotation_matrix
 from stewart_gui.core.kinematics import (
     _rotation_derivatives,
@@ -213,7 +213,7 @@ class SizingReport:
             "angular_accel_deg_s2": self.angular_accel_deg_s2,
             "servos": [
                 {
-                    "servo": i,
+                    "servo": i + 1,  # numbered 1..6, as the GUI's s1..s6
                     "static_nm": float(self.static_nm[i]),
                     "static_pose": vars(self.static_pose[i]),
                     "dynamic_nm": float(self.dynamic_nm[i]),

@@ -177,7 +177,7 @@ class Station:
         if self._geometry is None:
             self._geometry = PlatformGeometry.default()
             if self.settings.geometry_toml:
-                import tomllib
+                from stewart_gui.core import toml_compat as tomllib
 
                 try:
                     self._geometry = PlatformGeometry.from_dict(

@@ -4,7 +4,8 @@
 and compares what each is given with what its text needs: a widget narrower than its size hint
 (or, for a word-wrapped label, shorter than the height its text wraps to), a header section
 narrower than its title, a widget cut by the edge of the pane it sits in. A label that elides
-its text on purpose (:class:`~stewart_gui.widgets.reflow.ElidedLabel`) passes when its tooltip holds the whole text.
+its text on purpose (:class:`~stewart_gui.widgets.reflow.ElidedLabel`) passes when its tooltip
+holds the whole text.
 
 The layout tests run it at laptop sizes; ``python -m stewart_gui.widgets.fit WIDTHxHEIGHT``
 prints what it finds for the real window.

@@ -56,19 +56,26 @@ def test_bad_arguments_give_one_line_errors():
     "args, message",
     [
         (["--circle", "80,0"], "period must be a positive number"),
-        (["--fps", "0"], "fps must be a positive number"),
-        (["--fps", "nan"], "fps must be a positive number"),
-        (["--servo-speed", "0"], "servo speed must be a positive number"),
-        (["--latency", "-1"], "latency must be a whole number of frames >= 0"),
-        (["--band", "-5"], "settling band must be a positive number"),
-        (["--duration", "0"], "duration must be a positive number"),
+        # refused while parsing (commands/_args.py): the option, its bounds and unit
+        (["--fps", "0"], "--fps: must be between 1 and 1000 fps, got 0"),
+        (["--fps", "nan"], "--fps: must be between 1 and 1000 fps, got nan"),
+        (["--fps", "1e9"], "--fps: must be between 1 and 1000 fps"),
+        (["--servo-speed", "0"], "--servo-speed: must be between 0.01 and 10 s/60°"),
+        (["--latency", "-1"], "--latency: must be a whole number between 0 and 100 frames"),
+        (["--latency", "100000"], "--latency: must be a whole number between 0 and 100"),
+        (["--band", "-5"], "--band: must be between 0.1 and 1000 mm"),
+        (["--duration", "0"], "--duration: must be between 0.1 and 3600 s, got 0"),
+        (["--duration", "1e12"], "--duration: must be between 0.1 and 3600 s"),
+        (["--duration-s", "0.001", "--fps", "1e9"], "must be between"),
+        (["--csv", "/nonexistent-folder/x.csv"], "no folder /nonexistent-folder"),
+        (["--plot", "."], "must end in .png or .svg or .pdf"),
         (["--start", "nan,0"], "--start must be finite"),
         (["--start", "0,inf"], "--start must be finite"),
         (["--start", "140,0"], "off the plate"),  # 300 mm plate, 20 mm ball: centre within ±130
         (["--push", "0.5,nan,0"], "--push must be finite"),
         (["--push", "5,100,0"], "must come during the run"),
         (["--trajectory", "square", "--size", "131"], "leaves the plate"),
-        (["--trajectory", "eight", "--period", "-8"], "period must be a positive number"),
+        (["--trajectory", "eight", "--period", "-8"], "--period: must be between 0.1 and 3600 s"),
         (["--trajectory", "circle", "--circle", "80,8"], "not both"),
     ],
 )
@@ -221,8 +228,8 @@ def test_experiment_saves_the_camera_frames_as_a_video(tmp_path):
 @pytest.mark.parametrize(
     "name, message",
     [
-        ("run.txt", "--video must end in .avi or .mp4"),
-        ("missing/run.avi", "--video: no folder"),
+        ("run.txt", "run.txt: must end in .avi or .mp4"),
+        ("missing/run.avi", "no folder"),
     ],
 )
 def test_a_video_that_cannot_be_written_is_refused_before_the_runs(tmp_path, name, message):

@@ -52,7 +52,7 @@ def periods(log: SimLog) -> list[tuple[int, list[float]]]:
     """(cycle channel 0 rose, the six widths of that 20 ms frame) for every complete frame."""
     trains = [log.pulses(ch) for ch in range(6)]
     out = []
-    for k, first in enumerate(trains[0]):
+    for _k, first in enumerate(trains[0]):
         widths = []
         for ch in range(6):
             # channel ch rises when channel ch-1 falls, within the same frame

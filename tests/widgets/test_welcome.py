@@ -30,7 +30,7 @@ def test_the_first_run_shows_a_card_that_does_not_block_the_window(qtbot, config
     # Inside the window, above the status bar, and nothing in it cut.
     qtbot.waitUntil(lambda: card.geometry().bottom() < win.statusBar().geometry().top())
     assert win.rect().contains(card.geometry())
-    assert [p for p in clipped_widgets(card)] == []
+    assert list(clipped_widgets(card)) == []
     # "Put the ball in a corner" does.
     qtbot.mouseClick(card.findChild(object, "button_welcome_corner"), _left())
     x, y = win.session.simulator.ball_mm

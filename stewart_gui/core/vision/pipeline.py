@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import asdict, dataclass, field, fields
+from typing import cast
 
 import cv2
 import numpy as np
@@ -166,7 +167,7 @@ class VisionConfig:
                 or not all(math.isfinite(c) for p in corners for c in p)
             ):
                 raise ValueError("plate_corners_px must be four finite (x, y) points")
-            self.plate_corners_px = corners
+            self.plate_corners_px = cast("tuple[tuple[float, float], ...]", corners)
         if self.camera_focal_px is not None and not (
             math.isfinite(self.camera_focal_px) and self.camera_focal_px > 0
         ):

@@ -167,7 +167,7 @@ def evaluate(fis: dict, inputs: list[float]) -> list[float]:
         lo, hi = v["range"]
         xs.append(min(max(x, lo), hi))
     strengths = []
-    for ants, cons, weight, conn in fis["rules"]:
+    for ants, _cons, weight, conn in fis["rules"]:
         degrees = []
         for v, idx, x in zip(fis["inputs"], ants, xs):
             if idx == 0:

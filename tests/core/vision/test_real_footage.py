@@ -100,7 +100,7 @@ def test_with_the_outline_typed_in_the_ball_is_measured_in_mm(labelled):
 def test_ball_found_in_98_percent_of_the_whole_video_with_a_click_only():
     pipeline = None
     found = total = 0
-    for index, frame in _frames():
+    for _index, frame in _frames():
         if pipeline is None:
             pipeline = VisionPipeline(_clicked_config(frame))
         det = pipeline.process(frame)
