@@ -5,48 +5,68 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from stewart_gui.commands._args import add_alias, add_command, number, output_file, wrote
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
+    p = add_command(
+        subparsers,
         "fit",
         help="estimate latency, servo speed, rolling gain, level bias and noise from a run the "
         "loop recorded with the test tilts, and write a rig profile",
+        description="Reads a run the loop's recorder wrote on hardware (best with the few "
+        "seconds of small test tilts the app can run for it), fits the twin's latency, servo "
+        "speed, rolling gain, level bias and noise to it, and writes a rig profile that "
+        "`experiment --rig` and `tune --rig` take.",
+        examples=[
+            "stewart-gui fit run.csv",
+            "stewart-gui fit run.csv --out my-rig.toml --servo-lag-ms 15 --json",
+        ],
     )
     p.add_argument("recording", metavar="RUN.csv", help="a CSV the loop's recorder wrote")
     p.add_argument(
         "--out",
         metavar="TOML",
+        type=output_file(".toml"),
         help="write the rig profile here (default: RUN.rig.toml beside the recording)",
     )
+    lag = number(0.0, 500.0, unit="ms")
     p.add_argument(
-        "--servo-lag",
-        type=float,
+        "--servo-lag-ms",
+        dest="servo_lag",
+        type=lag,
         default=20.0,
         metavar="MS",
         help="the servos' rated lag, assumed (default 20 ms; at camera rates it cannot be told "
         "from latency)",
     )
+    add_alias(p, "--servo-lag", "servo_lag", type=lag)
+    dead_band = number(0.0, 5.0, unit="°")
     p.add_argument(
-        "--dead-band", type=float, default=0.2, metavar="DEG", help="servo dead band (0.2°)"
+        "--dead-band-deg",
+        dest="dead_band",
+        type=dead_band,
+        default=0.2,
+        metavar="DEG",
+        help="servo dead band (default 0.2°)",
     )
+    add_alias(p, "--dead-band", "dead_band", type=dead_band)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from stewart_gui.commands._common import print_json, require_finite
+    from stewart_gui.commands._common import print_json
     from stewart_gui.core import rigfit
 
-    lag = require_finite(args.servo_lag, "--servo-lag")
-    dead_band = require_finite(args.dead_band, "--dead-band")
-    if not (0 <= lag <= 500 and 0 <= dead_band <= 5):
-        raise ValueError("--servo-lag must be 0-500 ms and --dead-band 0-5°")
+    lag, dead_band = args.servo_lag, args.dead_band
     path = Path(args.recording)
     rec = rigfit.read_recording(path)
     fit = rigfit.fit_recording(rec, servo_lag_ms=lag, dead_band_deg=dead_band)
     out = Path(args.out) if args.out else path.with_suffix(".rig.toml")
     profile = rigfit.profile_from_fit(fit, name=out.name.split(".")[0] or "fitted")
     out.write_text(profile.to_toml(), encoding="utf-8")
+    wrote(out, json_output=args.json)
     if args.json:
         print_json({"fit": fit.to_dict(), "profile": str(out)})
         return 0
@@ -57,5 +77,5 @@ def run(args: argparse.Namespace) -> int:
     print(f"  rolling gain     {fit.rolling_gain_mm_s2:.0f} mm/s² per unit sin(tilt)")
     print(f"  level bias       roll {fit.level_roll_deg:+.2f}°, pitch {fit.level_pitch_deg:+.2f}°")
     print(f"  noise            {fit.noise_mm:.2f} mm (misfit {fit.residual_mm:.2f} mm RMS)")
-    print(f"wrote {out} (use it with --rig {out})")
+    print(f"use it with --rig {out}")
     return 0

@@ -11,6 +11,8 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from stewart_gui.commands._args import add_command, number
+
 # avrdude's part and programmer for each board's bootloader (Arduino's boards.txt).
 BOARDS = {
     "uno": {"part": "atmega328p", "programmer": "arduino", "baud": 115200},
@@ -21,9 +23,18 @@ FIRMWARE_DIR = Path(__file__).resolve().parents[2] / "firmware"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser(
+    parser = add_command(
+        subparsers,
         "flash",
         help="upload the servo firmware to an Arduino (avrdude), then check that it answers",
+        description="Builds the firmware for the board and backend when the AVR toolchain is "
+        "installed (or takes --hex FILE), uploads it with avrdude through the bootloader, then "
+        "says HELLO to the board and prints the firmware's version. Without avrdude it says how "
+        "to flash from the Arduino IDE or arduino-cli instead.",
+        examples=[
+            "stewart-gui flash --port /dev/ttyACM0",
+            "stewart-gui flash --port COM3 --board mega --backend pins",
+        ],
     )
     parser.add_argument("--port", required=True, help="the Arduino's serial port")
     parser.add_argument("--board", choices=sorted(BOARDS), default="uno", help="default: uno")
@@ -36,7 +47,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--hex", metavar="FILE", help="flash this image instead of the built one")
     parser.add_argument(
         "--upload-baud",
-        type=int,
+        type=number(300, 2_000_000, integer=True),
         help="the bootloader's baud rate (default 115200; 57600 for a Nano's old bootloader)",
     )
     parser.add_argument("--avrdude", metavar="PATH", help="the avrdude to use (default: PATH's)")

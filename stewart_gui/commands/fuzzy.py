@@ -20,6 +20,7 @@ import re
 import sys
 import warnings
 
+from stewart_gui.commands._args import add_alias, add_command, number
 from stewart_gui.core.fuzzy.model import SIGNALS
 
 _BIND = re.compile(r"^([^=]+)=([a-z]+)(?::([xy]))?(?:\*(.+))?$")
@@ -27,8 +28,20 @@ _OUT = re.compile(r"^([^=]+)=(roll|pitch)?(?:\*(.+))?$")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser(
-        "fuzzy", help="check, evaluate, bind or convert a fuzzy rule set (preset, .json or .fis)"
+    parser = add_command(
+        subparsers,
+        "fuzzy",
+        help="check, evaluate, bind or convert a fuzzy rule set (preset, .json or .fis)",
+        description="Works on a rule set: a shipped preset's name, a rule-set .json or a MATLAB/"
+        "Octave .fis (Mamdani or Sugeno). check validates it and lists its variables with their "
+        "ranges; eval gives its outputs at one point; convert writes .json or .fis. The binding "
+        "options say how a foreign system's inputs and outputs connect to the platform.",
+        examples=[
+            "stewart-gui fuzzy check fuzzy-pd --json",
+            "stewart-gui fuzzy eval fuzzy-pd x=40 dx=-100",
+            "stewart-gui fuzzy convert ballbeam.fis ballbeam.json --bind e=error:x "
+            "--out u=pitch*2 --limit-deg 8",
+        ],
     )
     actions = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
     check = actions.add_parser(
@@ -66,7 +79,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             metavar="OUTPUT=roll|pitch[*SCALE]",
             help="what an output drives, and its scale factor",
         )
-        group.add_argument("--limit", type=float, metavar="DEG", help="output limit in degrees")
+        limit = number(0.0, 90.0, above=True, unit="°")
+        group.add_argument(
+            "--limit-deg", dest="limit", type=limit, metavar="DEG", help="output limit in degrees"
+        )
+        add_alias(group, "--limit", "limit", type=limit)
 
 
 def _number(text: str, what: str) -> float:

@@ -4,14 +4,21 @@ from __future__ import annotations
 
 import argparse
 
+from stewart_gui.commands._args import add_alias, add_command, number, output_file, wrote
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser(
+    parser = add_command(
+        subparsers,
         "lens",
         help="calibrate a camera's lens from checkerboard photos; write the lens file",
         description="Find a checkerboard in each image of a folder, calibrate the camera "
         "(OpenCV calibrateCamera, or the fisheye model when it fits clearly better) and write "
         "the lens file that 'stewart-gui track --lens' and the GUI use.",
+        examples=[
+            "stewart-gui lens shots/ --out webcam.lens.json",
+            "stewart-gui lens shots/ --board 7x5 --square-mm 30 --model fisheye --out wide.json",
+        ],
     )
     parser.add_argument("folder", metavar="FOLDER", help="a folder of checkerboard images")
     parser.add_argument(
@@ -20,13 +27,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="9x6",
         help="the board's inner corners (default 9x6)",
     )
+    square = number(0.1, 1000.0, unit="mm")
     parser.add_argument(
-        "--square", metavar="MM", type=float, default=25.0, help="square size (default 25 mm)"
+        "--square-mm",
+        dest="square",
+        metavar="MM",
+        type=square,
+        default=25.0,
+        help="square size (default 25 mm)",
     )
+    add_alias(parser, "--square", "square", type=square)
     parser.add_argument(
         "--model", choices=("auto", "standard", "fisheye"), default="auto", help="lens model"
     )
-    parser.add_argument("--out", metavar="FILE", required=True, help="the lens file to write")
+    parser.add_argument(
+        "--out", metavar="FILE", type=output_file(), required=True, help="the lens file to write"
+    )
     parser.set_defaults(func=run)
 
 
@@ -69,8 +85,9 @@ def run(args: argparse.Namespace) -> int:
     lens = result.lens
     print(
         f"{len(views)} views, {lens.model} model: reprojection error {lens.rms_px:.3f} px; "
-        f"f {lens.focal_px:.1f} px, k1 {lens.distortion[0]:+.4f}; wrote {args.out}"
+        f"f {lens.focal_px:.1f} px, k1 {lens.distortion[0]:+.4f}"
     )
+    wrote(args.out)
     for name in skipped:
         print(f"skipped {name}")
     return 0

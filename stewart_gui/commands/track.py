@@ -18,7 +18,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Run the vision pipeline over a recorded run and print, for each frame, the "
         "ball position in pixels and in plate millimetres (+x right, +y up, origin at the plate "
         "centre), or none, and the plate's corners. Without a plate found the ball is still "
-        "given in pixels; draw the outline (--plate-corners) or use --markers.",
+        "given in pixels; draw the outline (--plate-corners) or use --markers-mm.",
         examples=[
             "stewart-gui track run.mp4 --click 320,240 --csv out.csv",
             "stewart-gui track frames/ --hsv 5,120,120,20,255,255 --json",
@@ -56,22 +56,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="auto",
         help="the plate is darker or lighter than its table (default: either)",
     )
+    marker_mm = number(1.0, 1000.0, unit="mm")
     parser.add_argument(
-        "--markers",
+        "--markers-mm",
+        dest="markers",
         metavar="MM",
-        type=float,
+        type=marker_mm,
         nargs="?",
         const=30.0,
         help="find the plate from ArUco corner markers of this size (default 30 mm; "
         "print them with 'stewart-gui markers')",
     )
+    add_alias(parser, "--markers", "markers", type=marker_mm, nargs="?", const=30.0)
+    inset_mm = number(0.0, 1000.0, unit="mm")
     parser.add_argument(
-        "--marker-inset",
+        "--marker-inset-mm",
+        dest="marker_inset",
         metavar="MM",
-        type=float,
+        type=inset_mm,
         default=0.0,
         help="how far in from the plate's corners the markers' outer corners are (default 0)",
     )
+    add_alias(parser, "--marker-inset", "marker_inset", type=inset_mm)
     parser.add_argument(
         "--lens", metavar="FILE", help="a lens file (from 'stewart-gui lens') to correct with"
     )

@@ -134,6 +134,8 @@ def run(args: argparse.Namespace) -> int:
     args.rig = args.rig or ["default"]
     rigs = [r for name in args.rig for r in tuning.seeded_rigs(load_rig_profile(name), args.rigs)]
     x0 = parse_numbers(args.x0, len(tunable.names), "--x0") if args.x0 else None
+    if x0 is not None and not all(0 < v <= 1e4 for v in x0):  # the tuner searches in log space
+        raise ValueError(f"--x0 values must be more than 0 and at most 10000, got {args.x0}")
     bar = progress(total=args.budget, desc="tuning", unit="eval", enabled=not args.json)
 
     def on_eval(n, params, cost, best):
@@ -154,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
     bar.close()
     best = result.params
     if args.out and result.history:
-        _write(Path(args.out), tunable, best, args)
+        _write(Path(args.out), tunable, best, args, stopped=result.stopped)
     out = {
         "params": dict(zip(result.names, best.tolist())),
         "cost": result.cost,
@@ -175,13 +177,14 @@ def run(args: argparse.Namespace) -> int:
     return 130 if result.stopped else 0
 
 
-def _write(path: Path, tunable, best, args) -> None:
+def _write(path: Path, tunable, best, args, *, stopped: bool) -> None:
     from stewart_gui.core import tuning
     from stewart_gui.core.control import compensation_path
 
     note = (
         f"tuned by `stewart-gui tune` on rig {', '.join(args.rig)} ({args.rigs} seeded each), {args.duration:g} s "
-        f"runs from the four corners and an 80 mm / 8 s circle, seed {args.seed}: "
+        f"runs from the four corners and an 80 mm / 8 s circle, seed {args.seed}"
+        f"{', stopped early' if stopped else ''}: "
         + ", ".join(f"{n} {v:.4g}" for n, v in zip(tunable.names, best))
     )
     if isinstance(tunable, tuning.PIDTunable):

@@ -15,13 +15,6 @@ import pytest
 from stewart_gui.cli import build_parser
 from tests.support import REPO_ROOT, run_cli
 
-# Subcommands whose module belongs to another part of the project (CONTRIBUTING.md, "Where
-# things go"); their owners bring them to the same style. Until then only the description is
-# required of them.
-OWNED_ELSEWHERE = {"fuzzy", "flash", "fit", "lens", "markers"}
-# Options owned elsewhere whose value has a unit their name does not carry yet.
-UNIT_NAME_PENDING = {("track", "--markers"), ("track", "--marker-inset")}
-
 
 def _subcommands() -> dict[str, argparse.ArgumentParser]:
     parser = build_parser()
@@ -46,8 +39,6 @@ def test_every_subcommand_help_has_a_description_and_an_example(name):
     sub = SUBCOMMANDS[name]
     assert sub.description and len(sub.description.split()) >= 5, name
     text = sub.format_help()
-    if name in OWNED_ELSEWHERE and "example" not in text:
-        pytest.xfail(f"{name}: examples are its owner's to add")
     assert re.search(r"^examples?:\n  stewart-gui\b", text, re.M), text
 
 
@@ -57,20 +48,36 @@ def test_help_runs_for_every_subcommand_as_a_user_types_it():
         assert result.returncode == 0 and "usage: stewart-gui" in result.stdout, name
 
 
-UNIT_METAVARS = {"S": "-s", "MM": "-mm", "DEG": "-deg", "KG": "-kg", "HZ": "-hz", "US": "-us"}
+UNIT_METAVARS = {
+    "S": "-s",
+    "MS": "-ms",
+    "MM": "-mm",
+    "DEG": "-deg",
+    "KG": "-kg",
+    "HZ": "-hz",
+    "US": "-us",
+}
 
 
-@pytest.mark.parametrize("name", sorted(set(SUBCOMMANDS) - OWNED_ELSEWHERE))
+def _actions(parser: argparse.ArgumentParser):
+    """Every option of a parser and of its own subcommands (``fuzzy check`` ...)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                yield from _actions(sub)
+        else:
+            yield action
+
+
+@pytest.mark.parametrize("name", sorted(SUBCOMMANDS))
 def test_units_are_in_the_option_names(name):
     """An option whose value has a unit names it (``--period-s S``, never ``--period S``)."""
-    for action in SUBCOMMANDS[name]._actions:
+    for action in _actions(SUBCOMMANDS[name]):
         if action.help == argparse.SUPPRESS or not action.option_strings:
             continue  # hidden aliases: the old names, kept working
         unit = UNIT_METAVARS.get(str(action.metavar))
         if unit:
             longest = max(action.option_strings, key=len)
-            if (name, longest) in UNIT_NAME_PENDING:
-                continue
             assert longest.endswith(unit), f"{name} {longest} {action.metavar}"
 
 

@@ -49,8 +49,9 @@ REFUSED = [
     (["track", "frames", "--fps", "0"], "--fps"),
     (["tune", "--maxiter", "0"], "--maxiter", "between 1 and 10000"),
     (["tune", "--duration", "nan"], "--duration", "got nan"),
-    (["tune", "--x0", "1,2,3,4,1e300"], "--x0 values must be more than 0"),
-    (["tune", "--x0", "1,2,-3,4,1"], "--x0 values must be more than 0"),
+    (["tune", "--x0", "1,2,3,4,1e300,0.1"], "--x0 values must be more than 0"),
+    (["tune", "--x0", "1,2,-3,4,1,0.1"], "--x0 values must be more than 0"),
+    (["tune", "--x0", "1,2,3"], "--x0"),
     (["servo-test", "--board", "sim", "--port", "sim://", "--fraction", "2"], "--fraction"),
     (["servo-test", "--board", "sim", "--port", "sim://", "--rate-hz", "1e9"], "--rate-hz"),
 ]
@@ -185,30 +186,33 @@ def test_tune_interrupted_keeps_the_best_so_far(tmp_path, monkeypatch, capsys):
     """Ctrl-C arrives during the third evaluation of a real tuning run: the best of the first
     two is saved and reported, exit status 130."""
     from stewart_gui import cli
-    from stewart_gui.core import experiment as ex
+    from stewart_gui.core import tuning
 
-    real_tune = ex.tune
+    real_tune = tuning.tune_controller
     costs: list[float] = []
 
     def tune_until_ctrl_c(*args, progress=None, **kwargs):
-        def hook(n, params, cost):
+        def hook(n, params, cost, best):
             costs.append(cost)
-            progress(n, params, cost)
+            progress(n, params, cost, best)
             if len(costs) == 2:
                 raise KeyboardInterrupt  # as SIGINT would, between two evaluations
 
         return real_tune(*args, progress=hook, **kwargs)
 
-    monkeypatch.setattr(ex, "tune", tune_until_ctrl_c)
+    monkeypatch.setattr(tuning, "tune_controller", tune_until_ctrl_c)
     out = tmp_path / "best.json"
     status = cli.main(
         [
             "tune",
-            "--camera",
+            "--rig",
             "ideal",
+            "--rigs",
+            "1",
+            "--workers",
+            "1",
             "--duration-s",
             "1",
-            "--no-track",
             "--maxiter",
             "50",
             "--out",
@@ -221,7 +225,7 @@ def test_tune_interrupted_keeps_the_best_so_far(tmp_path, monkeypatch, capsys):
     import json
 
     result = json.loads(captured.out)
-    assert result["interrupted"] is True and result["evaluations"] == 2
+    assert result["stopped"] is True and result["evaluations"] == 2
     assert result["cost"] == pytest.approx(min(costs))
     saved = json.loads(out.read_text())
     assert "stopped early" in saved["description"]

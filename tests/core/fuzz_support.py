@@ -240,9 +240,8 @@ def mixed(seed_bytes: bytes, parse, dump):
 
 def campaigns(folder: Path, count: int, seed: int = 0, trace_every: int = 1) -> list[Campaign]:
     """Every reader of the safety lane, ``count`` mutated files each."""
-    import tomllib
-
     import tomli_w
+    import tomllib
 
     from stewart_gui import settings as s
     from stewart_gui.core.geometry import GeometryError, PlatformGeometry

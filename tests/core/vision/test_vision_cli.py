@@ -77,7 +77,11 @@ def test_markers_sheet_and_bad_options(tmp_path):
     result = run_cli("markers", str(tmp_path / "sheet.pdf"), "--size", "40")
     assert result.returncode == 0 and (tmp_path / "sheet.pdf").read_bytes().startswith(b"%PDF")
     bad = run_cli("markers", str(tmp_path / "sheet.svg"))
-    assert bad.returncode != 0 and "png or a .pdf" in bad.stderr and "Traceback" not in bad.stderr
+    assert (
+        bad.returncode != 0
+        and "must end in .pdf or .png" in bad.stderr
+        and "Traceback" not in bad.stderr
+    )
     bad = run_cli("track", str(tmp_path), "--lens", str(tmp_path / "missing.json"))
     assert bad.returncode != 0 and "cannot read lens file" in bad.stderr
     assert "Traceback" not in bad.stderr
