@@ -28,6 +28,8 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from stewart_gui.core.textfile import read_text_limited
+
 SCHEMA_VERSION = 1
 PID_KEYS = ("kp", "ki", "kd")
 ENV_VAR = "STEWART_GUI_CONFIG_DIR"
@@ -505,15 +507,7 @@ def _read_json(path: Path, limit: int) -> Any:
     NaN and Infinity are refused, and so are numbers of more than 50 digits: no value read
     here can overflow later.
     """
-    with path.open("rb") as fh:
-        # Never more than the limit, and no limit-sized buffer for a small file.
-        raw = fh.read(min(os.fstat(fh.fileno()).st_size, limit) + 1)
-    if len(raw) > limit:
-        raise SettingsError(f"{path}: larger than {limit // 1000} kB")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise SettingsError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    text = read_text_limited(path, limit, SettingsError)
     try:
         return json.loads(
             text, parse_constant=_refuse_constant, parse_int=_bounded_int, parse_float=_float

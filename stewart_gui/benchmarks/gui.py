@@ -241,28 +241,12 @@ def run(quick: bool) -> list[BenchRow]:
             setattr(cls, name, original)
 
     calls = sorted((a, b) for a, b in record if t_start + 1.0 <= a and b <= t_end)
-    blocks: list[list[float]] = []
-    for a, b in calls:
-        if blocks and a - blocks[-1][1] < 0.5e-3:
-            blocks[-1][1] = b
-            blocks[-1][2] += b - a
-        else:
-            blocks.append([a, b, b - a])
-    per_frame = np.array([work for _a, _b, work in blocks]) if blocks else np.zeros(1)
     rows.append(
-        BenchRow(
+        refresh_work_row(
             "gui",
             "GUI thread work per refresh (p95)",
-            float(np.percentile(per_frame, 95)) * 1e6,
-            reference_us=8000.0,
-            reference_name="the issue's budget: 8 ms",
-            target="≤ 8 ms at p95, loop on the simulator, all panes visible",
-            extra={
-                "median ms": round(float(np.median(per_frame)) * 1e3, 2),
-                "worst ms": round(float(per_frame.max()) * 1e3, 2),
-                "callbacks": len(calls),
-                "refreshes": len(blocks),
-            },
+            "≤ 8 ms at p95, loop on the simulator, all panes visible",
+            calls,
         )
     )
     span = (draws[-1] - draws[0]) if len(draws) > 1 else 0.0
@@ -290,3 +274,38 @@ def run(quick: bool) -> list[BenchRow]:
         )
     )
     return rows
+
+
+def refresh_work_row(
+    group: str, label: str, target: str, calls: list[tuple[float, float]]
+) -> BenchRow:
+    """The bench row of the GUI work per refresh (p95) against the issue's 8 ms budget."""
+    blocks = refresh_blocks(calls)
+    work_s = np.array([work for _a, _b, work in blocks]) if blocks else np.zeros(1)
+    return BenchRow(
+        group,
+        label,
+        float(np.percentile(work_s, 95)) * 1e6,
+        reference_us=8000.0,
+        reference_name="the issue's budget: 8 ms",
+        target=target,
+        extra={
+            "median ms": round(float(np.median(work_s)) * 1e3, 2),
+            "worst ms": round(float(work_s.max()) * 1e3, 2),
+            "callbacks": len(calls),
+            "refreshes": len(blocks),
+        },
+    )
+
+
+def refresh_blocks(calls: list[tuple[float, float]]) -> list[list[float]]:
+    """Timed GUI callbacks ``(start_s, end_s)``, sorted, grouped into refreshes: callbacks less
+    than 0.5 ms apart belong to one refresh. Each block is ``[start_s, end_s, work_s]``."""
+    blocks: list[list[float]] = []
+    for a, b in calls:
+        if blocks and a - blocks[-1][1] < 0.5e-3:
+            blocks[-1][1] = b
+            blocks[-1][2] += b - a
+        else:
+            blocks.append([a, b, b - a])
+    return blocks

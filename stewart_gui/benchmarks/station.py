@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from stewart_gui.benchmarks import BenchRow
-from stewart_gui.benchmarks.gui import _app, _spin, _timed_callbacks
+from stewart_gui.benchmarks.gui import _app, _spin, _timed_callbacks, refresh_work_row
 from stewart_gui.core.experiment_process import run_plan
 
 #: The experiment kept running beside the live loop: four corners of this many simulated seconds.
@@ -173,27 +173,12 @@ def run(quick: bool) -> list[BenchRow]:
     )
 
     calls = sorted((a, b) for a, b in record if t_start <= a and b <= t_end)
-    blocks: list[list[float]] = []
-    for a, b in calls:
-        if blocks and a - blocks[-1][1] < 0.5e-3:
-            blocks[-1][1] = b
-            blocks[-1][2] += b - a
-        else:
-            blocks.append([a, b, b - a])
-    per_refresh = np.array([work for _a, _b, work in blocks]) if blocks else np.zeros(1)
     rows.append(
-        BenchRow(
+        refresh_work_row(
             "station",
             "GUI work per refresh p95, + experiment",
-            float(np.percentile(per_refresh, 95)) * 1e6,
-            reference_us=8000.0,
-            reference_name="the issue's budget: 8 ms",
-            target="≤ 8 ms at p95, all panes visible, an experiment running",
-            extra={
-                "median ms": round(float(np.median(per_refresh)) * 1e3, 2),
-                "worst ms": round(float(per_refresh.max()) * 1e3, 2),
-                "refreshes": len(blocks),
-            },
+            "≤ 8 ms at p95, all panes visible, an experiment running",
+            calls,
         )
     )
     return rows

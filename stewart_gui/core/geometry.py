@@ -8,7 +8,6 @@ A servo angle of 0 is a level horn; a positive angle lifts the horn's tip.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -17,6 +16,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from stewart_gui.core import toml_compat as tomllib
+from stewart_gui.core.textfile import read_text_limited
 
 N_LEGS = 6
 T = TypeVar("T")
@@ -282,16 +282,7 @@ def parse_toml_file(path: str | Path, build: Callable[[dict], T], error: type[Va
     """Parse a TOML file and ``build`` an object from it; any problem raises ``error`` naming
     the file, and the line for a syntax error (a missing file stays an OSError, with its own
     message). Files over :data:`MAX_TOML_BYTES` are refused unread."""
-    path = Path(path)
-    with path.open("rb") as fh:
-        # Never more than the limit, and no limit-sized buffer for a small file.
-        raw = fh.read(min(os.fstat(fh.fileno()).st_size, MAX_TOML_BYTES) + 1)
-    if len(raw) > MAX_TOML_BYTES:
-        raise error(f"{path}: larger than {MAX_TOML_BYTES // 1000} kB, not a geometry file")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise error(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    text = read_text_limited(path, MAX_TOML_BYTES, error)
     return parse_toml_text(text, build, error, str(path))
 
 
