@@ -461,7 +461,7 @@ class Compensation:
     @classmethod
     def from_toml(cls, path: str | Path) -> Compensation:
         """Read ``[compensation]`` from a ``.control.toml`` file (parsed, never executed)."""
-        import tomllib
+        from stewart_gui.core import toml_compat as tomllib
 
         path = Path(path)
         try:

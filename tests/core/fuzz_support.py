@@ -241,9 +241,9 @@ def mixed(seed_bytes: bytes, parse, dump):
 def campaigns(folder: Path, count: int, seed: int = 0, trace_every: int = 1) -> list[Campaign]:
     """Every reader of the safety lane, ``count`` mutated files each."""
     import tomli_w
-    import tomllib
 
     from stewart_gui import settings as s
+    from stewart_gui.core import toml_compat as tomllib
     from stewart_gui.core.geometry import GeometryError, PlatformGeometry
     from stewart_gui.core.servo import CalibrationError, ServoCalibrationSet
     from stewart_gui.core.vision.hsv import HsvRange

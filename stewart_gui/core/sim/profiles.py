@@ -25,8 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import tomllib
-
+from stewart_gui.core import toml_compat as tomllib
 from stewart_gui.data_files import resources_dir
 
 #: (section, key) -> (attribute, kind, low, high); kind is float, int, bool or a tuple of words.
