@@ -162,7 +162,7 @@ def _timed_callbacks(record: list):
 
 
 def run(quick: bool) -> list[BenchRow]:
-    from stewart_gui.app import build_window, dispose
+    from stewart_gui.app import dispose
     from stewart_gui.settings import Settings
     from stewart_gui.widgets.plots_pane import PlotsPane
     from stewart_gui.widgets.session import Session
@@ -221,12 +221,7 @@ def run(quick: bool) -> list[BenchRow]:
     PlotsPane.refresh = counted
     try:
         with tempfile.TemporaryDirectory() as tmp:
-            window = build_window(tmp)
-            window.resize(1600, 1000)
-            window.show()
-            for dock in window.docks.values():  # every pane visible: none tabbed away
-                dock.setFloating(True)
-                dock.show()
+            window = window_with_every_pane(tmp)
             _spin(app, 0.5)
             record.clear()
             draws.clear()
@@ -274,6 +269,19 @@ def run(quick: bool) -> list[BenchRow]:
         )
     )
     return rows
+
+
+def window_with_every_pane(config_dir: str):
+    """The main window at 1600×1000 with every pane shown, none tabbed away (the worst case)."""
+    from stewart_gui.app import build_window
+
+    window = build_window(config_dir)
+    window.resize(1600, 1000)
+    window.show()
+    for dock in window.docks.values():
+        dock.setFloating(True)
+        dock.show()
+    return window
 
 
 def refresh_work_row(

@@ -22,7 +22,13 @@ import time
 import numpy as np
 
 from stewart_gui.benchmarks import BenchRow
-from stewart_gui.benchmarks.gui import _app, _spin, _timed_callbacks, refresh_work_row
+from stewart_gui.benchmarks.gui import (
+    _app,
+    _spin,
+    _timed_callbacks,
+    refresh_work_row,
+    window_with_every_pane,
+)
 from stewart_gui.core.experiment_process import run_plan
 
 #: The experiment kept running beside the live loop: four corners of this many simulated seconds.
@@ -95,7 +101,7 @@ def _row(name, rate, periods, nominal, headless_hz, extra) -> list[BenchRow]:
 
 
 def run(quick: bool) -> list[BenchRow]:
-    from stewart_gui.app import build_window, dispose
+    from stewart_gui.app import dispose
 
     seconds = 4.0 if quick else 15.0
     headless_hz, headless_periods, nominal = _headless(seconds)
@@ -106,12 +112,7 @@ def run(quick: bool) -> list[BenchRow]:
     originals = _timed_callbacks(record)
     try:
         with tempfile.TemporaryDirectory() as tmp:
-            window = build_window(tmp)
-            window.resize(1600, 1000)
-            window.show()
-            for dock in window.docks.values():  # every pane visible: none tabbed away
-                dock.setFloating(True)
-                dock.show()
+            window = window_with_every_pane(tmp)
 
             def spin(s: float) -> None:
                 _spin(app, s)
