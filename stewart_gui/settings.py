@@ -143,6 +143,9 @@ class Settings:
         The plots the Plots pane shows (names in ``widgets.plots_pane.PLOT_CHOICES``).
     welcome_dismissed : bool
         The first-run welcome was closed for good.
+    loop_process : bool
+        Run the live loop in its own process (``core.loop_host``) instead of a thread of the
+        GUI's.
     """
 
     schema_version: int = SCHEMA_VERSION
@@ -164,6 +167,7 @@ class Settings:
     history_s: float = 60.0
     plots_shown: list = field(default_factory=lambda: ["error", "tilt", "trajectory"])
     welcome_dismissed: bool = False
+    loop_process: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -270,42 +270,73 @@ assert (_SERVOS, _PULSES, _TIMINGS, len(TELEMETRY_FIELDS)) == (16, 22, 28, 35), 
 class Telemetry:
     """Ring buffers of the newest ``capacity`` ticks, one column per field.
 
-    Written by the loop thread (``append``), read from any thread: every read is a copy made
-    under a lock, oldest first.
+    Written by one writer (``append``: the loop's thread), read from any thread, or from another
+    process when the ring lives in shared memory (``buffer``: see :meth:`nbytes`). Reads never
+    block the writer and never return a torn row: the header's write counter is the sequence
+    number; a reader copies the rows it wants, reads the counter again and drops any row the
+    writer may have been overwriting meanwhile. Rows come oldest first, as numpy copies.
     """
 
-    def __init__(self, fields: tuple[str, ...] = TELEMETRY_FIELDS, capacity: int = 6000) -> None:
+    #: int64 words before the rows: [rows written, clears, rows begun]
+    _HEADER = 3
+
+    def __init__(
+        self,
+        fields: tuple[str, ...] = TELEMETRY_FIELDS,
+        capacity: int = 6000,
+        *,
+        buffer: Any = None,
+    ) -> None:
         self.fields = fields
         self.index = {name: i for i, name in enumerate(fields)}
         self.capacity = capacity
-        self._data = np.zeros((capacity, len(fields)))
-        self._count = 0
-        self._lock = threading.Lock()
+        if buffer is None:
+            buffer = bytearray(self.nbytes(len(fields), capacity))
+        self._head = np.ndarray((self._HEADER,), np.int64, buffer)
+        self._data = np.ndarray((capacity, len(fields)), np.float64, buffer, 8 * self._HEADER)
+
+    @classmethod
+    def nbytes(cls, n_fields: int, capacity: int) -> int:
+        """The bytes a shared buffer for this many fields and rows needs."""
+        return 8 * (cls._HEADER + n_fields * capacity)
 
     def __len__(self) -> int:
-        return min(self._count, self.capacity)
+        return min(int(self._head[0]), self.capacity)
 
     @property
     def count(self) -> int:
         """Rows written since the last clear (including those overwritten)."""
-        return self._count
+        return int(self._head[0])
 
     def append(self, row: np.ndarray) -> None:
-        with self._lock:
-            self._data[self._count % self.capacity] = row
-            self._count += 1
+        n = int(self._head[0])
+        self._head[2] = n + 1  # begun: a reader drops the row this one overwrites
+        self._data[n % self.capacity] = row
+        self._head[0] = n + 1  # published only now: a reader never counts a half-written row
 
     def clear(self) -> None:
-        with self._lock:
-            self._count = 0
+        self._head[1] += 1
+        self._head[0] = self._head[2] = 0
 
     def _rows(self, seconds: float | None) -> np.ndarray:
-        n, cap = self._count, self.capacity
-        if n <= cap:
-            rows = self._data[:n].copy()
-        else:
-            k = n % cap
-            rows = np.concatenate([self._data[k:], self._data[:k]])
+        cap = self.capacity
+        for _attempt in range(100):
+            clears, n = int(self._head[1]), int(self._head[0])
+            first = max(0, n - cap)
+            k = first % cap
+            if first == 0:
+                rows = self._data[:n].copy()
+            else:
+                rows = np.concatenate([self._data[k:], self._data[:k]])
+            begun, cleared = int(self._head[2]), int(self._head[1]) != clears
+            if cleared or begun < n:
+                continue  # cleared meanwhile: read again
+            # Rows begun during the copy overwrote the oldest ones (row i takes row i - cap's
+            # slot): drop those, they may be torn.
+            rows = rows[max(0, begun - cap - first) :]
+            break
+        else:  # pragma: no cover - a writer clearing in a tight loop
+            rows = np.empty((0, len(self.fields)))
         if seconds is not None and len(rows):
             t = rows[:, 0]
             rows = rows[np.searchsorted(t, t[-1] - seconds, side="left") :]
@@ -313,17 +344,14 @@ class Telemetry:
 
     def latest(self, seconds: float | None = None) -> dict[str, np.ndarray]:
         """Every field over the last ``seconds`` (all kept rows if None), as numpy copies."""
-        with self._lock:
-            rows = self._rows(seconds)
+        rows = self._rows(seconds)
         return {name: rows[:, i] for i, name in enumerate(self.fields)}
 
     def series(self, name: str, seconds: float | None = None) -> np.ndarray:
         """One field over the last ``seconds``; KeyError naming the fields if unknown."""
         if name not in self.index:
             raise KeyError(f"no telemetry field {name!r}; fields: {', '.join(self.fields)}")
-        with self._lock:
-            rows = self._rows(seconds)
-        return rows[:, self.index[name]].copy()
+        return self._rows(seconds)[:, self.index[name]].copy()
 
 
 class Recorder:
@@ -485,6 +513,9 @@ class ControlLoop:
         self._command_limit_deg = self.config.command_limit_deg or 1.25 * self._workspace_max_deg
         self._heartbeat_timeout_s: float | None = None
         self._last_heartbeat_s = time.monotonic()
+        #: Another process's E-STOP, read every tick (a flag in shared memory: no queue between
+        #: the button and the board). A callable returning True when it is pressed, or None.
+        self.estop_requested: Callable[[], bool] | None = None
         self._stage = ""
         self.sensor = sensor
         self.board = board
@@ -655,6 +686,9 @@ class ControlLoop:
         perf = time.perf_counter
         cfg = self.config
         t0 = perf()
+        if self.estop_requested is not None and self.estop_requested():
+            self.estop()
+            return
         if self._heartbeat_timeout_s is not None:
             silent = time.monotonic() - self._last_heartbeat_s
             if silent > self._heartbeat_timeout_s:
@@ -743,7 +777,7 @@ class ControlLoop:
             raise _Refused(f"calibration failed: pulses {pulses.tolist()} µs")
         t4 = perf()
         self._stage = "board lost"
-        if self._estop.is_set():
+        if self._estop.is_set() or (self.estop_requested is not None and self.estop_requested()):
             return  # E-STOP pressed during this tick: only the level pose goes out now
         self.board.write_pulses(pulses)
         t5 = perf()

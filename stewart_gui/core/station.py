@@ -126,8 +126,14 @@ class Station:
     ruleset_edited = Signal(object)
     ball_placed = Signal()
 
-    def __init__(self, settings, *, config_dir: Path | None = None) -> None:
+    def __init__(
+        self, settings, *, config_dir: Path | None = None, loop_process: bool | None = None
+    ) -> None:
         self.settings = settings
+        #: The loop (and the rig it drives) runs in its own process (``core.loop_host``); by
+        #: default as ``settings.loop_process`` says.
+        self.loop_process = bool(settings.loop_process if loop_process is None else loop_process)
+        self._host: Any = None  # the loop's process (a LoopHost) when loop_process
         self.config_dir = None if config_dir is None else Path(config_dir)
         self.state = "UNAVAILABLE"
         self.reason = "devices not opened yet"
@@ -251,8 +257,7 @@ class Station:
             raise
         self._ruleset = edited
         self.settings.ruleset_json = edited.to_json()
-        if self.loop is not None:
-            self.loop.set_controller(self._compensated(controller))
+        self._push_controller(controller)
         self.ruleset_edited.emit(edit)
 
     def make_controller(self):
@@ -295,9 +300,19 @@ class Station:
         if self.ruleset is None:
             self._push_controller()
 
-    def _push_controller(self) -> None:
-        if self.loop is not None:
-            self.loop.set_controller(self.make_controller())
+    def _push_controller(self, fuzzy=None) -> None:
+        """The loop takes the current choice (``fuzzy``: its compiled controller, when made)."""
+        if self._host is not None:  # the loop's process builds it from the same settings
+            s = self.settings
+            self._host.send(
+                "controller",
+                name=s.controller,
+                ruleset_json=s.ruleset_json,
+                pid_gains=dict(s.pid_gains),
+            )
+        elif self.loop is not None:
+            controller = self._compensated(fuzzy) if fuzzy is not None else self.make_controller()
+            self.loop.set_controller(controller)
 
     # ---------------------------------------------------------------- vision
     @property
@@ -372,7 +387,12 @@ class Station:
     def _vision_changed(self, **fields_) -> None:
         for name, value in fields_.items():
             setattr(self.pipeline.config, name, value)
-        self.pipeline.set_config(self.pipeline.config)
+        self.use_vision_config(self.pipeline.config)
+
+    def use_vision_config(self, config) -> None:
+        """The GUI's pipeline and the loop's take this ``VisionConfig`` (the loop's process gets
+        the GUI's this way)."""
+        self.pipeline.set_config(config)
         self._push_vision()
 
     def set_lens(self, lens) -> None:
@@ -444,6 +464,12 @@ class Station:
         if self.running:
             self._say("Stop the loop to run the axis check", 5000)
             return None
+        if self.loop_process:  # the rig is the loop's process's: it runs the check
+            saved = self._hosted_call("run_axis_check", tilt_deg, timeout_s=60.0)
+            if saved is None:
+                return None
+            self.settings.camera.axis_check = dict(saved)
+            return self.axis_check
         if self.rig is None:
             self._build_devices()
         rig = self.rig
@@ -589,7 +615,9 @@ class Station:
         half = self.settings.plate_size_mm / 2
         x_mm, y_mm = (min(max(v, -half), half) for v in (x_mm, y_mm))
         self.settings.setpoint_mm = [x_mm, y_mm]
-        if self.loop is not None:
+        if self._host is not None:
+            self._host.send("call", name="set_setpoint_mm", args=[x_mm, y_mm], kwargs={})
+        elif self.loop is not None:
             self.loop.set_setpoint((x_mm, y_mm))
 
     def place_ball(self, x_mm: float, y_mm: float) -> bool:
@@ -618,6 +646,9 @@ class Station:
             if not hasattr(sim_settings, name):
                 raise ValueError(f"unknown simulator setting {name!r}")
             setattr(sim_settings, name, value)
+        if self._host is not None:
+            self._host.send("call", name="set_sim", args=[], kwargs=dict(knobs))
+            return
         sim = self._simulator
         if sim is None:
             return
@@ -645,6 +676,8 @@ class Station:
         again on that frame only when a stage image is wanted); when stopped, frames come from
         the preview source through the GUI's own pipeline.
         """
+        if self.loop_process:
+            return self._poll_hosted_view(keep_stages)
         loop = self.loop
         if loop is not None and self.running:
             frame = loop.last_frame
@@ -663,6 +696,27 @@ class Station:
         self.last_frame, self.last_detection = image, detection
         return image, detection
 
+    def _poll_hosted_view(self, keep_stages: bool):
+        """:meth:`poll_view` with the loop in its own process: its newest frame and detection
+        come through shared memory (the GUI's pipeline runs only for stage images)."""
+        from stewart_gui.core.loop_host import detection_from_data
+
+        host = self._host
+        if host is None or self.rig is None:
+            return None
+        got = host.read_frame()
+        host.want_frame(running=self.running)
+        if got is None or got[1] is None:
+            return None
+        meta, image = got
+        data = meta.get("detection")
+        if keep_stages or data is None:
+            detection = self.pipeline.process(image, keep_stages=keep_stages)
+        else:
+            detection = detection_from_data(data, self.pipeline.config.lens)
+        self.last_frame, self.last_detection = image, detection
+        return image, detection
+
     def _read_preview(self):
         source = self.preview_source
         if source is None:
@@ -677,7 +731,9 @@ class Station:
 
     def _push_vision(self) -> None:
         """Give the running loop's pipeline the new colour range / outline."""
-        if self.loop is not None:
+        if self._host is not None:
+            self._host.send("vision", config=self.pipeline.config.to_dict())
+        elif self.loop is not None:
             self.loop.set_vision_config(dataclasses.replace(self.pipeline.config))
 
     # ---------------------------------------------------------------- building devices
@@ -689,6 +745,8 @@ class Station:
         self._build_devices()
 
     def _build_devices(self) -> bool:
+        if self.loop_process:
+            return self._build_hosted_devices()
         try:
             self._build_devices_or_raise()
         except Exception as exc:
@@ -758,6 +816,84 @@ class Station:
             text += " — " + "; ".join(self.fallbacks.values())
         self._say(text, 10000)
         self.devices_changed.emit()
+
+    def take_settings(self, settings, *, rebuild_simulator: bool) -> None:
+        """Start from these settings (the GUI's, in the loop's process): the geometry, rule set
+        and vision are read from them again; the simulator is rebuilt at the next build only if
+        ``rebuild_simulator``."""
+        self.settings = settings
+        self._geometry = self._pipeline = None
+        self._ruleset_loaded = False
+        self._devices_stale = self._devices_stale or rebuild_simulator
+
+    # ------------------------------------------------------- the loop in its own process
+    def _build_hosted_devices(self) -> bool:
+        """Ask the loop's process (started now if it is not there) to open the devices; the
+        answer comes as events (:meth:`_on_host_event`). Never waits for the process."""
+        from stewart_gui.core.loop_host import LoopHost
+
+        host = self._host
+        if host is None or not host.alive:
+            if host is not None:
+                host.close(timeout_s=0.5)
+            self.loop = self.rig = None
+            self.available = False
+            self._set_state("UNAVAILABLE", "starting the loop's process")
+            self._host = host = LoopHost(
+                self.settings.to_dict(), self.config_dir, on_event=self._on_host_event
+            )
+        host.send("build", settings=self.settings.to_dict(), rebuild_simulator=self._devices_stale)
+        self._devices_stale = False
+        return True
+
+    def _on_host_event(self, event: dict) -> None:
+        """An event from the loop's process (on its reader thread)."""
+        from stewart_gui.core.loop_host import HostedLoop, HostedRig
+
+        kind = event.get("type")
+        host = self._host
+        if kind == "state":
+            estop = host is not None and host.control is not None and host.control[0] != 0.0
+            if estop and event["state"] != "E-STOP":
+                return  # sent before the E-STOP pressed since: stale (E-STOP has the last word)
+            if event["state"] != "RUNNING":
+                self.preview_source = self.source
+            self._set_state(event["state"], event["reason"])
+        elif kind == "message":
+            self._say(str(event["text"]), int(event["ms"]))
+        elif kind == "hsv":
+            from stewart_gui.core.vision import HsvRange
+
+            hsv = HsvRange.from_dict(event["range"])
+            self.settings.hsv_range = hsv.to_dict()
+            if self._pipeline is not None:
+                self._pipeline.config.ball = hsv
+            self.hsv_changed.emit(hsv)
+        elif kind == "devices":
+            self.fallbacks = dict(event.get("fallbacks") or {})
+            if host is not None and event.get("calibration") is not None:
+                kinds = (self.settings.source.kind, self.settings.board.kind)
+                rig: Any = HostedRig(host, event, self.geometry, kinds)  # a Rig, seen from here
+                self.rig = rig
+                self.loop = HostedLoop(host, event)
+            else:
+                self.rig = self.loop = None
+            self.available = bool(event.get("available"))
+            self._pipeline = None  # rebuilt with what the rig knows of its camera
+            self.preview_source = self.source
+            self.devices_changed.emit()
+            self._set_state(self.state, self.reason)  # Start follows "available"
+        elif kind == "died":
+            self.loop = self.rig = None
+            self.available = True  # Start starts another
+            code = event.get("exitcode")
+            self._set_state("FAULT", f"the loop's process ended (exit code {code})")
+            self._say(
+                f"FAULT: the loop's process ended unexpectedly (exit code {code}); check that "
+                "the platform is level. Start to start it again.",
+                0,
+            )
+            self.devices_changed.emit()
 
     def _estimator(self):
         from stewart_gui.core.control import make_estimator
@@ -861,6 +997,12 @@ class Station:
         if refusal is not None:
             self._say(f"Cannot start: {refusal}", 0)
             return
+        if self.loop_process:  # the loop's process starts it (or says why not)
+            if self._host is None or not self._host.alive or self._devices_stale:
+                self._build_devices()
+            self._host.clear_estop()
+            self._host.send("call", name="start", args=[], kwargs={})
+            return
         if self.loop is None or self._devices_stale:
             self._build_devices()
         if self.loop is None:
@@ -887,12 +1029,18 @@ class Station:
 
     def stop(self) -> None:
         """Stop the loop; the platform holds where it is."""
-        if self.loop is not None:
+        if self._host is not None:
+            self._host.send("call", name="stop", args=[], kwargs={})
+        elif self.loop is not None:
             self.loop.stop()
         self.preview_source = self.source
 
     def estop(self) -> None:
         """Emergency stop: level the platform at once and stop the loop."""
+        if self._host is not None:  # the flag its loop reads every tick, then the command
+            self._host.estop()
+            self._set_state("E-STOP", "emergency stop")
+            return  # the loop's process says what it did
         if self.loop is not None:
             self.loop.estop()
         elif self.board is not None:
@@ -965,6 +1113,8 @@ class Station:
         if self.running:
             self._say("Stop the loop before connecting the board", 5000)
             return False
+        if self._host is not None:
+            return bool(self._hosted_call("reconnect_board", timeout_s=15.0))
         try:
             if board is self.simulator:
                 board.fail_board(False)
@@ -982,6 +1132,9 @@ class Station:
 
     def disconnect_board(self) -> None:
         """Stop the loop and release the board (it can be connected again)."""
+        if self._host is not None:
+            self._host.send("call", name="disconnect_board", args=[], kwargs={})
+            return
         self.stop()
         if self.board is not None and self.board is not self.simulator:
             self.board.close()
@@ -992,6 +1145,8 @@ class Station:
         board = self.board
         if board is None:
             return "no board"
+        if self._host is not None:
+            return str(self._host.read_status().get("board") or "board status not known yet")
         try:
             status = board.read_status()
         except Exception as exc:  # an unplugged board must not break the pane
@@ -1036,6 +1191,8 @@ class Station:
     def set_calibration(self, calibration) -> None:
         """Use this servo calibration from the next tick (kept in the settings)."""
         self.settings.servo_calibration = calibration.to_dict()
+        if self._host is not None:
+            self._host.send("calibration", calibration=calibration.to_dict())
         if self.rig is not None:
             self.rig.calibration = calibration
         if self.loop is not None:
@@ -1051,6 +1208,9 @@ class Station:
         if self.running or board is None:
             self._say("Stop the loop to move servos by hand", 4000)
             return False
+        if self._host is not None:
+            offsets = [float(v) for v in np.asarray(offsets_deg, float).reshape(-1)]
+            return bool(self._hosted_call("move_servos", offsets))
         from stewart_gui.core.kinematics import inverse_kinematics
 
         level = inverse_kinematics(self.geometry, Pose()).servo_angles_deg
@@ -1063,6 +1223,16 @@ class Station:
             self._say(f"Board: {exc}", 6000)
             return False
         return True
+
+    def _hosted_call(self, name: str, *args, timeout_s: float = 5.0):
+        """A station method run in the loop's process; None (and a message) if it fails."""
+        from stewart_gui.core.loop_host import HostError
+
+        try:
+            return self._host.call(name, *args, timeout_s=timeout_s)
+        except HostError as exc:
+            self._say(f"{name.replace('_', ' ').capitalize()}: {exc}", 6000)
+            return None
 
     # --------------------------------------------------------------- telemetry
     def telemetry(self, seconds: float | None = None) -> dict:
@@ -1103,6 +1273,8 @@ class Station:
     def controller_inputs(self) -> dict[str, float]:
         """What the fuzzy controller was fed at its last tick (the x axis of a per-axis rule
         set), {} when there is none yet."""
+        if self._host is not None:
+            return dict(self._host.read_status().get("inputs") or {})
         last = getattr(self.loop.controller, "last_inputs", None) if self.loop else None
         if not last:
             return {}
@@ -1176,4 +1348,9 @@ class Station:
         if self.job is not None:
             self.job.close(timeout_s=1.0)
             self.job = None
+        if self._host is not None:
+            host, self._host = self._host, None
+            self.loop = self.rig = self.preview_source = None
+            host.close()
+            return
         self._close_devices(keep_simulator=False)
