@@ -34,23 +34,40 @@ w = show_window(sys.argv[1]); app.processEvents()
 print(time.time()); app.processEvents(); w.close(); dispose(w)
 """
 _IDLE = """
-import sys, time
+import os, sys, time
+from pathlib import Path
 from PySide6.QtWidgets import QApplication
 app = QApplication([])
+from stewart_gui import settings as settings_io
 from stewart_gui.app import dispose, show_window
+hosted = sys.argv[4] == "hosted"
+if hosted:
+    Path(sys.argv[1]).mkdir(parents=True, exist_ok=True)
+    settings_io.save_settings(Path(sys.argv[1]), settings_io.Settings(loop_process=True))
 w = show_window(sys.argv[1])
 def spin(seconds):
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         app.processEvents()
         time.sleep(0.002)
+def host_cpu_s():
+    # the loop's own process, when it has one (Linux: /proc), counted with the window's
+    host = w.session.station._host
+    if host is None:
+        return 0.0
+    with open(f"/proc/{host.pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 spin(3.0)  # devices open, the preview starts and settles
+while hosted and not w.session.available:
+    spin(0.1)
+spin(3.0 if hosted else 0.0)
 if sys.argv[2] == "minimised":
     w.showMinimized()
     spin(0.5)
-c0, t0 = time.process_time(), time.perf_counter()
+c0, h0, t0 = time.process_time(), host_cpu_s(), time.perf_counter()
 spin(float(sys.argv[3]))
-print((time.process_time() - c0) / (time.perf_counter() - t0))
+print((time.process_time() - c0 + host_cpu_s() - h0) / (time.perf_counter() - t0))
 w.close(); dispose(w)
 """
 _LAUNCH_BARE = """
@@ -83,11 +100,12 @@ def _launch_s(script: str, config: str) -> float:
     return float(out.strip().splitlines()[-1]) - start
 
 
-def _idle_cpu_fraction(config: str, state: str, seconds: float) -> float:
+def _idle_cpu_fraction(config: str, state: str, seconds: float, loop: str = "thread") -> float:
     """CPU time per second of wall time of a window left alone (``state``: "shown" or
-    "minimised"), in its own process so nothing else is counted."""
+    "minimised"), in its own process so nothing else is counted; with ``loop="hosted"`` the loop
+    runs in its own process (settings.loop_process), whose CPU is counted too."""
     out = subprocess.run(
-        [sys.executable, "-c", _IDLE, config, state, str(seconds)],
+        [sys.executable, "-c", _IDLE, config, state, str(seconds), loop],
         capture_output=True,
         text=True,
         env=_env(),
@@ -186,12 +204,14 @@ def run(quick: bool) -> list[BenchRow]:
     )
 
     with tempfile.TemporaryDirectory() as tmp:
-        for state in ("shown", "minimised"):
-            fraction = _idle_cpu_fraction(str(Path(tmp) / state), state, 4.0 if quick else 10.0)
+        for state, loop in (("shown", "thread"), ("minimised", "thread"), ("shown", "hosted")):
+            folder = str(Path(tmp) / f"{state}-{loop}")
+            fraction = _idle_cpu_fraction(folder, state, 4.0 if quick else 10.0, loop)
+            where = ", + the loop's process (settings.loop_process)" if loop == "hosted" else ""
             rows.append(
                 BenchRow(
                     "gui",
-                    f"idle CPU per second, window {state}",
+                    f"idle CPU per second, window {state}{where}",
                     fraction * 1e6,
                     reference_us=0.15e6,
                     reference_name="the issue's budget: 15 % of a core",

@@ -6,18 +6,19 @@ own process, as the Simulator pane runs it): loop rate ≥ 95 % of the same loop
 within 3 ms of the nominal period, and the GUI thread's work per refresh p95 ≤ 8 ms (one refresh
 is the run of pane timer callbacks the event loop executes back to back, as in the ``gui`` group).
 
-Tick periods are the wall-clock gaps between the loop's ``tick_done`` events. The window is also
-measured before the experiment starts, so what the experiment costs the loop is its own row; and
-after, with the same experiment on a thread of the GUI's process, as the Simulator pane ran it
-before (the reference for what the separate process buys).
+The loop runs in its own process (``settings.loop_process``, :mod:`stewart_gui.core.loop_host`):
+tick periods are the gaps between the host's own tick stamps (taken in its process, after each
+tick), headless, with the window, and with the window and an experiment, in one run. The last
+rows are the reference: the same window and experiment with the loop on a thread of the GUI's
+process (the default), its periods from the loop's ``tick_done`` events.
 """
 
 from __future__ import annotations
 
 import os
 import tempfile
-import threading
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -29,7 +30,6 @@ from stewart_gui.benchmarks.gui import (
     refresh_work_row,
     window_with_every_pane,
 )
-from stewart_gui.core.experiment_process import run_plan
 
 #: The experiment kept running beside the live loop: four corners of this many simulated seconds.
 EXPERIMENT_S = 120.0
@@ -37,30 +37,42 @@ EXPERIMENT_S = 120.0
 
 def _measure(station, seconds: float, spin) -> tuple[float, np.ndarray]:
     """(ticks per second, tick periods in s) of ``station``'s running loop over ``seconds``."""
-    stamps: list[float] = []
+    if station.loop_process:
+        t0 = time.monotonic()
+        spin(seconds)
+        stamps = station.loop.tick_stamps()
+        stamps = stamps[stamps >= t0]
+    else:
+        got: list[float] = []
 
-    def stamp(_index: int) -> None:
-        stamps.append(time.perf_counter())
+        def stamp(_index: int) -> None:
+            got.append(time.monotonic())
 
-    station.loop.tick_done.connect(stamp)
-    ticks0, t0 = station.loop.ticks, time.perf_counter()
-    spin(seconds)
-    rate = (station.loop.ticks - ticks0) / (time.perf_counter() - t0)
-    station.loop.tick_done.disconnect(stamp)
-    return rate, np.diff(np.asarray(stamps))
+        station.loop.tick_done.connect(stamp)
+        spin(seconds)
+        station.loop.tick_done.disconnect(stamp)
+        stamps = np.asarray(got)
+    if len(stamps) < 2:
+        return 0.0, np.full(1, np.inf)
+    return (len(stamps) - 1) / float(stamps[-1] - stamps[0]), np.diff(stamps)
 
 
 def _start(station, spin) -> None:
+    deadline = time.monotonic() + 30.0
+    while not station.available and time.monotonic() < deadline:
+        spin(0.05)  # the loop's process starts beside the window
     station.place_ball(100.0, 80.0)
     station.start()
     spin(1.0)  # warm up: the first frames search the whole image for the plate
+    if not station.running:
+        raise RuntimeError(f"the loop did not start: {station.reason}")
 
 
 def _headless(seconds: float) -> tuple[float, np.ndarray, float]:
     from stewart_gui.core.station import Station
     from stewart_gui.settings import Settings
 
-    station = Station(Settings())
+    station = Station(Settings(), loop_process=True)
     station.prepare()
     try:
         _start(station, time.sleep)
@@ -100,30 +112,27 @@ def _row(name, rate, periods, nominal, headless_hz, extra) -> list[BenchRow]:
     ]
 
 
-def run(quick: bool) -> list[BenchRow]:
+def _window_run(app, seconds: float, *, loop_process: bool, record: list):
+    """The window with every pane: (alone, with an experiment) measurements and what ran."""
+    from stewart_gui import settings as settings_io
     from stewart_gui.app import dispose
+    from stewart_gui.settings import Settings
 
-    seconds = 4.0 if quick else 15.0
-    headless_hz, headless_periods, nominal = _headless(seconds)
-    rows = _row("headless", headless_hz, headless_periods, nominal, headless_hz, {})
+    with tempfile.TemporaryDirectory() as tmp:
+        settings_io.save_settings(Path(tmp), Settings(loop_process=loop_process))
+        window = window_with_every_pane(tmp)
 
-    app = _app()
-    record: list = []
-    originals = _timed_callbacks(record)
-    try:
-        with tempfile.TemporaryDirectory() as tmp:
-            window = window_with_every_pane(tmp)
+        def spin(s: float) -> None:
+            _spin(app, s)
 
-            def spin(s: float) -> None:
-                _spin(app, s)
-
+        try:
             spin(0.5)
             station = window.session.station
             pane = window.panes["dock_simulator"]
             pane.start_combo.setCurrentIndex(0)  # four corners
             pane.duration.setValue(EXPERIMENT_S)
             _start(station, spin)
-            alone_hz, alone_periods = _measure(station, seconds, spin)
+            alone = _measure(station, seconds, spin)
             if not pane.run_experiment():
                 raise RuntimeError("the experiment did not start: " + pane.message.text())
             # Measured once the job runs (its interpreter's start and imports are not the
@@ -134,46 +143,52 @@ def run(quick: bool) -> list[BenchRow]:
                 spin(0.1)
             record.clear()
             t_start = time.perf_counter()
-            rate, periods = _measure(station, seconds, spin)
+            loaded = _measure(station, seconds, spin)
             t_end = time.perf_counter()
-            job = station.job
-            still_running = job is not None and not job.finished
-            rows_done = len(job.rows) if job is not None else 0
+            extra = {
+                "experiment running throughout": not station.job.finished,
+                "experiment runs done": len(station.job.rows),
+                "processes": len(
+                    {os.getpid(), job.pid, getattr(station._host, "pid", os.getpid())}
+                ),
+                "load average (1 min)": round(os.getloadavg()[0], 2)
+                if hasattr(os, "getloadavg")
+                else None,
+            }
             pane.cancel_experiment()
             spin(0.5)
-            # As it was before: the same experiment on a thread of the GUI's own process.
-            cancel = threading.Event()
-            plan = station.experiment_plan(job.plan.starts, duration_s=EXPERIMENT_S).to_dict()
-            worker = threading.Thread(
-                target=run_plan, args=(plan, lambda _m: None, cancel), daemon=True
-            )
-            worker.start()
-            spin(0.5)
-            thread_hz, thread_periods = _measure(station, seconds, spin)
-            cancel.set()
-            worker.join(5.0)
+            calls = sorted((a, b) for a, b in record if t_start <= a and b <= t_end)
+        finally:
             window.close()
             dispose(window)
+    return alone, loaded, extra, calls
+
+
+def run(quick: bool) -> list[BenchRow]:
+    seconds = 4.0 if quick else 15.0
+    headless_hz, headless_periods, nominal = _headless(seconds)
+    rows = _row("headless", headless_hz, headless_periods, nominal, headless_hz, {})
+
+    app = _app()
+    record: list = []
+    originals = _timed_callbacks(record)
+    try:
+        alone, loaded, extra, calls = _window_run(app, seconds, loop_process=True, record=record)
+        _before_alone, before, before_extra, _calls = _window_run(
+            app, seconds, loop_process=False, record=record
+        )
     finally:
         for cls, name, original in originals:
             setattr(cls, name, original)
-    extra = {
-        "experiment running throughout": still_running,
-        "experiment runs done": rows_done,
-        "load average (1 min)": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
-    }
-    rows += _row("window, no experiment", alone_hz, alone_periods, nominal, headless_hz, {})
-    rows += _row("window + experiment", rate, periods, nominal, headless_hz, extra)
+    rows += _row("window, no experiment", *alone, nominal, headless_hz, {})
+    rows += _row("window + experiment", *loaded, nominal, headless_hz, extra)
     rows += _row(
-        "window + experiment on a thread (before)",
-        thread_hz,
-        thread_periods,
+        "window + experiment, loop in the GUI's process (before)",
+        *before,
         nominal,
         headless_hz,
-        {},
+        before_extra,
     )
-
-    calls = sorted((a, b) for a, b in record if t_start <= a and b <= t_end)
     rows.append(
         refresh_work_row(
             "station",

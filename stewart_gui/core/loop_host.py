@@ -49,12 +49,13 @@ TICK_STAMPS = 8192
 META_BYTES = 256 * 1024
 #: The largest frame shared (2560 x 1600 BGR); a larger frame is shown scaled down.
 FRAME_BYTES = 2560 * 1600 * 3
-#: How often the host writes its status (pose, ball, controller inputs), s.
-STATUS_EVERY_S = 0.03
+#: How often the host writes its status (pose, ball, controller inputs), s: running, stopped.
+STATUS_EVERY_S = (0.03, 0.1)
 #: How often the host reads the board's status, s.
 BOARD_STATUS_EVERY_S = 0.5
-#: Seconds the host waits for a command before it looks at the GUI's process again.
-WATCH_EVERY_S = 0.05
+#: Seconds the host waits for a command before it looks at the GUI's process again: running,
+#: stopped (the idle cost).
+WATCH_EVERY_S = (0.05, 0.1)
 
 # control block words (float64)
 _ESTOP, _HEARTBEAT, _FRAMES_WANTED, _TICKS = 0, 1, 2, 3
@@ -498,7 +499,10 @@ class _Host:
         self.shared = SharedState(shm_name)
         self.commands, self.events = commands, events
         folder = None if config_dir is None else Path(config_dir)
-        self.station: Any = Station(Settings.from_dict(settings), config_dir=folder)
+        # its loop in this process, whatever the settings say (they are the GUI's)
+        self.station: Any = Station(
+            Settings.from_dict(settings), config_dir=folder, loop_process=False
+        )
         self._hooked: Any = None
         self._frames_served = 0.0
         self._heartbeat_seen = 0.0
@@ -598,11 +602,12 @@ class _Host:
                     self._heartbeat_seen = beat
                     st.loop.heartbeat()
                 now = time.monotonic()
-                if now - last_status >= STATUS_EVERY_S:
+                idle = int(not st.running)
+                if now - last_status >= STATUS_EVERY_S[idle]:
                     last_status = now
                     self._publish_status()
                 try:
-                    command = self.commands.get(timeout=WATCH_EVERY_S)
+                    command = self.commands.get(timeout=WATCH_EVERY_S[idle])
                 except queue_module.Empty:
                     continue
                 if command.get("op") == "shutdown":
@@ -704,6 +709,10 @@ class HostedLoop:
 
     def heartbeat(self) -> None:
         self._host.heartbeat()
+
+    def tick_stamps(self) -> np.ndarray:
+        """When the host's loop finished its newest ticks (s, CLOCK_MONOTONIC), oldest first."""
+        return self._host.tick_stamps()
 
     def watch_heartbeat(self, timeout_s: float | None) -> None:
         self._host.send("watch_heartbeat", timeout_s=timeout_s)
