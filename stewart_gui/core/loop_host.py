@@ -347,7 +347,7 @@ class LoopHost:
         message = {"op": op, **payload}
         if not plain(message):
             raise ValueError(f"not plain data: {message!r}")
-        if not self._closing:
+        if not self._closing and self._process.is_alive():
             self._commands.put(message)
 
     def call(self, name: str, *args, timeout_s: float = 5.0):
@@ -376,6 +376,12 @@ class LoopHost:
 
     def clear_estop(self) -> None:
         self.control[_ESTOP] = 0.0
+
+    @property
+    def estop_pressed(self) -> bool:
+        """The E-STOP flag is set (until the next Start)."""
+        control = self.control
+        return control is not None and control[_ESTOP] != 0.0
 
     def heartbeat(self) -> None:
         """The GUI is alive (the host's loop faults when watched and this stops)."""
@@ -455,6 +461,7 @@ class LoopHost:
             self._process.join(1.0)
         if self._reader is not threading.current_thread():
             self._reader.join(1.0)
+        self._commands.cancel_join_thread()  # the process is gone: nothing will read the rest
         for q in (self._commands, self._events):
             q.close()
             q.join_thread()

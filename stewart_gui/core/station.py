@@ -465,6 +465,8 @@ class Station:
             self._say("Stop the loop to run the axis check", 5000)
             return None
         if self.loop_process:  # the rig is the loop's process's: it runs the check
+            if self._host is None:
+                self._build_devices()
             saved = self._hosted_call("run_axis_check", tilt_deg, timeout_s=60.0)
             if saved is None:
                 return None
@@ -853,8 +855,7 @@ class Station:
         kind = event.get("type")
         host = self._host
         if kind == "state":
-            estop = host is not None and host.control is not None and host.control[0] != 0.0
-            if estop and event["state"] != "E-STOP":
+            if host is not None and host.estop_pressed and event["state"] != "E-STOP":
                 return  # sent before the E-STOP pressed since: stale (E-STOP has the last word)
             if event["state"] != "RUNNING":
                 self.preview_source = self.source
@@ -1237,9 +1238,10 @@ class Station:
     # --------------------------------------------------------------- telemetry
     def telemetry(self, seconds: float | None = None) -> dict:
         """Copies of the loop's newest telemetry (field name -> array), {} without a loop."""
-        if self.loop is None:
+        loop = self.loop  # once: the loop's process may replace it meanwhile
+        if loop is None:
             return {}
-        return self.loop.telemetry.latest(seconds)
+        return loop.telemetry.latest(seconds)
 
     def rates(self) -> dict[str, float | None]:
         """Camera fps, loop rate and latency over the last second (None when unknown).
@@ -1256,13 +1258,15 @@ class Station:
         hz = (len(t) - 1) / span if span > 0 else None
         fps = (len(np.unique(t)) - 1) / span if span > 0 else None
         latency = float(np.median(tel["work_ms"]))
-        if self.rig is not None:
-            latency += 1000.0 * self.rig.camera_latency_s
+        rig = self.rig  # once: the loop's process may replace it meanwhile
+        if rig is not None:
+            latency += 1000.0 * rig.camera_latency_s
         return {"fps": fps, "loop_hz": hz, "latency_ms": latency}
 
     def current_pose(self) -> Pose | None:
         """The plate's pose now: the rig's actual pose when known, else the last command."""
-        actual = self.rig.actual_pose() if self.rig is not None else None
+        rig = self.rig  # once: the loop's process may replace it meanwhile
+        actual = rig.actual_pose() if rig is not None else None
         if actual is not None:  # rounded: a steady plate gives the same pose
             return Pose(roll=round(actual.roll, 2), pitch=round(actual.pitch, 2))
         tel = self.telemetry(0.1)

@@ -25,5 +25,7 @@ def test_bench_station_quick_reports_rate_tick_period_and_gui_work():
         assert rows[name]["group"] == "station" and rows[name]["ours_us"] > 0
     # The experiment really ran beside the live loop for the whole measurement.
     assert rows["loop rate, window + experiment"]["extra"]["experiment running throughout"]
+    # The loop, the experiment and the window: three processes.
+    assert rows["loop rate, window + experiment"]["extra"]["processes"] == 3
     # Nominal period: one tick per 60 fps camera frame.
     assert rows["tick period p99, headless"]["reference_us"] == pytest.approx(1e6 / 60)
