@@ -135,6 +135,26 @@ def test_estop_levels_and_stays_stopped_until_reset():
     assert loop.state is LoopState.IDLE
 
 
+def test_an_outside_estop_flag_is_read_every_tick_and_ends_the_run_level():
+    """The loop's process reads the GUI's E-STOP flag (shared memory) at every tick."""
+    loop, rig = _loop()
+    flag = [False]
+    ticks_at_press = []
+
+    def pressed() -> bool:
+        if not flag[0] and loop.ticks >= 20:
+            flag[0] = True  # pressed between two ticks, no call into the loop
+            ticks_at_press.append(loop.ticks)
+        return flag[0]
+
+    loop.estop_requested = pressed
+    rig.place_ball(120.0, 120.0)
+    assert loop.run(5.0) is LoopState.ESTOP  # the run ends at the next tick, in E-STOP
+    assert loop.ticks == ticks_at_press[0]  # no pulse written after the press
+    rig.advance_to(rig.clock.now() + 1.0)
+    assert rig.tilt_deg == pytest.approx((0.0, 0.0), abs=0.2)
+
+
 def test_same_seed_gives_identical_runs():
     runs = []
     for _ in range(2):
