@@ -439,6 +439,15 @@ class Compensation:
     delay_s: float = 0.045
     stamp_lag_s: float = 0.0
     output_limit_deg: float = 10.0
+    observer: bool = False
+    measurement_noise_mm: float = 0.5
+    accel_noise_mm_s2: float = 300.0
+    bias_noise_mm_s2: float = 20.0
+    observer_band_mm: float = 10.0
+    observer_dwell_s: float = 0.3
+    servo_backlash_deg: float = 0.0
+    servo_dead_band_deg: float = 0.0
+    reversal_deg: float = 0.05
 
     def __post_init__(self) -> None:
         for name in (
@@ -447,11 +456,22 @@ class Compensation:
             "integral_band_mm",
             "delay_s",
             "stamp_lag_s",
+            "servo_backlash_deg",
+            "servo_dead_band_deg",
+            "reversal_deg",
+            "observer_band_mm",
+            "observer_dwell_s",
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"compensation {name} must be >= 0, not {v}")
-        for name in ("rolling_factor", "output_limit_deg"):
+        for name in (
+            "rolling_factor",
+            "output_limit_deg",
+            "measurement_noise_mm",
+            "accel_noise_mm_s2",
+            "bias_noise_mm_s2",
+        ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"compensation {name} must be > 0, not {v}")
@@ -496,6 +516,99 @@ class Compensation:
         return tomli_w.dumps({"compensation": dataclasses.asdict(self)})
 
 
+class _Observer:
+    """Per axis a Kalman filter on position, velocity and a constant bias acceleration (a plate
+    not level, the servos' steady error), the commanded tilts' acceleration a known input."""
+
+    def __init__(self, t_s: float, z: tuple[float, float], v0: list[float], comp) -> None:
+        self.t_s = t_s
+        self.p = [float(z[0]), float(z[1])]
+        self.v = [float(v0[0]), float(v0[1])]
+        self.b = [0.0, 0.0]
+        r = comp.measurement_noise_mm**2
+        # the position known to the noise, the speed roughly, the bias zero until it drifts
+        self.P = [[[r, 0.0, 0.0], [0.0, 200.0**2, 0.0], [0.0, 0.0, 0.0]] for _ in (0, 1)]
+
+    def correct(self, z: tuple[float, float], h: float, comp) -> None:
+        qa, qb = comp.accel_noise_mm_s2**2, comp.bias_noise_mm_s2**2
+        r = comp.measurement_noise_mm**2
+        h2 = h * h
+        for i in (0, 1):
+            P = self.P[i]
+            # P = F P F' + Q, F = [[1, h, h²/2], [0, 1, h], [0, 0, 1]]
+            F = ((1.0, h, 0.5 * h2), (0.0, 1.0, h), (0.0, 0.0, 1.0))
+            FP = [[sum(F[r_][k] * P[k][c] for k in range(3)) for c in range(3)] for r_ in range(3)]
+            P = [[sum(FP[r_][k] * F[c][k] for k in range(3)) for c in range(3)] for r_ in range(3)]
+            P[0][0] += qa * h2 * h2 / 4.0
+            P[0][1] += qa * h2 * h / 2.0
+            P[1][0] += qa * h2 * h / 2.0
+            P[1][1] += qa * h2
+            P[2][2] += qb * h
+            s = P[0][0] + r
+            k = [P[j][0] / s for j in range(3)]
+            innovation = z[i] - self.p[i]
+            self.p[i] += k[0] * innovation
+            self.v[i] += k[1] * innovation
+            self.b[i] += k[2] * innovation
+            self.P[i] = [[P[a][c] - k[a] * P[0][c] for c in range(3)] for a in range(3)]
+
+
+class _PlayInverse:
+    """The inverse of the servos' play (dead band and backlash) in the command's tilt.
+
+    A servo whose command moves up leaves its horn ``w`` = dead band + backlash/2 below the
+    command (the motor stops once inside its dead band, and the horn trails the motor by half
+    the gear's play); moving down, ``w`` above. Per servo the direction of its last motion
+    ``s`` (±1, 0 before the first; it flips once the desired angle has come back by more than
+    ``reversal_deg`` from its turning point), the horns' errors −w·s tilt the plate by
+    −w·M·s, M the roll and pitch rows of the inverse Jacobian at home: adding w·M·s to the
+    command cancels them (to first order; the small shifts in x, y, z and yaw remain).
+    """
+
+    def __init__(self, geometry, comp) -> None:
+        self.width_deg = comp.servo_dead_band_deg + 0.5 * comp.servo_backlash_deg
+        self.reversal_deg = comp.reversal_deg
+        if self.width_deg <= 0.0:
+            return
+        import numpy as np
+
+        from stewart_gui.core.geometry import PlatformGeometry, Pose
+        from stewart_gui.core.kinematics import servo_jacobian
+
+        jac = servo_jacobian(geometry or PlatformGeometry.default(), Pose())
+        inv = np.linalg.inv(jac)
+        # servo angle per degree of roll and of pitch; roll and pitch per degree of servo angle
+        self._servo = [(float(r), float(p)) for r, p in jac[:, 3:5]]
+        self._tilt = (inv[3].tolist(), inv[4].tolist())
+        n = len(self._servo)
+        self._dir = [0] * n
+        self._turn = [0.0] * n
+
+    def apply(self, u_x: float, u_y: float) -> tuple[float, float]:
+        """The command (per-axis u) with the play's inverse added."""
+        w = self.width_deg
+        if w <= 0.0:
+            return u_x, u_y
+        roll, pitch = u_y, -u_x
+        d_roll = d_pitch = 0.0
+        rev = self.reversal_deg
+        for i, (jr, jp) in enumerate(self._servo):
+            a = jr * roll + jp * pitch  # the servo's desired angle, from home
+            s, turn = self._dir[i], self._turn[i]
+            if s == 0:
+                if abs(a - turn) > rev:
+                    s, turn = (1 if a > turn else -1), a
+            elif (a - turn) * s > 0.0:
+                turn = a  # still moving the same way: the turning point follows
+            elif abs(a - turn) > rev:
+                s, turn = -s, a
+            self._dir[i], self._turn[i] = s, turn
+            if s:
+                d_roll += self._tilt[0][i] * w * s
+                d_pitch += self._tilt[1][i] * w * s
+        return u_x - d_pitch, u_y + d_roll
+
+
 class CompensatedController:
     """A controller made ready for a real rig's delays: latency-compensating prediction,
     trajectory feedforward and integral action around any per-axis controller.
@@ -514,7 +627,14 @@ class CompensatedController:
         self.compensation = compensation or Compensation()
         self.output_limit_deg = self.compensation.output_limit_deg
         self.name = getattr(inner, "name", "controller")
+        self._geometry: Any = None
         self.reset()
+
+    def set_geometry(self, geometry) -> None:
+        """The platform whose servos' play :attr:`Compensation.servo_backlash_deg` and
+        ``servo_dead_band_deg`` describe (default: the shipped geometry)."""
+        self._geometry = geometry
+        self._play = _PlayInverse(geometry, self.compensation)
 
     @property
     def delay_s(self) -> float:
@@ -536,11 +656,24 @@ class CompensatedController:
             self.compensation, delay_s=float(delay_s), stamp_lag_s=float(stamp_lag_s)
         )
 
+    def set_servo_play(self, backlash_deg: float, dead_band_deg: float) -> None:
+        """The rig's servo backlash and dead band (degrees of servo angle), for the inverse of
+        their play (:class:`Compensation`); a rig profile or a fit gives them."""
+        self.compensation = dataclasses.replace(
+            self.compensation,
+            servo_backlash_deg=float(backlash_deg),
+            servo_dead_band_deg=float(dead_band_deg),
+        )
+        self._play = _PlayInverse(self._geometry, self.compensation)
+
     def reset(self) -> None:
         self.inner.reset()
         self._history: list[tuple[float, float, float]] = []  # (t_s, u_x, u_y) commanded
         self._sp: list[tuple[float, float, float]] = []  # the last set points (t_s, x, y)
         self._integral = [0.0, 0.0]
+        self._obs: _Observer | None = None
+        self._near_since: float | None = None
+        self._play = _PlayInverse(self._geometry, self.compensation)
 
     def _setpoint_motion(self, t: float, sp: tuple[float, float]):
         """Set point velocity and acceleration (mm/s, mm/s²) per axis, by differences."""
@@ -562,38 +695,65 @@ class CompensatedController:
                 a = [(v[i] - v0[i]) / (0.5 * (t2 - t0)) for i in (0, 1)]
         return v, a
 
-    def _predict(self, t: float, p: list[float], v: list[float]) -> None:
-        """Carry (p, v), true at t − stamp_lag, to t + action delay under the commanded tilts
-        (in place); a command answering the measurement stamped t_m acts from t_m + action."""
+    def _carry(
+        self,
+        p: list[float],
+        v: list[float],
+        t_from: float,
+        t_to: float,
+        bias: tuple[float, float] = (0.0, 0.0),
+    ) -> None:
+        """Carry (p, v) from the true time ``t_from`` to ``t_to`` (in place) under the tilts
+        commanded, each in effect from its measurement's stamp + the action delay (delay −
+        stamp lag), plus a constant ``bias`` acceleration (mm/s²) per axis."""
         comp = self.compensation
         act = comp.delay_s - comp.stamp_lag_s
-        t0 = t - comp.stamp_lag_s
         kg = comp.rolling_factor * G_MM_S2
         hist = self._history
         # The command in effect at τ answered the newest measurement stamped at or before τ − act.
         start = 0
         for i, (tm, _, _) in enumerate(hist):
-            if tm + act <= t0:
+            if tm + act <= t_from:
                 start = i
-        u = hist[start][1:] if hist and hist[start][0] + act <= t0 else (0.0, 0.0)
-        tau = t0
+        u = hist[start][1:] if hist and hist[start][0] + act <= t_from else (0.0, 0.0)
+        tau = t_from
         for tm, ux, uy in hist[start:]:
             edge = tm + act
             if edge <= tau:
                 u = (ux, uy)
                 continue
-            self._coast(p, v, u, edge - tau, kg)
+            if edge >= t_to:
+                break
+            self._coast(p, v, u, edge - tau, kg, bias)
             tau, u = edge, (ux, uy)
-        self._coast(p, v, u, t + act - tau, kg)
+        self._coast(p, v, u, t_to - tau, kg, bias)
 
     @staticmethod
-    def _coast(p: list[float], v: list[float], u, span: float, kg: float) -> None:
+    def _coast(p: list[float], v: list[float], u, span: float, kg: float, bias) -> None:
         if span <= 0.0:
             return
         for i in (0, 1):
-            a = -kg * math.sin(math.radians(u[i]))
+            a = bias[i] - kg * math.sin(math.radians(u[i]))
             p[i] += v[i] * span + 0.5 * a * span * span
             v[i] += a * span
+
+    def _observe(self, t_true: float, z: tuple[float, float], v0: list[float]) -> None:
+        """The observer's step: carry its state to ``t_true`` under the commanded tilts and
+        its bias, then correct it with the measured position ``z`` (Kalman, per axis)."""
+        comp = self.compensation
+        obs = self._obs
+        if obs is None or not (0.0 < t_true - obs.t_s <= self.OBSERVER_GAP_S):
+            if obs is not None and t_true == obs.t_s:
+                return
+            self._obs = _Observer(t_true, z, v0, comp)
+            return
+        h = t_true - obs.t_s
+        self._carry(obs.p, obs.v, obs.t_s, t_true, (obs.b[0], obs.b[1]))
+        obs.t_s = t_true
+        obs.correct(z, h, comp)
+
+    #: A gap between measurements longer than this (s) restarts the observer.
+    OBSERVER_GAP_S = 0.4
 
     def update(
         self, state: BallState, setpoint_mm: tuple[float, float], dt_s: float
@@ -605,8 +765,33 @@ class CompensatedController:
         p = [state.x_mm, state.y_mm]
         v = [state.vx_mm_s + v_sp[0], state.vy_mm_s + v_sp[1]]
         sp = list(setpoint_mm)
+        bias = (0.0, 0.0)
+        t_true, t_act = t - comp.stamp_lag_s, t + comp.delay_s - comp.stamp_lag_s
+        regulating = not comp.observer
+        ahead = comp.predict and comp.delay_s > 0.0
+        if comp.observer:
+            self._observe(t_true, (state.x_mm, state.y_mm), v)
+        if ahead:
+            self._carry(p, v, t_true, t_act)
+        obs = self._obs
+        if obs is not None:
+            # Once the ball has stayed near the set point for a while, the observer's quieter
+            # state (small moves: the servos follow the commands as its model says); on the
+            # way there, the measured state the inner controller was tuned on.
+            q, w = list(obs.p), list(obs.v)
+            if ahead:
+                self._carry(q, w, t_true, t_act, (obs.b[0], obs.b[1]))
+            far = math.hypot(p[0] - setpoint_mm[0], p[1] - setpoint_mm[1])
+            band = comp.observer_band_mm
+            if far > 2.0 * band:
+                self._near_since = None
+            elif far <= band and self._near_since is None:
+                self._near_since = t
+            if self._near_since is not None and t - self._near_since >= comp.observer_dwell_s:
+                bias = (obs.b[0], obs.b[1])
+                p, v = q, w
+                regulating = True
         if comp.predict and comp.delay_s > 0.0:
-            self._predict(t, p, v)
             d = comp.delay_s - comp.stamp_lag_s  # the set point is known at the stamp
             sp = [sp[i] + v_sp[i] * d + 0.5 * a_sp[i] * d * d for i in (0, 1)]
             v_sp = [v_sp[i] + a_sp[i] * d for i in (0, 1)]
@@ -622,9 +807,15 @@ class CompensatedController:
                 self._integral[i] = _clamp(
                     self._integral[i] + comp.integral_gain * error * dt_s, comp.integral_limit_deg
                 )
-            u[i] += self._integral[i]
+            static = self._integral[i]
+            if bias[i]:  # the tilt that cancels the observed bias acceleration
+                static += math.degrees(math.asin(_clamp(bias[i] / kg, 0.5)))
+            u[i] += _clamp(static, comp.integral_limit_deg)
         limit = self.output_limit_deg
         u = [_clamp(u[0], limit), _clamp(u[1], limit)]
+        out = self._play.apply(u[0], u[1])
+        if not regulating:
+            out = (u[0], u[1])
         hist = self._history
         if hist and t <= hist[-1][0]:
             hist[-1] = (hist[-1][0], u[0], u[1])
@@ -633,7 +824,7 @@ class CompensatedController:
         horizon = t - comp.delay_s - 0.5
         while len(hist) > 2 and hist[1][0] < horizon:
             del hist[0]
-        return _tilt(u[0], u[1], limit)
+        return _tilt(out[0], out[1], limit)
 
 
 def compensation_path(rules_path: Path) -> Path:

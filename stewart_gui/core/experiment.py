@@ -306,6 +306,11 @@ def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, cloc
         sim.open()
     if hasattr(controller, "set_delay"):  # a latency-compensating controller: tell it the rig's
         controller.set_delay(profile.control_delay_s, profile.stamp_lag_s)
+    if hasattr(controller, "set_servo_play"):  # and the play of its servos, to undo it
+        controller.set_servo_play(
+            0.0 if profile.ideal_servos else profile.backlash_deg,
+            0.0 if profile.ideal_servos else profile.dead_band_deg,
+        )
     loop = build_loop(
         SimulatedRig(sim),
         controller,
