@@ -131,3 +131,121 @@ def test_the_fixed_pid_tracks_a_circle_as_its_linear_loop_predicts():
     )
     assert not run.metrics.ball_lost
     assert 0.5 * linear < run.metrics.tracking_rms_mm < 1.5 * linear
+
+
+def _plate_tilt_after(command_roll_deg, comp):
+    """Drive the twin's servo model (backlash, dead band) through inverse kinematics along a
+    roll sequence, each step held until the servos rest; the plate's (roll, pitch) by forward
+    kinematics of the horns' angles at the end."""
+    from stewart_gui.core.geometry import PlatformGeometry
+    from stewart_gui.core.kinematics import forward_kinematics
+    from stewart_gui.core.loop import PoseSolver
+    from stewart_gui.core.sim.servos import ServoBank, ServoSpec
+
+    geometry = PlatformGeometry.default()
+    solver = PoseSolver(geometry)
+    spec = ServoSpec(lag_s=0.005, dead_band_deg=0.25, resolution_deg=0.0, backlash_deg=0.5)
+    bank = ServoBank(spec, geometry.servo_min_deg, geometry.servo_max_deg, solver.angles_deg(0, 0))
+    c = CompensatedController(_Echo(), comp)
+    for k, roll in enumerate(command_roll_deg):
+        c.inner.out = TiltCommand(roll, 0.0)
+        cmd = c.update(BallState(0.1 * k, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0), 0.1)
+        bank.command(solver.angles_deg(cmd.roll_deg, cmd.pitch_deg))
+        for _ in range(500):
+            bank.step(0.001)
+    pose = forward_kinematics(geometry, bank.angles_deg.copy())
+    return pose.roll, pose.pitch
+
+
+def test_the_play_inverse_puts_the_plate_where_it_was_told_after_a_reversal():
+    # Roll up to 2°, then back to 1°: the horns trail their motors by dead band + half the
+    # backlash (0.5° of servo angle each), which leaves the plain command's plate about 0.3°
+    # short; with the inverse of that play added the plate ends within the FK's resolution of
+    # the servo model's (no quantisation here) — a tenth of it.
+    path = [0.5, 1.0, 1.5, 2.0, 1.5, 1.0]
+    plain = Compensation(predict=False, feedforward=False)
+    undone = Compensation(
+        predict=False, feedforward=False, servo_backlash_deg=0.5, servo_dead_band_deg=0.25
+    )
+    roll_plain, _ = _plate_tilt_after(path, plain)
+    roll_undone, pitch_undone = _plate_tilt_after(path, undone)
+    assert abs(roll_plain - 1.0) > 0.2
+    assert abs(roll_undone - 1.0) < 0.1 * abs(roll_plain - 1.0)
+    assert abs(pitch_undone) < 0.03
+
+
+def test_the_play_inverse_stays_inside_the_output_limit():
+    comp = Compensation(
+        predict=False, feedforward=False, servo_backlash_deg=2.0, servo_dead_band_deg=1.0
+    )
+    c = CompensatedController(_Echo(), comp)
+    c.output_limit_deg = 4.0
+    for k, roll in enumerate([0.0, 3.0, 6.0, 9.0, -9.0, 9.0]):
+        c.inner.out = TiltCommand(roll, -roll)
+        cmd = c.update(BallState(0.1 * k, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0), 0.1)
+        assert abs(cmd.roll_deg) <= 4.0 and abs(cmd.pitch_deg) <= 4.0
+        assert math.isfinite(cmd.roll_deg) and math.isfinite(cmd.pitch_deg)
+
+
+def _observed(comp, seconds=2.0, fps=30.0, tilt_deg=2.0, bias_mm_s2=0.0, noise_mm=0.5):
+    """A ball rolling under a constant commanded pitch (and a bias acceleration), seen with
+    Gaussian noise. Returns the controller and, over the second half, the observer's speed
+    errors and those of a difference of two measured positions (mm/s)."""
+    import numpy as np
+
+    rng = np.random.default_rng(3)
+    inner = _Echo(pitch=-tilt_deg)  # u_x = +tilt: a = −k·g·sin(tilt) + bias
+    c = CompensatedController(inner, comp)
+    a = -KG * math.sin(math.radians(tilt_deg)) + bias_mm_s2
+    x0, v0 = 40.0, 100.0
+    n = int(seconds * fps)
+    observed, differenced, last = [], [], None
+    for k in range(n + 1):
+        t = k / fps
+        z = x0 + v0 * t + 0.5 * a * t * t + float(rng.normal(0.0, noise_mm))
+        c.update(BallState(t, z, 0.0, v0, 0.0), (0.0, 0.0), 1 / fps)
+        if k > n // 2:
+            v = v0 + a * t
+            observed.append(c._obs.v[0] - v)
+            differenced.append((z - last) * fps - (v - 0.5 * a / fps))
+        last = z
+    rms = lambda e: float(np.sqrt(np.mean(np.square(e))))  # noqa: E731
+    return c, rms(observed), rms(differenced)
+
+
+def test_the_observer_knows_the_balls_speed_far_better_than_a_difference_of_positions():
+    # At 30 fps and 0.5 mm of noise a difference of two positions is off by 0.5·√2·30 = 21 mm/s
+    # (one σ); a filter that knows the commanded tilt's acceleration need not differentiate.
+    comp = Compensation(predict=False, feedforward=False, delay_s=0.0, observer=True)
+    _, observed, differenced = _observed(comp)
+    assert differenced == pytest.approx(0.5 * math.sqrt(2) * 30, rel=0.3)
+    assert observed < differenced / 3
+
+
+def test_the_observer_finds_a_bias_acceleration():
+    # A plate 0.2° off level: k·g·sin(0.2°) = 20.5 mm/s² that no command explains.
+    bias = KG * math.sin(math.radians(0.2))
+    comp = Compensation(
+        predict=False,
+        feedforward=False,
+        delay_s=0.0,
+        observer=True,
+        accel_noise_mm_s2=30.0,
+        bias_noise_mm_s2=100.0,
+    )
+    c, _, _ = _observed(comp, seconds=4.0, bias_mm_s2=bias)
+    assert c._obs.b[0] == pytest.approx(bias, abs=4.0)
+
+
+def test_a_compensation_file_from_before_the_observer_still_loads(tmp_path):
+    path = tmp_path / "old.control.toml"
+    path.write_text(
+        "[compensation]\npredict = true\nfeedforward = true\nintegral_gain = 0.15\n"
+        "integral_limit_deg = 1.5\nintegral_band_mm = 6.0\nrolling_factor = 0.6\n"
+        "delay_s = 0.045\noutput_limit_deg = 10.0\n",
+        encoding="utf-8",
+    )
+    comp = Compensation.from_toml(path)
+    assert not comp.observer
+    assert comp.servo_backlash_deg == comp.servo_dead_band_deg == 0.0
+    assert Compensation.from_toml(path) == Compensation.from_toml(path)  # parsed, stable

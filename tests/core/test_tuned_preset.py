@@ -58,8 +58,9 @@ def webcam_corners(tuned):
 
 
 @pytest.mark.xfail(
-    reason="at the limit: 1.4-2.1 s (seeds 0-1); from (120, 120) the 3-4 % overshoot is 5-6.6 mm, "
-    "just outside the 5 mm band, so settling flips between about 1.0 s and 2.1 s",
+    reason="not met with margin: 1.27-2.2 s over seeds 0-4 (4 of 20 runs over 2.0 s); the "
+    "approach is the inner fuzzy PD's, which ends with a slow creep into the band against the "
+    "0.3 deg level bias, and from (120, 120) a 3-4 % overshoot on the 5 mm band's edge",
     strict=False,
 )
 def test_webcam_rig_settles_in_2_s_from_every_corner(webcam_corners):
@@ -68,13 +69,13 @@ def test_webcam_rig_settles_in_2_s_from_every_corner(webcam_corners):
         assert m.settled and m.settling_time_s <= 2.0
 
 
-@pytest.mark.xfail(
-    reason="not met: the backlash and dead-band limit cycle peaks at 1.4-2.9 mm (seeds 0-2, "
-    "four corners)",
-    strict=False,
-)
-def test_webcam_rig_steady_band_within_2_mm(webcam_corners):
-    assert max(m.band_peak_mm for m in webcam_corners) <= 2.0
+@pytest.mark.parametrize("seed", [0, 3])
+def test_webcam_rig_steady_band_within_2_mm(tuned, seed):
+    # The backlash and dead band's limit cycle (about +-2 mm before issue 14's play inverse and
+    # observer) and the webcam's noise: 0.86-1.57 mm over seeds 0-4 and the four corners.
+    config = ExperimentConfig(**{**vars(WEBCAM), "seed": seed})
+    band = [run_experiment(tuned, start, config).metrics.band_peak_mm for start in corner_starts()]
+    assert max(band) <= 2.0
 
 
 def test_webcam_rig_tracks_the_circle_within_3_mm_rms(tuned):
