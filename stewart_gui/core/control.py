@@ -428,6 +428,20 @@ class Compensation:
     true to the servos acting (set from the rig profile when the loop is built; see
     :attr:`~stewart_gui.core.sim.profiles.RigProfile.control_delay_s`); stamp_lag_s: how much
     of it is before the measurement's timestamp (a webcam stamped on arrival: its latency).
+
+    The servos (degrees of servo angle; a rig profile or a fit gives them, see
+    :meth:`CompensatedController.set_servo_play`): servo_backlash_deg and
+    servo_dead_band_deg, whose play the output stage undoes (:class:`_PlayInverse`; a servo
+    counts as reversed once its desired angle came back ``reversal_deg``); servo_rate_deg_s,
+    the speed at which the prediction lets the tilt reach a command (0: at once).
+
+    observer: estimate position, speed and a bias acceleration with a Kalman filter whose known
+    input is the commanded tilt (``measurement_noise_mm`` σ of a position, ``accel_noise_mm_s2``
+    σ of the unmodelled acceleration, ``bias_noise_mm_s2`` the bias' drift per √s); the
+    controller acts on it, cancels its bias and undoes the servos' play once the ball has stayed
+    within ``observer_band_mm`` of the set point for ``observer_dwell_s`` (until it leaves twice
+    that band), and on the loop's estimate before (the approach the inner controller was tuned
+    on). Without the observer the play inverse always acts.
     """
 
     predict: bool = True
@@ -445,6 +459,7 @@ class Compensation:
     bias_noise_mm_s2: float = 20.0
     observer_band_mm: float = 10.0
     observer_dwell_s: float = 0.3
+    servo_rate_deg_s: float = 0.0
     servo_backlash_deg: float = 0.0
     servo_dead_band_deg: float = 0.0
     reversal_deg: float = 0.05
@@ -461,6 +476,7 @@ class Compensation:
             "reversal_deg",
             "observer_band_mm",
             "observer_dwell_s",
+            "servo_rate_deg_s",
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -568,7 +584,8 @@ class _PlayInverse:
     def __init__(self, geometry, comp) -> None:
         self.width_deg = comp.servo_dead_band_deg + 0.5 * comp.servo_backlash_deg
         self.reversal_deg = comp.reversal_deg
-        if self.width_deg <= 0.0:
+        self.tilt_rate_deg_s = (0.0, 0.0)
+        if self.width_deg <= 0.0 and comp.servo_rate_deg_s <= 0.0:
             return
         import numpy as np
 
@@ -579,6 +596,9 @@ class _PlayInverse:
         inv = np.linalg.inv(jac)
         # servo angle per degree of roll and of pitch; roll and pitch per degree of servo angle
         self._servo = [(float(r), float(p)) for r, p in jac[:, 3:5]]
+        if comp.servo_rate_deg_s > 0.0:  # the servo that moves most per degree sets the pace
+            roll, pitch = np.abs(jac[:, 3:5]).max(axis=0)
+            self.tilt_rate_deg_s = (comp.servo_rate_deg_s / pitch, comp.servo_rate_deg_s / roll)
         self._tilt = (inv[3].tolist(), inv[4].tolist())
         n = len(self._servo)
         self._dir = [0] * n
@@ -656,13 +676,18 @@ class CompensatedController:
             self.compensation, delay_s=float(delay_s), stamp_lag_s=float(stamp_lag_s)
         )
 
-    def set_servo_play(self, backlash_deg: float, dead_band_deg: float) -> None:
-        """The rig's servo backlash and dead band (degrees of servo angle), for the inverse of
-        their play (:class:`Compensation`); a rig profile or a fit gives them."""
+    def set_servo_play(
+        self, backlash_deg: float, dead_band_deg: float, rate_deg_s: float = 0.0
+    ) -> None:
+        """The rig's servos: backlash and dead band (degrees of servo angle), for the inverse
+        of their play, and their speed (degrees of servo angle per second, 0: not modelled),
+        for the tilt's rate in the prediction (:class:`Compensation`); a rig profile or a fit
+        gives them."""
         self.compensation = dataclasses.replace(
             self.compensation,
             servo_backlash_deg=float(backlash_deg),
             servo_dead_band_deg=float(dead_band_deg),
+            servo_rate_deg_s=float(rate_deg_s),
         )
         self._play = _PlayInverse(self._geometry, self.compensation)
 
@@ -705,37 +730,43 @@ class CompensatedController:
     ) -> None:
         """Carry (p, v) from the true time ``t_from`` to ``t_to`` (in place) under the tilts
         commanded, each in effect from its measurement's stamp + the action delay (delay −
-        stamp lag), plus a constant ``bias`` acceleration (mm/s²) per axis."""
+        stamp lag) and approached at most at the servos' tilt rate (level before the first),
+        plus a constant ``bias`` acceleration (mm/s²) per axis."""
         comp = self.compensation
         act = comp.delay_s - comp.stamp_lag_s
         kg = comp.rolling_factor * G_MM_S2
-        hist = self._history
-        # The command in effect at τ answered the newest measurement stamped at or before τ − act.
-        start = 0
-        for i, (tm, _, _) in enumerate(hist):
-            if tm + act <= t_from:
-                start = i
-        u = hist[start][1:] if hist and hist[start][0] + act <= t_from else (0.0, 0.0)
-        tau = t_from
-        for tm, ux, uy in hist[start:]:
-            edge = tm + act
-            if edge <= tau:
-                u = (ux, uy)
-                continue
-            if edge >= t_to:
-                break
-            self._coast(p, v, u, edge - tau, kg, bias)
-            tau, u = edge, (ux, uy)
-        self._coast(p, v, u, t_to - tau, kg, bias)
-
-    @staticmethod
-    def _coast(p: list[float], v: list[float], u, span: float, kg: float, bias) -> None:
-        if span <= 0.0:
-            return
         for i in (0, 1):
-            a = bias[i] - kg * math.sin(math.radians(u[i]))
-            p[i] += v[i] * span + 0.5 * a * span * span
-            v[i] += a * span
+            rate = self._play.tilt_rate_deg_s[i]
+            events = [(tm + act, cmd[i]) for tm, *cmd in self._history]
+            u = target = 0.0
+            tau = -math.inf
+            pi, vi = p[i], v[i]
+            for edge, command in (*events, (math.inf, 0.0)):
+                # From tau to edge the tilt moves from u toward target, then holds.
+                while tau < edge and tau < t_to:
+                    if u != target and rate > 0.0:
+                        end = min(edge, tau + abs(target - u) / rate)
+                        u_end = u + math.copysign(rate, target - u) * (end - tau)
+                        if end < edge:
+                            u_end = target
+                    else:
+                        end, u_end = edge, target
+                    lo, hi = max(tau, t_from), min(end, t_to)
+                    if hi > lo:
+                        slope = 0.0 if end == tau or math.isinf(tau) else (u_end - u) / (end - tau)
+                        base = u if math.isinf(tau) else u + slope * (lo - tau)
+                        a0 = bias[i] - kg * math.sin(math.radians(base))
+                        a1 = bias[i] - kg * math.sin(math.radians(base + slope * (hi - lo)))
+                        span = hi - lo
+                        pi += vi * span + span * span * (2.0 * a0 + a1) / 6.0
+                        vi += 0.5 * (a0 + a1) * span
+                    tau, u = end, u_end
+                if edge >= t_to:
+                    break
+                target = command
+                if rate <= 0.0:
+                    u = command
+            p[i], v[i] = pi, vi
 
     def _observe(self, t_true: float, z: tuple[float, float], v0: list[float]) -> None:
         """The observer's step: carry its state to ``t_true`` under the commanded tilts and
@@ -768,10 +799,10 @@ class CompensatedController:
         bias = (0.0, 0.0)
         t_true, t_act = t - comp.stamp_lag_s, t + comp.delay_s - comp.stamp_lag_s
         regulating = not comp.observer
-        ahead = comp.predict and comp.delay_s > 0.0
+        predicting = comp.predict and comp.delay_s > 0.0
         if comp.observer:
             self._observe(t_true, (state.x_mm, state.y_mm), v)
-        if ahead:
+        if predicting:
             self._carry(p, v, t_true, t_act)
         obs = self._obs
         if obs is not None:
@@ -779,7 +810,7 @@ class CompensatedController:
             # state (small moves: the servos follow the commands as its model says); on the
             # way there, the measured state the inner controller was tuned on.
             q, w = list(obs.p), list(obs.v)
-            if ahead:
+            if predicting:
                 self._carry(q, w, t_true, t_act, (obs.b[0], obs.b[1]))
             far = math.hypot(p[0] - setpoint_mm[0], p[1] - setpoint_mm[1])
             band = comp.observer_band_mm
@@ -791,7 +822,7 @@ class CompensatedController:
                 bias = (obs.b[0], obs.b[1])
                 p, v = q, w
                 regulating = True
-        if comp.predict and comp.delay_s > 0.0:
+        if predicting:
             d = comp.delay_s - comp.stamp_lag_s  # the set point is known at the stamp
             sp = [sp[i] + v_sp[i] * d + 0.5 * a_sp[i] * d * d for i in (0, 1)]
             v_sp = [v_sp[i] + a_sp[i] * d for i in (0, 1)]

@@ -307,9 +307,14 @@ def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, cloc
     if hasattr(controller, "set_delay"):  # a latency-compensating controller: tell it the rig's
         controller.set_delay(profile.control_delay_s, profile.stamp_lag_s)
     if hasattr(controller, "set_servo_play"):  # and the play of its servos, to undo it
+        real = not profile.ideal_servos
         controller.set_servo_play(
-            0.0 if profile.ideal_servos else profile.backlash_deg,
-            0.0 if profile.ideal_servos else profile.dead_band_deg,
+            profile.backlash_deg if real else 0.0,
+            profile.dead_band_deg if real else 0.0,
+            # the rated speed, the lifting half of the moves slower by the load's share
+            60.0 / profile.servo_speed_s_per_60deg * (1.0 - 0.5 * profile.load_slowdown)
+            if real
+            else 0.0,
         )
     loop = build_loop(
         SimulatedRig(sim),

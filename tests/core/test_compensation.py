@@ -249,3 +249,29 @@ def test_a_compensation_file_from_before_the_observer_still_loads(tmp_path):
     assert not comp.observer
     assert comp.servo_backlash_deg == comp.servo_dead_band_deg == 0.0
     assert Compensation.from_toml(path) == Compensation.from_toml(path)  # parsed, stable
+
+
+def test_prediction_lets_the_tilt_reach_a_command_at_the_servos_rate():
+    # A command of 2° acting from t = 0.1 s, reached at the tilt rate R (the servo rate over
+    # the largest servo-per-pitch ratio of the home Jacobian): the tilt ramps 0 → 2° over
+    # 2/R s. Predicting a ball at rest at 0.15 s to 0.25 s integrates −k·g·sin(u(τ)) along
+    # that ramp (here by a fine Euler sum).
+    import numpy as np
+
+    from stewart_gui.core.geometry import PlatformGeometry, Pose
+    from stewart_gui.core.kinematics import servo_jacobian
+
+    jac = servo_jacobian(PlatformGeometry.default(), Pose())
+    rate = 10.0  # deg/s of pitch
+    inner = _Echo(pitch=-2.0)
+    c = CompensatedController(inner, Compensation(feedforward=False, delay_s=0.1))
+    c.set_servo_play(0.0, 0.0, rate * float(np.abs(jac[:, 4]).max()))
+    c.update(BallState(0.0, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0), 0.01)
+    c.update(BallState(0.15, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0), 0.15)
+    ahead, _ = inner.seen[-1]
+    n = 100_000
+    tau = 0.15 + (np.arange(n) + 0.5) * (0.1 / n)
+    a = -KG * np.sin(np.radians(np.clip((tau - 0.1) * rate, 0.0, 2.0)))
+    v = np.cumsum(a) * (0.1 / n)
+    assert ahead.vx_mm_s == pytest.approx(v[-1], rel=1e-3)
+    assert ahead.x_mm == pytest.approx(np.sum(v) * (0.1 / n), rel=1e-3)
