@@ -58,9 +58,9 @@ def webcam_corners(tuned):
 
 
 @pytest.mark.xfail(
-    reason="not met with margin: 1.27-2.2 s over seeds 0-4 (4 of 20 runs over 2.0 s); the "
-    "approach is the inner fuzzy PD's, which ends with a slow creep into the band against the "
-    "0.3 deg level bias, and from (120, 120) a 3-4 % overshoot on the 5 mm band's edge",
+    reason="not met with margin: 1.0-2.17 s over seeds 0-4 (2 of 20 runs over 2.0 s, up to 2.03 s "
+    "at seeds 5-9); the approach is the inner fuzzy PD's, which ends in a slow creep into the "
+    "band against the 0.3 deg level bias, and from (120, 120) a 3-4 % overshoot on its edge",
     strict=False,
 )
 def test_webcam_rig_settles_in_2_s_from_every_corner(webcam_corners):
@@ -72,7 +72,8 @@ def test_webcam_rig_settles_in_2_s_from_every_corner(webcam_corners):
 @pytest.mark.parametrize("seed", [0, 3])
 def test_webcam_rig_steady_band_within_2_mm(tuned, seed):
     # The backlash and dead band's limit cycle (about +-2 mm before issue 14's play inverse and
-    # observer) and the webcam's noise: 0.86-1.57 mm over seeds 0-4 and the four corners.
+    # observer) and the webcam's noise: at most 1.30 mm over seeds 0-4 and the four corners,
+    # 1.58 mm over seeds 5-9.
     config = ExperimentConfig(**{**vars(WEBCAM), "seed": seed})
     band = [run_experiment(tuned, start, config).metrics.band_peak_mm for start in corner_starts()]
     assert max(band) <= 2.0
