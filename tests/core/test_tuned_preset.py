@@ -58,7 +58,7 @@ def webcam_corners(tuned):
 
 
 @pytest.mark.xfail(
-    reason="not met with margin: 1.0-2.17 s over seeds 0-4 (2 of 20 runs over 2.0 s, up to 2.03 s "
+    reason="not met with margin: 1.0-2.17 s over seeds 0-4 (1 of 20 runs over 2.0 s, up to 2.03 s "
     "at seeds 5-9); the approach is the inner fuzzy PD's, which ends in a slow creep into the "
     "band against the 0.3 deg level bias, and from (120, 120) a 3-4 % overshoot on its edge",
     strict=False,
