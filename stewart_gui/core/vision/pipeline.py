@@ -43,6 +43,7 @@ from stewart_gui.core.vision.plate import (
     order_corners,
     plate_corners_mm,
 )
+from stewart_gui.core.vision.rim import edge_circle, kasa, rim_circle
 
 STAGES = ("raw", "blurred", "hsv", "mask", "roi", "gray", "contours")
 PLATE_SHAPES = ("rectangle", "round")
@@ -323,48 +324,6 @@ class _Timer:
         now = time.perf_counter()
         self.timings[name] = self.timings.get(name, 0.0) + (now - self.t) * 1e3
         self.t = now
-
-
-def _kasa(points: np.ndarray) -> tuple[float, float, float] | None:
-    """Algebraic circle fit x² + y² + D x + E y + F = 0 (centre x, y and radius), or None.
-
-    Solved from its 3x3 normal equations about the points' mean (well conditioned, and a
-    fraction of lstsq's cost on a few hundred points)."""
-    mean = points.mean(axis=0)
-    x, y = (points - mean).T
-    z = x * x + y * y
-    sxx, syy, sxy = x @ x, y @ y, x @ y
-    a = np.array([[sxx, sxy], [sxy, syy]])
-    b = 0.5 * np.array([x @ z, y @ z])
-    det = sxx * syy - sxy * sxy
-    if abs(det) < 1e-9:
-        return None
-    cx, cy = np.linalg.solve(a, b)
-    r2 = cx * cx + cy * cy + z.mean()
-    return (float(cx + mean[0]), float(cy + mean[1]), float(np.sqrt(r2))) if r2 > 0 else None
-
-
-def rim_circle(points: np.ndarray, rounds: int = 4) -> tuple[float, float, float] | None:
-    """The circle through a ball's rim points, robust to a highlight or shadow notching it
-    (points well inside the circle) and to a few stray points outside it."""
-    pts = np.asarray(points, np.float64).reshape(-1, 2)
-    if len(pts) > 240:
-        pts = pts[:: len(pts) // 120]  # every few rim pixels are plenty
-    if len(pts) < 8:
-        return None
-    fit = _kasa(pts)
-    for _ in range(rounds):
-        if fit is None:
-            return None
-        d = np.hypot(pts[:, 0] - fit[0], pts[:, 1] - fit[1]) - fit[2]
-        spread = float(np.mean(np.abs(d))) + 0.75
-        keep = (d > -1.0) & (d < 3.0 * spread)
-        if keep.sum() < 8:
-            return fit
-        if keep.all():
-            break
-        fit = _kasa(pts[keep])
-    return fit
 
 
 def _loose(ball: HsvRange) -> HsvRange:
@@ -867,7 +826,7 @@ class VisionPipeline:
         rim = pts[valid].astype(np.float64)
         if len(rim) < 8:
             return None
-        fit = _kasa(rim)
+        fit = kasa(rim)
         if fit is None:
             return None
         cx, cy, fit_r = fit
@@ -995,6 +954,10 @@ class VisionPipeline:
             radius_px = ball.radius_px  # the colour blob's: the loose rim's includes the blend
             if not ball.whole:
                 ball = self._refine(frame_bgr, ball)
+            # The outline in full-resolution luma, where it is clear (see core.vision.rim).
+            outline = edge_circle(frame_bgr, *ball.center, radius_px, self._loose_range)
+            if outline is not None:
+                ball = _Ball(outline[:2], outline[2], ball.confidence, ball.contour)
             timer.lap("rim")
         det = Detection(timings_ms=timings, stages=stages, status="no plate", lens=self.config.lens)
         if plate is not None:

@@ -99,6 +99,10 @@ class SynthScene:
         None  # stick x0, y0, x1, y1, width (px)
     )
     occluder_bgr: tuple[int, int, int] = (90, 120, 170)
+    # A lamp lighting the balls from this direction (image x right, y down, z to the camera;
+    # None: the default soft light): the far side falls into shade, which takes on the table's
+    # colour (a glossy ball reflects what is under it), as the underside of a real ball does.
+    lamp_dir: tuple[float, float, float] | None = None
 
 
 @dataclass
@@ -151,7 +155,15 @@ def _fill(img: np.ndarray, poly_px: np.ndarray, s: int, color) -> None:
     cv2.fillPoly(img, [pts], color, lineType=cv2.LINE_8, shift=shift)
 
 
-def _draw_ball(img: np.ndarray, centers_px: list[np.ndarray], radius_px: float, color, s: int):
+def _draw_ball(
+    img: np.ndarray,
+    centers_px: list[np.ndarray],
+    radius_px: float,
+    color,
+    s: int,
+    lamp: tuple[float, float, float] | None = None,
+    table_bgr=(0, 0, 0),
+):
     """Composite a shaded ball, averaged over its positions during the exposure."""
     sup = [_to_super(c, s) for c in centers_px]
     r = radius_px * s
@@ -170,9 +182,20 @@ def _draw_ball(img: np.ndarray, centers_px: list[np.ndarray], radius_px: float, 
         d2 = ((xx - cx) ** 2 + (yy - cy) ** 2) / (r * r)
         inside = d2 <= 1.0
         # Lambert-ish shading: darker toward the limb, a soft highlight up-left.
-        hx, hy = cx - 0.35 * r, cy - 0.35 * r
+        if lamp is None:
+            hx, hy = cx - 0.35 * r, cy - 0.35 * r
+        else:  # the highlight faces the lamp
+            hx, hy = cx + 0.5 * r * lamp[0], cy + 0.5 * r * lamp[1]
         hl = np.exp(-((xx - hx) ** 2 + (yy - hy) ** 2) / (2 * (0.18 * r) ** 2))
-        shade = (1.0 - 0.35 * d2)[..., None] * color + 40.0 * hl[..., None]
+        if lamp is None:
+            shade = (1.0 - 0.35 * d2)[..., None] * color + 40.0 * hl[..., None]
+        else:  # Lambert under the lamp plus a little ambient; the shade reflects the table
+            nz = np.sqrt(np.clip(1.0 - d2, 0.0, 1.0))
+            lit = ((xx - cx) * lamp[0] + (yy - cy) * lamp[1]) / r + nz * lamp[2]
+            lit = 0.3 + 0.7 * np.clip(lit, 0.0, None)
+            mix = np.clip(1.0 - lit, 0.0, 1.0)[..., None] * 0.35
+            shade = lit[..., None] * ((1 - mix) * color + mix * np.asarray(table_bgr, np.float32))
+            shade = shade + 40.0 * hl[..., None]
         acc += np.where(inside[..., None], np.clip(shade, 0, 255), bg)
     img[y0:y1, x0:x1] = np.clip(acc / len(sup), 0, 255).astype(np.uint8)
 
@@ -212,7 +235,10 @@ def render(scene: SynthScene) -> SynthFrame:
         centers = proj.project(centers_world)
         mid_world = proj.plate_to_world(np.array([[ball.x_mm, ball.y_mm, rad]]))
         radius_px = cam.focal_px * rad / (cam.height_mm - mid_world[0, 2])
-        _draw_ball(img, list(centers), radius_px, ball.color_bgr, s)
+        lamp = None
+        if scene.lamp_dir is not None:
+            lamp = tuple(np.asarray(scene.lamp_dir, float) / np.linalg.norm(scene.lamp_dir))
+        _draw_ball(img, list(centers), radius_px, ball.color_bgr, s, lamp, scene.plate_bgr)
         balls_px.append(tuple(proj.project(mid_world)[0]))
         balls_mm.append((ball.x_mm, ball.y_mm))
         balls_r.append(float(radius_px))

@@ -1,8 +1,10 @@
 """Real webcam footage of another team's rig (giusenso/Ball-Balancing-PID-System, MIT licence,
 copyright Giuseppe Sensolini): a green ball on a translucent plate under a desk lamp, with a hand
-and a stick. The video is not in this repository; it is read from ``shared/`` beside the
-checkout (``$STEWART_GUI_SHARED`` overrides). The ball's centre in 20 frames was labelled by
-hand (tests/data/giusenso_test2_labels.json, how: in that file).
+and a stick, and seven stills of a green, a red and a yellow ball on a white plate. The footage
+is not in this repository; it is read from ``shared/`` beside the checkout
+(``$STEWART_GUI_SHARED`` overrides). The balls' centres were labelled by hand, never from a
+detector's output: 20 frames, and 13 more by a second method (tests/data/giusenso_test2_labels.json),
+and the three balls of the stills (tests/data/giusenso_stills_labels.json); how: in those files.
 """
 
 from __future__ import annotations
@@ -19,15 +21,26 @@ from stewart_gui.core.vision import VisionConfig, VisionPipeline, hsv_range_from
 from tests.support import REPO_ROOT
 
 LABELS = json.loads((REPO_ROOT / "tests" / "data" / "giusenso_test2_labels.json").read_text())
+STILLS = json.loads((REPO_ROOT / "tests" / "data" / "giusenso_stills_labels.json").read_text())
+#: both sets of hand labels: frame index -> centre (px); frame 0 is in both (the first set's)
+WANT = {f["index"]: tuple(f["ball_px"]) for f in LABELS["second_set"]["frames"]}
+WANT.update({f["index"]: tuple(f["ball_px"]) for f in LABELS["frames"]})
+#: the one labelled frame outside the 3 px target, and what it is held to (see below)
+KNOWN_MISS_PX = {2032: 4.5}
 
 
 def _shared() -> Path:
     return Path(os.environ.get("STEWART_GUI_SHARED") or REPO_ROOT.parent / "shared")
 
 
-VIDEO = _shared() / "data" / "real" / "giusenso" / "test2.mp4"
+FOLDER = _shared() / "data" / "real" / "giusenso"
+VIDEO = FOLDER / "test2.mp4"
 needs_video = pytest.mark.skipif(
     not VIDEO.is_file(), reason=f"real footage not found at {VIDEO} (shared/ beside the checkout)"
+)
+needs_stills = pytest.mark.skipif(
+    not (FOLDER / next(iter(STILLS["stills"]))).is_file(),
+    reason=f"real stills not found in {FOLDER} (shared/ beside the checkout)",
 )
 
 
@@ -48,10 +61,9 @@ def _frames(indices=None):
 
 @pytest.fixture(scope="module")
 def labelled():
-    want = {f["index"]: tuple(f["ball_px"]) for f in LABELS["frames"]}
-    frames = dict(_frames(set(want)))
-    assert len(frames) == len(want) == 20
-    return want, frames
+    frames = dict(_frames(set(WANT)))
+    assert len(frames) == len(WANT) == 33
+    return WANT, frames
 
 
 def _clicked_config(first_frame, **kw) -> VisionConfig:
@@ -72,11 +84,38 @@ def test_click_only_finds_the_ball_within_3_px_of_the_hand_labels(labelled):
         assert det.status == "no plate" and det.ball_mm is None
         assert det.message == "plate not found: draw its outline or use markers"
         errors[index] = math.dist(det.ball_px, want[index])
-    # Target: within 3 px. Measured: 20 of 20 within 3 px (max 2.997 px, frame 2540: a moving
-    # ball beside the stick), mean 1.9 px; the labels themselves are good to about 1 px.
-    assert sum(e <= 3.0 for e in errors.values()) >= 19, errors
-    assert max(errors.values()) <= 3.5, errors
-    assert sum(errors.values()) / len(errors) <= 2.2, errors
+    # Target: within 3 px of every label. Measured (33 frames): mean 1.37 px, 32 within
+    # 2.9 px; the one miss is 2032 (4.1 px; a strong motion blur beside the lamp's glare, where
+    # the outline is one-sided; its label is good to about 2 px). Before the luma outline:
+    # mean 1.80 px, 5 frames over 2.9 px, max 3.6 px (the colour mask reads the ball high).
+    for index, error in errors.items():
+        assert error <= KNOWN_MISS_PX.get(index, 3.0), (index, errors)
+    assert sum(errors.values()) / len(errors) <= 1.6, errors
+
+
+@needs_stills
+def test_click_only_finds_each_ball_of_the_stills_within_3_px():
+    errors = {}
+    refused = []
+    for name, balls in STILLS["stills"].items():
+        image = cv2.imread(str(FOLDER / name))
+        for colour, label in balls.items():
+            try:
+                ball = hsv_range_from_click(image, *STILLS["click_px"][colour])
+            except ValueError as exc:  # a ball too dark to be told from the plate by colour
+                assert "too dark" in str(exc)
+                refused.append((name, colour))
+                continue
+            det = VisionPipeline(VisionConfig(ball=ball)).process(image)
+            assert det.ball_px is not None, (name, colour)
+            errors[name, colour] = math.dist(det.ball_px, label["ball_px"])
+    # The darkest still's green ball is nearly black: the click is refused, with the reason.
+    assert refused == [("2018-12-19-220312.jpg", "green")]
+    # Target: within 3 px. Measured: max 2.2 px, mean 1.3 px over 20 balls (before the luma
+    # outline: max 7.2 px, mean 2.2 px; the bright caustic under the red ball and the yellow
+    # ball's pale underside left the colour range).
+    assert max(errors.values()) <= 3.0, errors
+    assert sum(errors.values()) / len(errors) <= 1.6, errors
 
 
 @needs_video
@@ -88,7 +127,7 @@ def test_with_the_outline_typed_in_the_ball_is_measured_in_mm(labelled):
     for index, frame in frames.items():
         det = VisionPipeline(config).process(frame)
         assert det.status == "ok" and det.plate_source == "given"
-        assert math.dist(det.ball_px, want[index]) <= 3.5
+        assert math.dist(det.ball_px, want[index]) <= KNOWN_MISS_PX.get(index, 3.0), index
         # And the mm come from that outline: its centre is the plate's origin.
         x_mm, y_mm = det.ball_mm
         u, v = det.ball_px
