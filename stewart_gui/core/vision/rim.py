@@ -23,15 +23,15 @@ import numpy as np
 
 from stewart_gui.core.vision.hsv import HsvRange
 
-#: rays from the colour centre along which the edge is looked for
-_RAYS = 64
+#: rays from the colour centre along which the edge is looked for, and samples along each
+_RAYS, _SAMPLES = 32, 40
 _ANGLES = np.arange(_RAYS) * (2 * np.pi / _RAYS)
 _COS = np.cos(_ANGLES).astype(np.float32)
 _SIN = np.sin(_ANGLES).astype(np.float32)
+_T = np.linspace(0.0, 1.0, _SAMPLES, dtype=np.float32)
+_COS_T, _SIN_T = _COS[:, None] * _T[None], _SIN[:, None] * _T[None]
 #: the edge is looked for between these fractions of the colour radius
 _BAND = (0.8, 1.25)
-#: sample spacing along a ray (px)
-_STEP_PX = 0.5
 #: the colour test is made this far inside / outside the edge (px): clear of 4:2:0's blend
 _INSIDE_PX, _OUTSIDE_PX = 2.0, 2.5
 #: brighter than the table by this much (grey levels) counts as inside: a highlight, a caustic
@@ -44,27 +44,26 @@ _MIN_GRADIENT = 6.0
 _STRONG = 0.5
 #: the edge is the middle of its ramp between the grey levels this far (px) either side
 _RAMP_PX = 3.0
-#: luma weights of B, G, R (ITU-R BT.601, as OpenCV's grey)
-_LUMA = np.array([0.114, 0.587, 0.299], np.float32)
+#: fewest edge points a circle is fitted to
+_MIN_POINTS = 10
 
 
 def kasa(points: np.ndarray) -> tuple[float, float, float] | None:
     """Algebraic circle fit x² + y² + D x + E y + F = 0 (centre x, y and radius), or None.
 
-    Solved from its 3x3 normal equations about the points' mean (well conditioned, and a
+    Solved from its 2x2 normal equations about the points' mean (well conditioned, and a
     fraction of lstsq's cost on a few hundred points)."""
     mean = points.mean(axis=0)
     x, y = (points - mean).T
     z = x * x + y * y
-    sxx, syy, sxy = x @ x, y @ y, x @ y
-    a = np.array([[sxx, sxy], [sxy, syy]])
-    b = 0.5 * np.array([x @ z, y @ z])
+    sxx, syy, sxy = float(x @ x), float(y @ y), float(x @ y)
+    bx, by = 0.5 * float(x @ z), 0.5 * float(y @ z)
     det = sxx * syy - sxy * sxy
     if abs(det) < 1e-9:
         return None
-    cx, cy = np.linalg.solve(a, b)
-    r2 = cx * cx + cy * cy + z.mean()
-    return (float(cx + mean[0]), float(cy + mean[1]), float(np.sqrt(r2))) if r2 > 0 else None
+    cx, cy = (syy * bx - sxy * by) / det, (sxx * by - sxy * bx) / det
+    r2 = cx * cx + cy * cy + float(z.mean())
+    return (cx + float(mean[0]), cy + float(mean[1]), math.sqrt(r2)) if r2 > 0 else None
 
 
 def rim_circle(points: np.ndarray, rounds: int = 4) -> tuple[float, float, float] | None:
@@ -96,62 +95,68 @@ def edge_circle(
     """The circle through the ball's outline in luma (see the module docstring), searched
     around the colour circle (cx, cy, radius_px); ``ball`` is the (loose) range that says
     which pixels have the ball's colour. None when the outline is not clear enough."""
-    if radius_px < 4.0:
-        return None
     r = radius_px
-    radii = np.arange(
-        _BAND[0] * r - _INSIDE_PX - 1, _BAND[1] * r + _OUTSIDE_PX + 1, _STEP_PX, dtype=np.float32
-    )
-    n_s = len(radii)
-    xs = cx + _COS[:, None] * radii[None]
-    ys = cy + _SIN[:, None] * radii[None]
-    samples = cv2.remap(frame_bgr, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    grey = samples.astype(np.float32) @ _LUMA
-    coloured = ball.mask(cv2.cvtColor(samples, cv2.COLOR_BGR2HSV)) > 0
-    table = np.median(grey[:, -3:], axis=1)
-    grad = np.zeros_like(grey)
-    grad[:, 1:-1] = np.abs(grey[:, 2:] - grey[:, :-2]) * (0.5 / _STEP_PX)
-    k_in, k_out = round(_INSIDE_PX / _STEP_PX), round(_OUTSIDE_PX / _STEP_PX)
-    inside = coloured | (grey > table[:, None] + _BRIGHT) | (grey < (1 - _DARK) * table[:, None])
-    edge = np.zeros_like(coloured)
-    edge[:, k_in:-k_out] = inside[:, : -k_in - k_out] & ~coloured[:, k_in + k_out :]
-    edge &= (radii >= _BAND[0] * r) & (radii <= _BAND[1] * r)
-    edge[:, 1:-1] &= (grad[:, 1:-1] >= grad[:, :-2]) & (grad[:, 1:-1] >= grad[:, 2:])
-    score = np.where(edge & (grad >= _MIN_GRADIENT), grad, 0.0)
-    strong = (score > 0) & (score >= _STRONG * score.max(axis=1, keepdims=True))
-    k = np.where(strong, np.arange(n_s), -1).max(axis=1)  # the outermost strong edge
-    found = k >= 0
-    if found.sum() < 16:
+    if r < 4.0:
         return None
-    rays = np.arange(_RAYS)
+    r0 = _BAND[0] * r - _INSIDE_PX - 1.0
+    span = _BAND[1] * r + _OUTSIDE_PX + 1.0 - r0
+    step = span / (_SAMPLES - 1)
+    xs = (cx + r0 * _COS)[:, None] + span * _COS_T
+    ys = (cy + r0 * _SIN)[:, None] + span * _SIN_T
+    samples = cv2.remap(frame_bgr, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    grey = cv2.cvtColor(samples, cv2.COLOR_BGR2GRAY).astype(np.float32)
+    coloured = ball.mask(cv2.cvtColor(samples, cv2.COLOR_BGR2HSV)) > 0
+    table = grey[:, -3:].mean(axis=1, keepdims=True)
+    inside = coloured | (grey > table + _BRIGHT) | (grey < (1.0 - _DARK) * table)
+    # Candidate edges at samples 1..n-2: central difference, a local maximum, ball-like (or a
+    # highlight, or the shaded side) inside and not ball-coloured outside, within the band.
+    grad = np.abs(grey[:, 2:] - grey[:, :-2])
+    k_in, k_out = max(1, round(_INSIDE_PX / step)), max(1, round(_OUTSIDE_PX / step))
+    lo = max(k_in, 2, round((_BAND[0] * r - r0) / step))
+    hi = min(_SAMPLES - 3, _SAMPLES - 1 - k_out, round((_BAND[1] * r - r0) / step))
+    if hi - lo < 3:
+        return None
+    g = grad[:, lo - 1 : hi]  # samples lo..hi
+    ok = (g >= grad[:, lo - 2 : hi - 1]) & (g >= grad[:, lo : hi + 1])
+    ok &= inside[:, lo - k_in : hi + 1 - k_in] & ~coloured[:, lo + k_out : hi + 1 + k_out]
+    score = np.where(ok, g, 0.0)
+    best = score.max(axis=1, keepdims=True)
+    strong = (score >= np.maximum(_STRONG * best, 2.0 * step * _MIN_GRADIENT)) & (best > 0)
+    last = strong.shape[1] - 1 - np.argmax(strong[:, ::-1], axis=1)  # the outermost one
+    h, w_px = frame_bgr.shape[:2]
+    ends_x, ends_y = xs[:, -1], ys[:, -1]  # rays that leave the frame see a replicated border
+    found = strong.any(axis=1) & (ends_x >= 0) & (ends_x <= w_px - 1)
+    found &= (ends_y >= 0) & (ends_y <= h - 1)
+    if np.count_nonzero(found) < _MIN_POINTS:
+        return None
     # The middle of the ramp: where the grey level crosses halfway between its levels a few
     # pixels either side of the edge (linear interpolation between samples).
-    w = round(_RAMP_PX / _STEP_PX)
-    k = np.clip(k, w, n_s - 1 - w)
-    cols = k[:, None] + np.arange(-w, w + 1)[None]
-    seg = grey[rays[:, None], cols]
+    w = max(1, round(_RAMP_PX / step))
+    k = np.clip(last + lo, w, _SAMPLES - 1 - w)[found]
+    rows = np.flatnonzero(found)
+    seg = grey[rows[:, None], k[:, None] + np.arange(-w, w + 1)]
     seg = (seg - 0.5 * (seg[:, :1] + seg[:, -1:])) * np.sign(seg[:, -1:] - seg[:, :1])
     first = np.clip(np.argmax(seg > 0, axis=1), 1, 2 * w)
-    y0, y1 = seg[rays, first - 1], seg[rays, first]
-    t = np.clip(np.divide(-y0, y1 - y0, out=np.full_like(y0, 0.5), where=y1 != y0), 0.0, 1.0)
-    rho = radii[k - w + first - 1] + t * _STEP_PX
-    pts = np.column_stack([cx + _COS * rho, cy + _SIN * rho]).astype(np.float64)
-    keep = found
+    y0, y1 = seg[np.arange(len(rows)), first - 1], seg[np.arange(len(rows)), first]
+    t = np.clip(-y0 / np.maximum(y1 - y0, 1e-6), 0.0, 1.0)
+    rho = r0 + (k - w + first - 1 + t) * step
+    cos, sin = _COS[rows], _SIN[rows]
+    pts = np.column_stack([cx + cos * rho, cy + sin * rho]).astype(np.float64)
+    keep = np.ones(len(rows), bool)
     fit = None
-    for _ in range(5):
-        if keep.sum() < 16:
-            return None
+    for _ in range(3):
         fit = kasa(pts[keep])
         if fit is None:
             return None
         res = np.abs(np.hypot(pts[:, 0] - fit[0], pts[:, 1] - fit[1]) - fit[2])
-        tol = max(0.75, 3.0 * 1.4826 * float(np.median(res[keep])))
-        new = found & (res < tol)
+        new = res < max(0.75, 3.0 * float(res[keep].mean()))
+        if np.count_nonzero(new) < _MIN_POINTS:
+            return None
         if (new == keep).all():
             break
         keep = new
-    if fit is None or keep.sum() < 16 or math.hypot(_COS[keep].mean(), _SIN[keep].mean()) > 0.4:
-        return None  # too few points, or on one side only: the fit is not to be trusted
+    if fit is None or math.hypot(cos[keep].mean(), sin[keep].mean()) > 0.4:
+        return None  # points on one side only: the fit is not to be trusted
     fx, fy, fr = fit
     if not (0.8 * r <= fr <= 1.4 * r) or math.hypot(fx - cx, fy - cy) > 0.35 * r:
         return None
