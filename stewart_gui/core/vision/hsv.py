@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -83,23 +84,23 @@ class HsvRange:
             raise ValueError(f"bad HSV range {data!r}: missing or bad {exc}") from None
         return cls.from_six(six)
 
+    @cached_property
+    def _bounds(self) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+        """inRange's (low, high) bounds: one pair, or two when the hue range wraps."""
+        lo, hi = (self.s_min, self.v_min), (self.s_max, self.v_max)
+        if not self.wraps:
+            return ((np.array([self.h_min, *lo], np.uint8), np.array([self.h_max, *hi], np.uint8)),)
+        return (
+            (np.array([self.h_min, *lo], np.uint8), np.array([HUE_MAX, *hi], np.uint8)),
+            (np.array([0, *lo], np.uint8), np.array([self.h_max, *hi], np.uint8)),
+        )
+
     def mask(self, hsv: np.ndarray) -> np.ndarray:
         """255 where ``hsv`` (an OpenCV 8-bit HSV image) is inside the range, else 0."""
-        if not self.wraps:
-            lo = np.array([self.h_min, self.s_min, self.v_min], np.uint8)
-            hi = np.array([self.h_max, self.s_max, self.v_max], np.uint8)
-            return cv2.inRange(hsv, lo, hi)
-        upper = cv2.inRange(
-            hsv,
-            np.array([self.h_min, self.s_min, self.v_min], np.uint8),
-            np.array([HUE_MAX, self.s_max, self.v_max], np.uint8),
-        )
-        lower = cv2.inRange(
-            hsv,
-            np.array([0, self.s_min, self.v_min], np.uint8),
-            np.array([self.h_max, self.s_max, self.v_max], np.uint8),
-        )
-        return cv2.bitwise_or(upper, lower)
+        bounds = self._bounds
+        if len(bounds) == 1:
+            return cv2.inRange(hsv, *bounds[0])
+        return cv2.bitwise_or(cv2.inRange(hsv, *bounds[0]), cv2.inRange(hsv, *bounds[1]))
 
 
 def range_from_samples(samples: np.ndarray) -> HsvRange:

@@ -53,7 +53,7 @@ def kasa(points: np.ndarray) -> tuple[float, float, float] | None:
 
     Solved from its 2x2 normal equations about the points' mean (well conditioned, and a
     fraction of lstsq's cost on a few hundred points)."""
-    mean = points.mean(axis=0)
+    mean = points.sum(axis=0) / len(points)
     x, y = (points - mean).T
     z = x * x + y * y
     sxx, syy, sxy = float(x @ x), float(y @ y), float(x @ y)
@@ -62,7 +62,7 @@ def kasa(points: np.ndarray) -> tuple[float, float, float] | None:
     if abs(det) < 1e-9:
         return None
     cx, cy = (syy * bx - sxy * by) / det, (sxx * by - sxy * bx) / det
-    r2 = cx * cx + cy * cy + float(z.mean())
+    r2 = cx * cx + cy * cy + float(z.sum()) / len(z)
     return (cx + float(mean[0]), cy + float(mean[1]), math.sqrt(r2)) if r2 > 0 else None
 
 
@@ -89,6 +89,22 @@ def rim_circle(points: np.ndarray, rounds: int = 4) -> tuple[float, float, float
     return fit
 
 
+def _solve3(m: np.ndarray, v: np.ndarray) -> tuple[float, float, float] | None:
+    """The circle (centre x, y, radius) from Kasa's 3x3 normal equations m (d, e, f) = v,
+    x² + y² + d x + e y + f = 0, by Cramer's rule (cheaper than a LAPACK call on 3x3)."""
+    (a, b, c), (d, e, f), (g, h, i) = m.tolist()
+    p, q, s = v.tolist()
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if abs(det) < 1e-9:
+        return None
+    dd = (p * (e * i - f * h) - b * (q * i - f * s) + c * (q * h - e * s)) / det
+    ee = (a * (q * i - f * s) - p * (d * i - f * g) + c * (d * s - q * g)) / det
+    ff = (a * (e * s - q * h) - b * (d * s - q * g) + p * (d * h - e * g)) / det
+    x, y = -0.5 * dd, -0.5 * ee
+    r2 = x * x + y * y - ff
+    return (x, y, math.sqrt(r2)) if r2 > 0 else None
+
+
 def edge_circle(
     frame_bgr: np.ndarray, cx: float, cy: float, radius_px: float, ball: HsvRange
 ) -> tuple[float, float, float] | None:
@@ -100,64 +116,71 @@ def edge_circle(
         return None
     r0 = _BAND[0] * r - _INSIDE_PX - 1.0
     span = _BAND[1] * r + _OUTSIDE_PX + 1.0 - r0
+    h, w_px = frame_bgr.shape[:2]
+    reach = r0 + span
+    if cx - reach < 0 or cy - reach < 0 or cx + reach > w_px - 1 or cy + reach > h - 1:
+        return None  # rays would leave the frame and read its replicated border
     step = span / (_SAMPLES - 1)
     xs = (cx + r0 * _COS)[:, None] + span * _COS_T
     ys = (cy + r0 * _SIN)[:, None] + span * _SIN_T
-    samples = cv2.remap(frame_bgr, xs, ys, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    samples = cv2.remap(frame_bgr, xs, ys, cv2.INTER_LINEAR)
     grey = cv2.cvtColor(samples, cv2.COLOR_BGR2GRAY).astype(np.float32)
     coloured = ball.mask(cv2.cvtColor(samples, cv2.COLOR_BGR2HSV)) > 0
-    table = grey[:, -3:].mean(axis=1, keepdims=True)
+    table = grey[:, -1:]  # the ray's far end: the table or plate around the ball
     inside = coloured | (grey > table + _BRIGHT) | (grey < (1.0 - _DARK) * table)
-    # Candidate edges at samples 1..n-2: central difference, a local maximum, ball-like (or a
-    # highlight, or the shaded side) inside and not ball-coloured outside, within the band.
+    # Candidate edges at samples lo..hi: a local maximum of the central difference, ball-like
+    # (or a highlight, or the shaded side) inside and not ball-coloured outside.
     grad = np.abs(grey[:, 2:] - grey[:, :-2])
     k_in, k_out = max(1, round(_INSIDE_PX / step)), max(1, round(_OUTSIDE_PX / step))
     lo = max(k_in, 2, round((_BAND[0] * r - r0) / step))
     hi = min(_SAMPLES - 3, _SAMPLES - 1 - k_out, round((_BAND[1] * r - r0) / step))
     if hi - lo < 3:
         return None
-    g = grad[:, lo - 1 : hi]  # samples lo..hi
+    g = grad[:, lo - 1 : hi]
     ok = (g >= grad[:, lo - 2 : hi - 1]) & (g >= grad[:, lo : hi + 1])
     ok &= inside[:, lo - k_in : hi + 1 - k_in] & ~coloured[:, lo + k_out : hi + 1 + k_out]
-    score = np.where(ok, g, 0.0)
-    best = score.max(axis=1, keepdims=True)
-    strong = (score >= np.maximum(_STRONG * best, 2.0 * step * _MIN_GRADIENT)) & (best > 0)
-    last = strong.shape[1] - 1 - np.argmax(strong[:, ::-1], axis=1)  # the outermost one
-    h, w_px = frame_bgr.shape[:2]
-    ends_x, ends_y = xs[:, -1], ys[:, -1]  # rays that leave the frame see a replicated border
-    found = strong.any(axis=1) & (ends_x >= 0) & (ends_x <= w_px - 1)
-    found &= (ends_y >= 0) & (ends_y <= h - 1)
-    if np.count_nonzero(found) < _MIN_POINTS:
+    score = g * ok
+    best = score.max(axis=1)
+    strong = score >= np.maximum(_STRONG * best, 2.0 * step * _MIN_GRADIENT)[:, None]
+    rows = np.flatnonzero(best >= 2.0 * step * _MIN_GRADIENT)
+    if len(rows) < _MIN_POINTS:
         return None
-    # The middle of the ramp: where the grey level crosses halfway between its levels a few
-    # pixels either side of the edge (linear interpolation between samples).
+    # The outermost strong edge of each ray, at the middle of its ramp: where the grey level
+    # crosses halfway between its levels a few pixels either side (linear interpolation).
     w = max(1, round(_RAMP_PX / step))
-    k = np.clip(last + lo, w, _SAMPLES - 1 - w)[found]
-    rows = np.flatnonzero(found)
+    k = hi - np.argmax(strong[rows, ::-1], axis=1)
+    k = np.minimum(np.maximum(k, w), _SAMPLES - 1 - w)
     seg = grey[rows[:, None], k[:, None] + np.arange(-w, w + 1)]
-    seg = (seg - 0.5 * (seg[:, :1] + seg[:, -1:])) * np.sign(seg[:, -1:] - seg[:, :1])
-    first = np.clip(np.argmax(seg > 0, axis=1), 1, 2 * w)
-    y0, y1 = seg[np.arange(len(rows)), first - 1], seg[np.arange(len(rows)), first]
-    t = np.clip(-y0 / np.maximum(y1 - y0, 1e-6), 0.0, 1.0)
+    ends = seg[:, -1:] - seg[:, :1]
+    seg = (seg - seg[:, :1] - 0.5 * ends) * np.sign(ends)
+    first = np.minimum(np.maximum(np.argmax(seg > 0, axis=1), 1), 2 * w)
+    at = np.arange(len(rows))
+    y0, y1 = seg[at, first - 1], seg[at, first]
+    t = np.minimum(np.maximum(-y0 / np.maximum(y1 - y0, 1e-6), 0.0), 1.0)
     rho = r0 + (k - w + first - 1 + t) * step
+    # Kasa's circle through the points (about the colour centre, where x² + y² = rho²),
+    # refitted twice without the points far off it (a shadow, a stick, a hand).
     cos, sin = _COS[rows], _SIN[rows]
-    pts = np.column_stack([cx + cos * rho, cy + sin * rho]).astype(np.float64)
-    keep = np.ones(len(rows), bool)
-    fit = None
+    a = np.column_stack([cos * rho, sin * rho, np.ones_like(rho)]).astype(np.float64)
+    z = (rho * rho).astype(np.float64)
+    keep = np.ones(len(rows), np.float64)
     for _ in range(3):
-        fit = kasa(pts[keep])
+        aw = a.T * keep
+        fit = _solve3(aw @ a, -(aw @ z))
         if fit is None:
             return None
-        res = np.abs(np.hypot(pts[:, 0] - fit[0], pts[:, 1] - fit[1]) - fit[2])
-        new = res < max(0.75, 3.0 * float(res[keep].mean()))
-        if np.count_nonzero(new) < _MIN_POINTS:
+        fx, fy, fr = fit
+        res = np.abs(np.hypot(a[:, 0] - fx, a[:, 1] - fy) - fr)
+        new = (res < max(0.75, 3.0 * float(res @ keep) / float(keep.sum()))).astype(np.float64)
+        if new.sum() < _MIN_POINTS:
             return None
         if (new == keep).all():
             break
         keep = new
-    if fit is None or math.hypot(cos[keep].mean(), sin[keep].mean()) > 0.4:
+    n = float(keep.sum())
+    if math.hypot(float(cos @ keep) / n, float(sin @ keep) / n) > 0.4:
         return None  # points on one side only: the fit is not to be trusted
-    fx, fy, fr = fit
-    if not (0.8 * r <= fr <= 1.4 * r) or math.hypot(fx - cx, fy - cy) > 0.35 * r:
+    fit = (cx + fx, cy + fy, fr)
+    if not (0.8 * r <= fr <= 1.4 * r) or math.hypot(fx, fy) > 0.35 * r:
         return None
     return fit
