@@ -39,6 +39,8 @@ _BRIGHT = 25.0
 #: darker than the table by this fraction of its grey level counts as inside: the ball's
 #: shaded side (deeper than a soft cast shadow on the plate)
 _DARK = 0.4
+#: ... within this far (px) outside ball-coloured samples
+_SHADE_PX = 4.0
 #: weakest edge (grey levels per px) taken, and the fraction of the ray's strongest edge
 _MIN_GRADIENT = 6.0
 _STRONG = 0.5
@@ -127,7 +129,14 @@ def edge_circle(
     grey = cv2.cvtColor(samples, cv2.COLOR_BGR2GRAY).astype(np.float32)
     coloured = ball.mask(cv2.cvtColor(samples, cv2.COLOR_BGR2HSV)) > 0
     table = grey[:, -1:]  # the ray's far end: the table or plate around the ball
-    inside = coloured | (grey > table + _BRIGHT) | (grey < (1.0 - _DARK) * table)
+    # Much darker than the table counts only next to the ball's colour: the shaded rim of the
+    # ball, not a dark plate or stick further out.
+    m = max(2, round(_SHADE_PX / step))
+    shade_near = (
+        cv2.dilate(coloured.view(np.uint8), np.ones((1, m), np.uint8), anchor=(m - 1, 0)) > 0
+    )
+    dark = (grey < (1.0 - _DARK) * table) & shade_near
+    inside = coloured | (grey > table + _BRIGHT) | dark
     # Candidate edges at samples lo..hi: a local maximum of the central difference, ball-like
     # (or a highlight, or the shaded side) inside and not ball-coloured outside.
     grad = np.abs(grey[:, 2:] - grey[:, :-2])
