@@ -17,6 +17,7 @@ one side only, and there is no answer (the colour circle stands).
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -36,11 +37,6 @@ _BAND = (0.8, 1.25)
 _INSIDE_PX, _OUTSIDE_PX = 2.0, 2.5
 #: brighter than the table by this much (grey levels) counts as inside: a highlight, a caustic
 _BRIGHT = 25.0
-#: darker than the table by this fraction of its grey level counts as inside: the ball's
-#: shaded side (deeper than a soft cast shadow on the plate)
-_DARK = 0.4
-#: ... within this far (px) outside ball-coloured samples
-_SHADE_PX = 4.0
 #: weakest edge (grey levels per px) taken, and the fraction of the ray's strongest edge
 _MIN_GRADIENT = 6.0
 _STRONG = 0.5
@@ -127,16 +123,13 @@ def edge_circle(
     ys = (cy + r0 * _SIN)[:, None] + span * _SIN_T
     samples = cv2.remap(frame_bgr, xs, ys, cv2.INTER_LINEAR)
     grey = cv2.cvtColor(samples, cv2.COLOR_BGR2GRAY).astype(np.float32)
-    coloured = ball.mask(cv2.cvtColor(samples, cv2.COLOR_BGR2HSV)) > 0
+    hsv = cv2.cvtColor(samples, cv2.COLOR_BGR2HSV)
+    coloured = ball.mask(hsv) > 0
     table = grey[:, -1:]  # the ray's far end: the table or plate around the ball
-    # Much darker than the table counts only next to the ball's colour: the shaded rim of the
-    # ball, not a dark plate or stick further out.
-    m = max(2, round(_SHADE_PX / step))
-    shade_near = (
-        cv2.dilate(coloured.view(np.uint8), np.ones((1, m), np.uint8), anchor=(m - 1, 0)) > 0
-    )
-    dark = (grey < (1.0 - _DARK) * table) & shade_near
-    inside = coloured | (grey > table + _BRIGHT) | dark
+    inside = coloured | (grey > table + _BRIGHT)
+    if not ball.ignores_hue:  # the shaded side: the ball's hue and saturation, at any value
+        hsv_shade = replace(ball, v_min=0)
+        inside |= hsv_shade.mask(hsv) > 0
     # Candidate edges at samples lo..hi: a local maximum of the central difference, ball-like
     # (or a highlight, or the shaded side) inside and not ball-coloured outside.
     grad = np.abs(grey[:, 2:] - grey[:, :-2])

@@ -32,8 +32,8 @@ def yuv420(image_bgr: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("colour", [GREEN_BGR, RED_BGR])
 @pytest.mark.parametrize("lamp", [None, (0.5, -0.6, 0.6), (-0.7, -0.2, 0.5), (0.0, 0.8, 0.6)])
 def test_centre_within_a_quarter_pixel_with_half_resolution_colour_and_a_lamp(plate, colour, lamp):
-    # Measured: 0.01-0.11 px. The colour circle alone is 0.3-0.6 px off on 4:2:0 frames and
-    # up to 1.8 px with the lamp (its shaded side leaves the clicked colour range).
+    # Measured: at most 0.07 px over these 16 cases. The colour circle alone (before the
+    # luma outline) was 0.33-1.47 px off (0.3-0.6 px from the 4:2:0 colour alone).
     errors = []
     config = None
     for i, pos in enumerate(POSITIONS):
