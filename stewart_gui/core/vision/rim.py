@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -103,6 +104,12 @@ def _solve3(m: np.ndarray, v: np.ndarray) -> tuple[float, float, float] | None:
     return (x, y, math.sqrt(r2)) if r2 > 0 else None
 
 
+@lru_cache(maxsize=8)
+def _shade(ball: HsvRange) -> HsvRange:
+    """The ball's range at any value: its shaded side keeps its hue and saturation."""
+    return replace(ball, v_min=0)
+
+
 def edge_circle(
     frame_bgr: np.ndarray, cx: float, cy: float, radius_px: float, ball: HsvRange
 ) -> tuple[float, float, float] | None:
@@ -128,8 +135,7 @@ def edge_circle(
     table = grey[:, -1:]  # the ray's far end: the table or plate around the ball
     inside = coloured | (grey > table + _BRIGHT)
     if not ball.ignores_hue:  # the shaded side: the ball's hue and saturation, at any value
-        hsv_shade = replace(ball, v_min=0)
-        inside |= hsv_shade.mask(hsv) > 0
+        inside |= _shade(ball).mask(hsv) > 0
     # Candidate edges at samples lo..hi: a local maximum of the central difference, ball-like
     # (or a highlight, or the shaded side) inside and not ball-coloured outside.
     grad = np.abs(grey[:, 2:] - grey[:, :-2])
