@@ -5,8 +5,8 @@ half resolution (4:2:0), so hue and saturation blur over two pixels and more, an
 the ball's underside into colours outside the clicked range, so the mask loses the bottom of
 the rim and its centre reads high. The luma (grey level) is stored at full resolution: along
 rays from the colour blob's centre, :func:`edge_circle` takes the ball's silhouette where the
-grey level changes most between a ball-coloured (or brighter: a highlight, light through the
-ball) inside and a not-ball-coloured outside, a couple of pixels either side of the edge where
+grey level changes most between a ball-coloured inside (or its hue and saturation in shade, or
+much brighter: a highlight, light through the ball) and a not-ball-coloured outside, a couple of pixels either side of the edge where
 half-resolution colour is no longer a blend; the outermost such edge of each ray (a highlight's
 or a caustic's own edge lies inside), at the middle of its grey-level ramp (a motion-blurred edge
 is a ramp, not a step). A circle fitted to those points, robustly (a shadow, a stick or a hand
