@@ -463,6 +463,7 @@ class Compensation:
     servo_backlash_deg: float = 0.0
     servo_dead_band_deg: float = 0.0
     reversal_deg: float = 0.05
+    level_trim: bool = False
 
     def __post_init__(self) -> None:
         for name in (
@@ -530,6 +531,119 @@ class Compensation:
         import tomli_w
 
         return tomli_w.dumps({"compensation": dataclasses.asdict(self)})
+
+
+@dataclass(frozen=True)
+class RigFacts:
+    """What a controller may know of its rig, as plain data: all a user could measure (a rig
+    profile says it for the twin; on hardware, what ``stewart-gui fit`` found).
+
+    delay_s: from the moment a measured position was true to the servos acting on the command
+    computed from it (camera latency, half a frame of waiting for the tick, the servos' lag);
+    stamp_lag_s: the part of it before the measurement's timestamp (a webcam stamped on
+    arrival: its latency). servo_backlash_deg, servo_dead_band_deg: the servos' play (degrees
+    of servo angle); servo_rate_deg_s: their speed under load (0: not known). level_roll_deg,
+    level_pitch_deg: how far the plate is off level at home.
+
+    Build it with :meth:`from_profile`, :meth:`from_sim_config` or
+    :func:`stewart_gui.core.rig.controller_facts` (any rig); give it with :func:`tell_rig`.
+    """
+
+    delay_s: float = 0.0
+    stamp_lag_s: float = 0.0
+    servo_backlash_deg: float = 0.0
+    servo_dead_band_deg: float = 0.0
+    servo_rate_deg_s: float = 0.0
+    level_roll_deg: float = 0.0
+    level_pitch_deg: float = 0.0
+
+    #: The servos' lag assumed when nothing measured it (s), as the default twin's.
+    DEFAULT_SERVO_LAG_S = 0.02
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if not math.isfinite(v) or (v < 0.0 and not f.name.startswith("level_")):
+                raise ValueError(f"rig fact {f.name} must be finite and >= 0, not {v}")
+        if self.stamp_lag_s > self.delay_s:
+            raise ValueError("rig fact stamp_lag_s cannot exceed delay_s")
+
+    @classmethod
+    def timing(
+        cls,
+        latency_s: float,
+        frame_rate_hz: float,
+        *,
+        on_arrival: bool,
+        servo_lag_s: float = DEFAULT_SERVO_LAG_S,
+        **servos: float,
+    ) -> RigFacts:
+        """From a camera's latency and frame rate (``on_arrival``: frames stamped when they
+        arrive) and the servos' lag; ``servos``: the other fields."""
+        return cls(
+            delay_s=latency_s + 0.5 / frame_rate_hz + servo_lag_s,
+            stamp_lag_s=latency_s if on_arrival else 0.0,
+            **servos,
+        )
+
+    @classmethod
+    def from_sim_config(cls, config, *, camera: bool = True) -> RigFacts:
+        """The facts of a simulator's :class:`~stewart_gui.core.sim.rig.SimConfig` (``camera``:
+        the loop reads its camera; False: its true ball, no latency and no waiting)."""
+        ideal, servo = config.ideal, config.servo
+        latency = config.timing.latency_s
+        if latency is None:
+            latency = config.camera.latency_frames / config.camera.fps
+        # the rated speed, the lifting half of the moves slower by the load's share
+        rate = 60.0 / servo.speed_s_per_60deg * (1.0 - 0.5 * servo.load_slowdown)
+        servos = {
+            "servo_lag_s": 0.0 if ideal else servo.lag_s,
+            "servo_backlash_deg": 0.0 if ideal else servo.backlash_deg,
+            "servo_dead_band_deg": 0.0 if ideal else servo.dead_band_deg,
+            "servo_rate_deg_s": 0.0 if ideal else rate,
+            "level_roll_deg": config.plant.level_roll_deg,
+            "level_pitch_deg": config.plant.level_pitch_deg,
+        }
+        if not camera:
+            return cls.timing(0.0, math.inf, on_arrival=False, **servos)
+        return cls.timing(
+            latency, config.camera.fps, on_arrival=config.timing.timestamp == "arrival", **servos
+        )
+
+    @classmethod
+    def from_profile(cls, profile) -> RigFacts:
+        """The facts of a :class:`~stewart_gui.core.sim.profiles.RigProfile`."""
+        return cls.from_sim_config(profile.sim_config(), camera=profile.sensor == "camera")
+
+    def measured(
+        self,
+        *,
+        latency_s: float = 0.0,
+        level_deg: float = 0.0,
+        servo_rate: float = 1.0,
+        backlash: float = 1.0,
+    ) -> RigFacts:
+        """These facts as a fit could give them: the latency ``latency_s`` off (delay and stamp
+        lag), the level ``level_deg`` off on both axes, the servo rate and backlash times the
+        factors."""
+        stamp = self.stamp_lag_s + latency_s if self.stamp_lag_s > 0.0 else 0.0
+        return dataclasses.replace(
+            self,
+            delay_s=max(0.0, self.delay_s + latency_s),
+            stamp_lag_s=max(0.0, stamp),
+            servo_rate_deg_s=self.servo_rate_deg_s * servo_rate,
+            servo_backlash_deg=self.servo_backlash_deg * backlash,
+            level_roll_deg=self.level_roll_deg + level_deg,
+            level_pitch_deg=self.level_pitch_deg + level_deg,
+        )
+
+
+def tell_rig(controller, facts: RigFacts) -> None:
+    """Give ``controller`` its rig's facts, if it takes them (a compensated controller, or a
+    wrapper that passes them on through its own ``set_rig``); else nothing."""
+    set_rig = getattr(controller, "set_rig", None)
+    if set_rig is not None:
+        set_rig(facts)
 
 
 class _Observer:
@@ -648,6 +762,7 @@ class CompensatedController:
         self.output_limit_deg = self.compensation.output_limit_deg
         self.name = getattr(inner, "name", "controller")
         self._geometry: Any = None
+        self._facts = RigFacts()
         self.reset()
 
     def set_geometry(self, geometry) -> None:
@@ -661,6 +776,11 @@ class CompensatedController:
         return self.compensation.delay_s
 
     @property
+    def rig_facts(self) -> RigFacts:
+        """What this controller was told of its rig (:meth:`set_rig`)."""
+        return self._facts
+
+    @property
     def last_inputs(self) -> dict:
         """What the inner (fuzzy) controller was fed last, for the GUI's live point."""
         return getattr(self.inner, "last_inputs", {})
@@ -669,33 +789,29 @@ class CompensatedController:
     def defaulted(self) -> bool:
         return bool(getattr(self.inner, "defaulted", False))
 
-    def set_delay(self, delay_s: float, stamp_lag_s: float = 0.0) -> None:
-        """The rig's delay from a true position to the servos acting, and the part of it
-        before the measurement's timestamp (s)."""
-        self.compensation = dataclasses.replace(
-            self.compensation, delay_s=float(delay_s), stamp_lag_s=float(stamp_lag_s)
-        )
-
-    def set_servo_play(
-        self, backlash_deg: float, dead_band_deg: float, rate_deg_s: float = 0.0
-    ) -> None:
-        """The rig's servos: backlash and dead band (degrees of servo angle), for the inverse
-        of their play, and their speed (degrees of servo angle per second, 0: not modelled),
-        for the tilt's rate in the prediction (:class:`Compensation`); a rig profile or a fit
-        gives them."""
+    def set_rig(self, facts: RigFacts) -> None:
+        """What this controller may know of its rig (:class:`RigFacts`): the delay it predicts
+        across, the servos' play it undoes and their rate, the plate's level error it trims."""
         self.compensation = dataclasses.replace(
             self.compensation,
-            servo_backlash_deg=float(backlash_deg),
-            servo_dead_band_deg=float(dead_band_deg),
-            servo_rate_deg_s=float(rate_deg_s),
+            delay_s=facts.delay_s,
+            stamp_lag_s=facts.stamp_lag_s,
+            servo_backlash_deg=facts.servo_backlash_deg,
+            servo_dead_band_deg=facts.servo_dead_band_deg,
+            servo_rate_deg_s=facts.servo_rate_deg_s,
         )
-        self._play = _PlayInverse(self._geometry, self.compensation)
+        self._facts = facts
+        self.reset()
 
     def reset(self) -> None:
         self.inner.reset()
         self._history: list[tuple[float, float, float]] = []  # (t_s, u_x, u_y) commanded
         self._sp: list[tuple[float, float, float]] = []  # the last set points (t_s, x, y)
-        self._integral = [0.0, 0.0]
+        # a known level error trimmed from the start (a plate at roll r, pitch p at home: the
+        # ball sees u_y + r and u_x - p), else the integral finds it
+        trim = (self._facts.level_pitch_deg, -self._facts.level_roll_deg)
+        lim = self.compensation.integral_limit_deg
+        self._integral = [_clamp(v, lim) if self.compensation.level_trim else 0.0 for v in trim]
         self._obs: _Observer | None = None
         self._near_since: float | None = None
         self._play = _PlayInverse(self._geometry, self.compensation)

@@ -174,6 +174,9 @@ class ExperimentConfig:
     # a RigProfile, a profile's name or file, or its fields as a dict (plain data for another
     # process): when given, its camera, servos and plate replace the fields above
     rig: Any = None
+    # what a compensating controller is told of the rig (a RigFacts; None: the rig's own, as
+    # the station tells it; set it to give the controller what a fit measured instead)
+    facts: Any = None
 
     def profile(self):
         """The :class:`~stewart_gui.core.sim.profiles.RigProfile` of this run: ``rig``, or the
@@ -291,8 +294,9 @@ def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, cloc
     simulation (the GUI: ``loop.start()``). With ``camera="virtual"`` the real vision pipeline
     sees the virtual camera's frames and the loop ticks once per frame.
     """
+    from stewart_gui.core.control import RigFacts, tell_rig
     from stewart_gui.core.loop import SimClock
-    from stewart_gui.core.rig import SimulatedRig, build_loop
+    from stewart_gui.core.rig import SimulatedRig, build_loop, controller_facts
     from stewart_gui.core.sim.rig import SimRig
 
     profile = config.profile()
@@ -304,20 +308,12 @@ def build_sim_loop(controller, config: ExperimentConfig, *, estimator=None, cloc
     virtual = profile.sensor == "camera"
     if virtual:
         sim.open()
-    if hasattr(controller, "set_delay"):  # a latency-compensating controller: tell it the rig's
-        controller.set_delay(profile.control_delay_s, profile.stamp_lag_s)
-    if hasattr(controller, "set_servo_play"):  # and the play of its servos, to undo it
-        real = not profile.ideal_servos
-        controller.set_servo_play(
-            profile.backlash_deg if real else 0.0,
-            profile.dead_band_deg if real else 0.0,
-            # the rated speed, the lifting half of the moves slower by the load's share
-            60.0 / profile.servo_speed_s_per_60deg * (1.0 - 0.5 * profile.load_slowdown)
-            if real
-            else 0.0,
-        )
+    rig = SimulatedRig(sim)
+    # a compensating controller is told the rig's facts (the same call as the station's)
+    facts = RigFacts(**config.facts) if isinstance(config.facts, dict) else config.facts
+    tell_rig(controller, facts or controller_facts(rig, camera=virtual))
     loop = build_loop(
-        SimulatedRig(sim),
+        rig,
         controller,
         estimator=estimator or _estimator(config.estimator),
         vision_config=_vision_config_for(sim, profile.camera_scale) if virtual else None,

@@ -77,10 +77,11 @@ class _WatchedController:
     def reset(self) -> None:
         self._inner.reset()
 
-    def set_delay(self, delay_s: float, stamp_lag_s: float = 0.0) -> None:
-        """Pass the experiment rig's delay on to a latency-compensating controller."""
-        if hasattr(self._inner, "set_delay"):
-            self._inner.set_delay(delay_s, stamp_lag_s)
+    def set_rig(self, facts) -> None:
+        """Pass the rig's facts on to a compensating controller (:func:`tell_rig`)."""
+        from stewart_gui.core.control import tell_rig
+
+        tell_rig(self._inner, facts)
 
     def update(self, state, setpoint_mm, dt_s):
         self._ticks += 1

@@ -198,6 +198,29 @@ class HardwareRig:
                 print(f"stewart-gui: closing {type(device).__name__}: {exc}")
 
 
+# -- twin-control2 (issue 14): what a compensating controller is told of a rig ----------------
+def controller_facts(rig: Rig, *, camera: bool = True):
+    """What a controller may know of ``rig`` (:class:`~stewart_gui.core.control.RigFacts`):
+    the simulator's own where it is the camera and the board; else the camera's latency and
+    frame rate as the rig says (a fitted rig's; stamped on arrival) and the servos the
+    simulator's when it is the board (a real board's: the default lag, no play, rate unknown).
+    ``camera`` False: the loop reads the simulator's true ball (no latency, no waiting)."""
+    from stewart_gui.core.control import RigFacts
+
+    sim = rig.simulator
+    if sim is not None and rig.source is sim and rig.board is sim:
+        return RigFacts.from_sim_config(sim.config, camera=camera)
+    if sim is not None and rig.board is sim:  # a real camera: its timing, the twin's servos
+        servos = dataclasses.asdict(RigFacts.from_sim_config(sim.config, camera=False))
+        lag = servos.pop("delay_s")  # with no camera the delay is the servos' lag alone
+        del servos["stamp_lag_s"], servos["level_roll_deg"], servos["level_pitch_deg"]
+        return RigFacts.timing(
+            rig.camera_latency_s, rig.frame_rate_hz, on_arrival=True, servo_lag_s=lag, **servos
+        )
+    on_arrival = sim is None or sim.config.timing.timestamp == "arrival"  # sim: the camera
+    return RigFacts.timing(rig.camera_latency_s, rig.frame_rate_hz, on_arrival=on_arrival)
+
+
 def sim_config(
     *,
     ball: str = "ping-pong",

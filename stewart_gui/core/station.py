@@ -269,17 +269,13 @@ class Station:
         return self._compensated(FuzzyController(self.ruleset))
 
     def _compensated(self, controller):
-        """tuned-pd (issue 14) comes with its latency compensation, told this rig's delay."""
-        from stewart_gui.core.control import with_compensation
+        """tuned-pd (issue 14) comes with its latency compensation, told this rig's facts."""
+        from stewart_gui.core.control import tell_rig, with_compensation
+        from stewart_gui.core.rig import controller_facts
 
         controller = with_compensation(controller, self.settings.controller)
-        rig = self.rig
-        if hasattr(controller, "set_delay") and rig is not None:
-            latency = rig.camera_latency_s
-            on_arrival = rig.simulator is None or rig.source is not rig.simulator
-            controller.set_delay(
-                latency + 0.5 / rig.frame_rate_hz + 0.02, latency if on_arrival else 0.0
-            )
+        if self.rig is not None:  # twin-control2: the one call the experiments make too
+            tell_rig(controller, controller_facts(self.rig))
         return controller
 
     def controller_spec(self) -> dict:

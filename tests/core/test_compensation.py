@@ -12,6 +12,7 @@ from stewart_gui.core.control import (
     CompensatedController,
     Compensation,
     PIDController,
+    RigFacts,
     TiltCommand,
     make_controller,
 )
@@ -264,8 +265,8 @@ def test_prediction_lets_the_tilt_reach_a_command_at_the_servos_rate():
     jac = servo_jacobian(PlatformGeometry.default(), Pose())
     rate = 10.0  # deg/s of pitch
     inner = _Echo(pitch=-2.0)
-    c = CompensatedController(inner, Compensation(feedforward=False, delay_s=0.1))
-    c.set_servo_play(0.0, 0.0, rate * float(np.abs(jac[:, 4]).max()))
+    c = CompensatedController(inner, Compensation(feedforward=False))
+    c.set_rig(RigFacts(delay_s=0.1, servo_rate_deg_s=rate * float(np.abs(jac[:, 4]).max())))
     c.update(BallState(0.0, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0), 0.01)
     c.update(BallState(0.15, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0), 0.15)
     ahead, _ = inner.seen[-1]
