@@ -276,3 +276,25 @@ def test_prediction_lets_the_tilt_reach_a_command_at_the_servos_rate():
     v = np.cumsum(a) * (0.1 / n)
     assert ahead.vx_mm_s == pytest.approx(v[-1], rel=1e-3)
     assert ahead.x_mm == pytest.approx(np.sum(v) * (0.1 / n), rel=1e-3)
+
+
+@pytest.mark.parametrize("trim", [False, True])
+def test_a_known_level_error_is_trimmed_from_the_first_command(trim):
+    # The plate sits at roll 0.2°, pitch -0.3° at home: the tilt the ball feels is the command
+    # plus that, so a trimmed first command is (-0.2°, +0.3°) and the plate is level.
+    comp = Compensation(predict=False, feedforward=False, integral_gain=0.1, level_trim=trim)
+    c = CompensatedController(_Echo(), comp)
+    c.set_rig(RigFacts(level_roll_deg=0.2, level_pitch_deg=-0.3))
+    cmd = c.update(BallState(0.0, 30.0, 30.0, 0.0, 0.0), (0.0, 0.0), 0.01)  # outside the band
+    want = (-0.2, 0.3) if trim else (0.0, 0.0)
+    assert (cmd.roll_deg, cmd.pitch_deg) == pytest.approx(want)
+
+
+def test_facts_as_a_fit_measures_them_are_off_by_its_tolerances():
+    true = RigFacts(delay_s=0.12, stamp_lag_s=0.08, servo_backlash_deg=0.5, servo_rate_deg_s=300)
+    fit = true.measured(latency_s=0.01, level_deg=-0.1, servo_rate=0.9, backlash=1.5)
+    assert (fit.delay_s, fit.stamp_lag_s) == pytest.approx((0.13, 0.09))
+    assert (fit.level_roll_deg, fit.level_pitch_deg) == pytest.approx((-0.1, -0.1))
+    assert (fit.servo_rate_deg_s, fit.servo_backlash_deg) == pytest.approx((270.0, 0.75))
+    with pytest.raises(ValueError):
+        RigFacts(delay_s=0.01, stamp_lag_s=0.02)
