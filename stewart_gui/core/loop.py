@@ -208,12 +208,13 @@ class VisionSensor:
     def __init__(self, source, pipeline) -> None:
         self.source = source
         self.pipeline = pipeline
+        self.tilt_deg: tuple[float, float] | None = None  # the plate's pose, set by the loop
 
     def read(self) -> Measurement | None:
         frame = self.source.read()
         if frame is None:
             return None
-        det = self.pipeline.process(frame.image_bgr)
+        det = self.pipeline.process(frame.image_bgr, tilt_deg=self.tilt_deg)
         return Measurement(frame.timestamp_s, det.ball_mm, frame, det)
 
 
@@ -780,6 +781,8 @@ class ControlLoop:
         if self._estop.is_set() or (self.estop_requested is not None and self.estop_requested()):
             return  # E-STOP pressed during this tick: only the level pose goes out now
         self.board.write_pulses(pulses)
+        if isinstance(self.sensor, VisionSensor):  # a round plate's tilt for the next frame
+            self.sensor.tilt_deg = (roll, pitch)
         t5 = perf()
         self._stage = "telemetry failed"
         # One slice assignment per block, in TELEMETRY_FIELDS order (checked at import).

@@ -37,6 +37,7 @@ from stewart_gui.core.vision.plate import (
     apply_homography,
     ball_on_plate_mm,
     camera_position_mm,
+    circle_pose,
     cyclic_next,
     find_plate,
     homography,
@@ -303,6 +304,10 @@ class _Plate:
     dark_threshold: float | None
     light: bool
     source: str
+    # A round plate's outline (no markers, focal length known): the ellipse's corners in
+    # lens-corrected pixels, the focal length, and the pose last given by a tilt hint.
+    round_fit: tuple[np.ndarray, float] | None = None
+    tilted: tuple[tuple[float, float], np.ndarray, np.ndarray] | None = None
 
 
 @dataclass
@@ -480,6 +485,9 @@ class VisionPipeline:
             & (points[:, 1] < rows)
         )
         xs, ys = points[ok].astype(np.intp).T
+        round_fit = None
+        if cfg.plate_shape == "round" and source != "markers" and focal is not None:
+            round_fit = (np.asarray(corners, np.float64), focal)
         return _Plate(
             corners_seen,
             outline,
@@ -495,7 +503,23 @@ class VisionPipeline:
             dark_threshold,
             fit_light,
             source,
+            round_fit,
         )
+
+    def _tilted(self, plate: _Plate, shape_hw, tilt_deg) -> tuple[np.ndarray, np.ndarray]:
+        """A round plate's homography and camera position for its tilt (see circle_pose),
+        kept while the hint stays within 0.02°."""
+        last = plate.tilted
+        if last is not None and max(abs(a - b) for a, b in zip(last[0], tilt_deg)) < 0.02:
+            return last[1], last[2]
+        assert plate.round_fit is not None
+        corners, focal = plate.round_fit
+        cfg = self.config
+        h, camera = circle_pose(
+            corners, cfg.plate_width_mm / 2, focal, shape_hw[::-1], cfg.orientation(), tilt_deg
+        )
+        plate.tilted = ((float(tilt_deg[0]), float(tilt_deg[1])), h, camera)
+        return h, camera
 
     def _surround_like_ball(self, frame, outline, roi) -> bool:
         """Whether much of the ROI's margin (between the plate's outline and the ROI's) has
@@ -910,11 +934,21 @@ class VisionPipeline:
 
     # -- the frame -------------------------------------------------------------------------
 
-    def process(self, frame_bgr: np.ndarray, *, keep_stages: bool = False) -> Detection:
+    def process(
+        self,
+        frame_bgr: np.ndarray,
+        *,
+        keep_stages: bool = False,
+        tilt_deg: tuple[float, float] | None = None,
+    ) -> Detection:
         """Find the plate and the ball in one BGR frame.
 
         With ``keep_stages`` the whole frame is processed and each stage's image is returned in
-        ``Detection.stages`` (names in :data:`STAGES`).
+        ``Detection.stages`` (names in :data:`STAGES`). ``tilt_deg`` is the plate's (roll,
+        pitch) in degrees in the platform's axes as far as the caller knows it (the commanded
+        or measured pose): a round plate's outline fits the plate tilted either way, and the
+        hint picks the pose nearer to it (used for a round plate found by its outline, with
+        the focal length known); without it the midpoint of the two stands (good to about 3°).
         """
         if (
             not isinstance(frame_bgr, np.ndarray)
@@ -961,9 +995,12 @@ class VisionPipeline:
             timer.lap("rim")
         det = Detection(timings_ms=timings, stages=stages, status="no plate", lens=self.config.lens)
         if plate is not None:
+            h_mm, camera_mm = plate.homography, plate.camera_mm
+            if tilt_deg is not None and plate.round_fit is not None:
+                h_mm, camera_mm = self._tilted(plate, frame_bgr.shape[:2], tilt_deg)
             det.plate_corners_px = plate.corners_px.copy()
             det.plate_center_px = plate.center_px
-            det.homography = plate.homography
+            det.homography = h_mm
             det.plate_outline_px = plate.outline_px.copy()
             det.plate_source = plate.source
             det.status = "no ball"
@@ -985,10 +1022,10 @@ class VisionPipeline:
             det.tracked = tracked
             if plate is not None:
                 ideal = self._undistort([ball.center])
-                x_mm, y_mm = apply_homography(plate.homography, ideal)[0]
-                if plate.camera_mm is not None:
+                x_mm, y_mm = apply_homography(h_mm, ideal)[0]
+                if camera_mm is not None:
                     x_mm, y_mm = ball_on_plate_mm(
-                        (x_mm, y_mm), plate.camera_mm, self.config.ball_diameter_mm / 2
+                        (x_mm, y_mm), camera_mm, self.config.ball_diameter_mm / 2
                     )
                 det.ball_mm = (float(x_mm), float(y_mm))
                 det.status = "ok"

@@ -532,3 +532,54 @@ def ball_on_plate_mm(seen_mm: ArrayLike, camera_mm: np.ndarray, ball_radius_mm: 
     """
     foot = camera_mm[:2]
     return foot + (np.asarray(seen_mm) - foot) * (camera_mm[2] - ball_radius_mm) / camera_mm[2]
+
+
+def circle_pose(corners_px, radius_mm: float, focal_px: float, image_size, turn, tilt_deg):
+    """A round plate's pose from its outline and its tilt: the homography from lens-corrected
+    pixels to plate millimetres along the tilted plate's own axes, and the camera's centre in
+    those plate coordinates (x, y, height above the plate).
+
+    ``corners_px`` are the inscribed square's corners as :func:`_ellipse_square` gives them
+    (lens-corrected pixels): they fix the ellipse, the image of the plate's rim, which fits the
+    plate tilted either way. ``tilt_deg`` = (roll, pitch) of the plate in the platform's axes
+    (R = Ry(pitch)·Rx(roll)) says which: the image is turned (a rotation about the camera's
+    centre, a homography) until the plate faces the camera, where its rim is a circle whose
+    centre is the plate's and whose size gives its distance. A pinhole camera of focal length
+    ``focal_px``, principal point at the centre of ``image_size`` = (width, height), looking
+    straight down the platform's axis; ``turn`` is its orientation (platform = turn @ image
+    axes, see ``orientation_matrix``). A tilt off by δ moves the result by about
+    (r² / h + ball radius) · δ (under 0.5 mm for 0.5° on a 300 mm plate 700 mm away).
+    """
+    corners = np.asarray(corners_px, np.float64)
+    c = corners.mean(axis=0)
+    dirs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) / np.sqrt(2)
+    a_t, *_ = np.linalg.lstsq(dirs, corners - c, rcond=None)  # corners - c = dirs @ A^T
+    m = np.linalg.inv(a_t.T @ a_t)  # the ellipse: (p - c)^T m (p - c) = 1
+    conic = np.block([[m, (-m @ c)[:, None]], [(-m @ c)[None, :], np.array([[c @ m @ c - 1]])]])
+    w, h = image_size
+    k = np.array([[focal_px, 0, (w - 1) / 2], [0, focal_px, (h - 1) / 2], [0, 0, 1.0]])
+    # camera axes (x right, y down, z forward) -> platform axes (z up)
+    to_platform = np.zeros((3, 3))
+    to_platform[:2, :2] = np.asarray(turn, np.float64) @ np.diag([1.0, -1.0])
+    to_platform[2, 2] = -1.0
+    roll, pitch = np.radians(tilt_deg[0]), np.radians(tilt_deg[1])
+    cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+    # the plate's axes (columns: x, y, its normal away from the camera) in camera axes
+    plate = to_platform.T @ np.array(
+        [[cp, sp * sr, -sp * cr], [0.0, cr, sr], [-sp, cp * sr, -cp * cr]]
+    )
+    # a virtual camera looking along the plate's normal: rays X = plate @ Y
+    g = k @ plate.T @ np.linalg.inv(k)  # image -> that camera's image
+    gi = np.linalg.inv(g)
+    front = gi.T @ conic @ gi
+    front = front / -front[2, 2] if front[2, 2] < 0 else front / front[2, 2]
+    q = front[:2, :2]
+    centre_px = np.linalg.solve(q, -front[:2, 2])
+    rhs = centre_px @ q @ centre_px - front[2, 2]
+    rho = np.sqrt(rhs / np.sqrt(np.linalg.det(q)))  # the circle's radius (geometric mean), px
+    depth = focal_px * radius_mm / rho
+    centre = plate @ (depth * np.linalg.inv(k) @ np.array([*centre_px, 1.0]))
+    ex, ey, ez = plate.T
+    h_px_to_mm = np.linalg.inv(k @ np.column_stack([ex, ey, centre]))
+    camera = np.array([-(ex @ centre), -(ey @ centre), ez @ centre])
+    return h_px_to_mm / h_px_to_mm[2, 2], camera

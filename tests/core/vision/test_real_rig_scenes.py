@@ -96,6 +96,45 @@ def test_round_plate_with_glare_noise_and_a_little_tilt_within_3_mm(style, ball)
     assert max(errors) <= 3.0, errors
 
 
+@pytest.mark.parametrize(
+    "tilt_deg, extra, limit_mm",
+    [
+        (4.0, {}, 1.5),
+        (8.0, {}, 1.5),
+        (0.0, HARD, 3.0),
+        (3.0, HARD, 3.0),
+        (6.0, HARD, 3.0),
+        (8.0, HARD, 3.0),
+    ],
+)
+def test_round_plate_tilted_with_a_tilt_hint(tilt_deg, extra, limit_mm):
+    # The loop knows the plate's pose; given it, the ellipse is read as the plate tilted that
+    # way (and the ball's centre one radius above it along its normal). A servo's play: the
+    # hint off by 0.5 degrees in roll and pitch (0.7 degrees) moves the ball by about
+    # (r^2 / h + ball radius) * 0.7 degrees = (150^2 / 700 + 20) * 0.0123 = 0.64 mm.
+    style, colour = STYLES["light"], BALLS["green"]
+    config = _config(style, colour, "round")
+    for azimuth in (0.0, 135.0, 250.0):
+        roll = tilt_deg * math.cos(math.radians(azimuth))
+        pitch = tilt_deg * math.sin(math.radians(azimuth))
+        for i, pos in enumerate(ROUND_POSITIONS[:4]):
+            scene = SynthScene(
+                plate_shape="round",
+                balls=[SynthBall(*pos, color_bgr=colour)],
+                roll_deg=roll,
+                pitch_deg=pitch,
+                seed=i,
+                **style,
+                **extra,
+            )
+            image = render(scene).image_bgr
+            sign = 1 if i % 2 else -1
+            for hint in ((roll, pitch), (roll + 0.5 * sign, pitch - 0.5)):
+                det = VisionPipeline(config).process(image, tilt_deg=hint)
+                assert det.status == "ok", (azimuth, pos, hint)
+                assert math.dist(det.ball_mm, pos) <= limit_mm, (azimuth, pos, hint, det.ball_mm)
+
+
 @pytest.mark.parametrize("style", ["light", "translucent", "dark on white"])
 def test_a_stick_over_the_plate_does_not_move_it(style):
     colour = WHITE_BGR if style == "dark on white" else GREEN_BGR
