@@ -732,6 +732,7 @@ class VisionPipeline:
         timer.lap("roi")
         contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         blobs = []
+        big = []  # blobs too big to be the ball: one may hide it (see _ball_in_blob)
         if r_exp is not None:
             a_small = np.pi * (r_exp / 2) ** 2
             lo, hi = 0.5 * cfg.min_area_ratio * a_small, cfg.max_area_ratio * a_small
@@ -747,6 +748,8 @@ class VisionPipeline:
                 r_blob = 2 * math.sqrt(area / math.pi)
                 rank = abs(np.log(area / a_small)) if r_exp is not None else -area
                 blobs.append((rank, centre, r_blob))
+            elif area > hi and r_exp is not None:
+                big.append((area, cv2.boundingRect(c)))
         timer.lap("contours")
         best = None
         for _, (cx, cy), r_blob in sorted(blobs, key=lambda b: b[0])[:3]:
@@ -762,6 +765,17 @@ class VisionPipeline:
                 ball = self._find_ball(frame, region, False, timer, {})  # bigger than thought
             if ball is not None and (best is None or ball.confidence > best.confidence):
                 best = ball
+        if best is None and big:
+            assert r_exp is not None
+            _, (bx, by, bw, bh) = max(big, key=lambda b: b[0])
+            grow = int(r_exp) + 4
+            window = (
+                max(x0, x0 + 2 * bx - grow),
+                max(y0, y0 + 2 * by - grow),
+                min(x1, x0 + 2 * (bx + bw) + grow),
+                min(y1, y0 + 2 * (by + bh) + grow),
+            )
+            best = self._find_ball(frame, window, False, timer, {})
         return best
 
     def _best_candidate(self, contours, shape_hw) -> _Ball | None:
@@ -778,7 +792,13 @@ class VisionPipeline:
         for c in contours:
             m = cv2.moments(c)
             area = m["m00"]
-            if area < a_lo * 0.5 or area > a_hi:
+            if area > a_hi:
+                if r_exp is not None:
+                    ball = self._ball_in_blob(c, r_exp)
+                    if ball is not None and (best is None or ball.confidence > best.confidence):
+                        best = ball
+                continue
+            if area < a_lo * 0.5:
                 continue
             bx, by, bw, bh = cv2.boundingRect(c)
             on_edge = bx <= 0 or by <= 0 or bx + bw >= w or by + bh >= h
@@ -809,6 +829,55 @@ class VisionPipeline:
                     continue  # a soft blob: a lamp's hot spot, not a (white) ball
             if ball is not None and (best is None or ball.confidence > best.confidence):
                 best = ball
+        return best
+
+    def _ball_in_blob(self, contour: np.ndarray, r_exp: float) -> _Ball | None:
+        """A ball merged with a bigger blob of its colour (a white ball over a plate a lamp
+        bleaches into its range): a stretch of the blob's outline that is a circle of the
+        expected radius, taken only when the ball's outline in luma (rim.edge_circle) finds
+        the same circle and, for a pale ball, its rim is sharp."""
+        r_exp = float(r_exp)
+        pts = contour.reshape(-1, 2).astype(np.float64)
+        run = int(np.pi * r_exp)  # half the ball's rim, in outline pixels
+        n = len(pts)
+        if n < 2 * run:
+            return None
+        best: _Ball | None = None
+        tried: list[tuple[float, float]] = []
+        for start in range(0, n, max(1, run // 4)):
+            arc = pts[np.arange(start, start + run) % n]
+            fit = kasa(arc)
+            if fit is None:
+                continue
+            cx, cy, r = float(fit[0]), float(fit[1]), float(fit[2])
+            if not 0.85 * r_exp < r + 0.5 < 1.15 * r_exp:
+                continue
+            if np.sqrt(np.mean((np.hypot(arc[:, 0] - cx, arc[:, 1] - cy) - r) ** 2)) > 1.0:
+                continue
+            if any(math.hypot(cx - x, cy - y) < 0.3 * r_exp for x, y in tried):
+                continue
+            tried.append((cx, cy))
+            outline = edge_circle(
+                self._frame, cx, cy, r_exp, self._loose_range, outside_unlike=False
+            )
+            if outline is None or math.hypot(outline[0] - cx, outline[1] - cy) > 0.15 * r_exp:
+                continue
+            if not 0.9 * r_exp < outline[2] < 1.1 * r_exp:
+                continue
+            # The luma outline is the centre already: no rim refit (the blob is not the ball,
+            # its own circle stands for its contour).
+            circle = np.asarray(
+                cv2.ellipse2Poly(
+                    (round(outline[0]), round(outline[1])), (round(outline[2]),) * 2, 0, 0, 360, 10
+                )
+            )
+            ball = _Ball((outline[0], outline[1]), outline[2], 0.8, circle, whole=True)
+            if self._pale_ball and not self._sharp_rim(ball):
+                continue
+            if best is None:
+                best = ball
+            else:
+                return None  # more than one ball-sized circle: none is trusted
         return best
 
     def _sharp_rim(self, ball: _Ball) -> bool:

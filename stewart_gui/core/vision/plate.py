@@ -235,6 +235,8 @@ def _robust_sides(pts: np.ndarray, corners: np.ndarray) -> np.ndarray:
             (0.3, 0.7),
             (0.05, 0.7),
             (0.3, 0.95),
+            (0.05, 0.38),
+            (0.62, 0.95),
         ):
             part = side[(ts > lo) & (ts < hi)]
             if len(part) < 10:

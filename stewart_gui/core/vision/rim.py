@@ -111,11 +111,19 @@ def _shade(ball: HsvRange) -> HsvRange:
 
 
 def edge_circle(
-    frame_bgr: np.ndarray, cx: float, cy: float, radius_px: float, ball: HsvRange
+    frame_bgr: np.ndarray,
+    cx: float,
+    cy: float,
+    radius_px: float,
+    ball: HsvRange,
+    *,
+    outside_unlike: bool = True,
 ) -> tuple[float, float, float] | None:
     """The circle through the ball's outline in luma (see the module docstring), searched
     around the colour circle (cx, cy, radius_px); ``ball`` is the (loose) range that says
-    which pixels have the ball's colour. None when the outline is not clear enough."""
+    which pixels have the ball's colour. None when the outline is not clear enough.
+    ``outside_unlike`` False drops the test that the outside is not ball-coloured (a ball on
+    a surround of its own colour, where only the grey level tells them apart)."""
     r = radius_px
     if r < 4.0:
         return None
@@ -146,7 +154,9 @@ def edge_circle(
         return None
     g = grad[:, lo - 1 : hi]
     ok = (g >= grad[:, lo - 2 : hi - 1]) & (g >= grad[:, lo : hi + 1])
-    ok &= inside[:, lo - k_in : hi + 1 - k_in] & ~coloured[:, lo + k_out : hi + 1 + k_out]
+    ok &= inside[:, lo - k_in : hi + 1 - k_in]
+    if outside_unlike:
+        ok &= ~coloured[:, lo + k_out : hi + 1 + k_out]
     score = g * ok
     best = score.max(axis=1)
     strong = score >= np.maximum(_STRONG * best, 2.0 * step * _MIN_GRADIENT)[:, None]

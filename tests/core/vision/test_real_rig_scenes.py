@@ -41,10 +41,10 @@ CASES = [
     ("smoked", "white"),
     ("dark on white", "white"),
 ]
-# A white ball on a near-white frosted plate under a hot spot is the one case colour alone
-# cannot separate (the lamp bleaches the plate into the ball's range): it is left out of the
-# hard cases (docs/performance.md reports it).
-HARD_CASES = [c for c in CASES if c != ("translucent", "white")]
+# Among them a white ball on a near-white frosted plate under a hot spot, where colour alone
+# cannot separate them: the lamp bleaches the plate into the ball's range and the ball at the
+# plate's edge merges with it (found inside the big blob by its outline in luma).
+HARD_CASES = CASES
 POSITIONS = [(0, 0), (60, -40), (-110, 100), (135, 0), (0, -136), (125, -125)]
 ROUND_POSITIONS = [(0, 0), (60, -40), (-80, 75), (128, 0), (0, -130), (-90, -90)]
 HARD = {"noise_sigma": 6, "light_gradient": 0.15, "glare": (470, 120, 45, 0.5)}
