@@ -41,10 +41,10 @@ CASES = [
     ("smoked", "white"),
     ("dark on white", "white"),
 ]
-# A white ball on a near-white frosted plate under a hot spot is the one case colour alone
-# cannot separate (the lamp bleaches the plate into the ball's range): it is left out of the
-# hard cases (docs/performance.md reports it).
-HARD_CASES = [c for c in CASES if c != ("translucent", "white")]
+# Among them a white ball on a near-white frosted plate under a hot spot, where colour alone
+# cannot separate them: the lamp bleaches the plate into the ball's range and the ball at the
+# plate's edge merges with it (found inside the big blob by its outline in luma).
+HARD_CASES = CASES
 POSITIONS = [(0, 0), (60, -40), (-110, 100), (135, 0), (0, -136), (125, -125)]
 ROUND_POSITIONS = [(0, 0), (60, -40), (-80, 75), (128, 0), (0, -130), (-90, -90)]
 HARD = {"noise_sigma": 6, "light_gradient": 0.15, "glare": (470, 120, 45, 0.5)}
@@ -94,6 +94,45 @@ def test_round_plate_with_glare_noise_and_a_little_tilt_within_3_mm(style, ball)
     # of tilt; past 3 degrees use corner markers (test_markers) or click the outline.
     errors = _errors(style, ball, "round", dict(roll_deg=2.0, pitch_deg=-1.5, **HARD))
     assert max(errors) <= 3.0, errors
+
+
+@pytest.mark.parametrize(
+    "tilt_deg, extra, limit_mm",
+    [
+        (4.0, {}, 1.5),
+        (8.0, {}, 1.5),
+        (0.0, HARD, 3.0),
+        (3.0, HARD, 3.0),
+        (6.0, HARD, 3.0),
+        (8.0, HARD, 3.0),
+    ],
+)
+def test_round_plate_tilted_with_a_tilt_hint(tilt_deg, extra, limit_mm):
+    # The loop knows the plate's pose; given it, the ellipse is read as the plate tilted that
+    # way (and the ball's centre one radius above it along its normal). A servo's play: the
+    # hint off by 0.5 degrees in roll and pitch (0.7 degrees) moves the ball by about
+    # (r^2 / h + ball radius) * 0.7 degrees = (150^2 / 700 + 20) * 0.0123 = 0.64 mm.
+    style, colour = STYLES["light"], BALLS["green"]
+    config = _config(style, colour, "round")
+    for azimuth in (0.0, 135.0, 250.0):
+        roll = tilt_deg * math.cos(math.radians(azimuth))
+        pitch = tilt_deg * math.sin(math.radians(azimuth))
+        for i, pos in enumerate(ROUND_POSITIONS[:4]):
+            scene = SynthScene(
+                plate_shape="round",
+                balls=[SynthBall(*pos, color_bgr=colour)],
+                roll_deg=roll,
+                pitch_deg=pitch,
+                seed=i,
+                **style,
+                **extra,
+            )
+            image = render(scene).image_bgr
+            sign = 1 if i % 2 else -1
+            for hint in ((roll, pitch), (roll + 0.5 * sign, pitch - 0.5)):
+                det = VisionPipeline(config).process(image, tilt_deg=hint)
+                assert det.status == "ok", (azimuth, pos, hint)
+                assert math.dist(det.ball_mm, pos) <= limit_mm, (azimuth, pos, hint, det.ball_mm)
 
 
 @pytest.mark.parametrize("style", ["light", "translucent", "dark on white"])
