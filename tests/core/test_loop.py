@@ -268,3 +268,23 @@ def test_telemetry_fields_hold_what_their_names_say():
         angles[-1], PoseSolver(loop.geometry).angles_deg(tel["roll_deg"][-1], tel["pitch_deg"][-1])
     )
     assert np.all(tel["work_ms"] >= tel["sense_ms"]) and np.all(tel["dt_s"] > 0)
+
+
+def test_the_vision_sees_the_tilt_the_loop_just_sent():
+    """A round plate's outline alone cannot tell which way it tilts: the loop hands the pipeline
+    the roll and pitch it sent, for the next frame (core/vision: ``process(tilt_deg=)``)."""
+    from stewart_gui.core.experiment import ExperimentConfig, build_sim_loop
+
+    loop, sim = build_sim_loop(_pid(), ExperimentConfig(duration_s=0.5))
+    sim.place_ball(100.0, -60.0)
+    seen = []
+    read = loop.sensor.read
+    loop.sensor.read = lambda: (seen.append(loop.sensor.tilt_deg), read())[1]
+    loop.run(0.5)
+    t = loop.telemetry.latest(10.0)
+    hints = [h for h in seen if h is not None]  # none before the first command went out
+    assert seen[0] is None and len(hints) >= 25
+    # each frame's hint is the command of the tick before it, as the telemetry recorded it
+    cmds = np.c_[t["roll_cmd_deg"], t["pitch_cmd_deg"]]
+    np.testing.assert_allclose(np.array(hints[-20:]), cmds[-21:-1])
+    assert np.abs(t["roll_cmd_deg"]).max() > 1.0 and np.abs(t["pitch_cmd_deg"]).max() > 1.0
