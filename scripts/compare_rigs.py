@@ -1,10 +1,14 @@
 """The comparison table: every controller on every rig profile, beside the physical bound.
 
-Each cell runs the controller from the corners (5 s: the worst settling time into the 5 mm
-band, overshoot, steady band) and along the 80 mm / 8 s circle (12 s: RMS error after the first
-2 s), seeded, on all cores. Prints a Markdown table for docs/paper-reproduction.md
-and docs/performance.md; ``--lost N`` also counts lost balls in N seeded runs per rig.
+Each cell runs the controller from all four corners (5 s each: the worst settling time into
+the 5 mm band, the largest overshoot, the largest steady band) and along the 80 mm / 8 s circle
+(12 s: RMS error after the first 2 s), seed 0, the runs spread over ``--workers`` processes
+(default: all cores). The last row is :func:`physical_bound.bound_s` for each rig. Writes a
+Markdown table (with the date, the machine and its load) to stdout or ``--out FILE``, for
+docs/paper-reproduction.md and docs/performance.md; ``--lost N`` also counts lost balls in N
+seeded runs per rig.
 
+    nice python scripts/compare_rigs.py --workers 2 --out table.md
     python scripts/compare_rigs.py [--rig NAME ...] [--controller NAME ...] [--lost 100]
 """
 
@@ -12,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -102,7 +107,8 @@ def main(argv=None) -> int:
     p.add_argument("--rig", action="append")
     p.add_argument("--controller", action="append")
     p.add_argument("--lost", type=int, default=0, metavar="N", help="seeded runs per rig")
-    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument("--out", type=Path, help="write the table here (default: stdout)")
     p.add_argument(
         "--corners", type=int, default=4, choices=(1, 2, 4), help="corners per cell (default 4)"
     )
@@ -110,12 +116,14 @@ def main(argv=None) -> int:
     rigs = args.rig or list(RIGS)
     controllers = args.controller or list(CONTROLLERS)
     corners = ex.corner_starts()[:: 4 // args.corners]
+    load_before = _load()
     jobs = [
         Run(c, r, s, 0, 12.0 if s is None else 5.0)
         for c in controllers
         for r in rigs
         for s in [None, *corners]
     ]
+    started = time.time()
     with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
         results = list(pool.map(run_one, jobs, chunksize=1))
         lost_jobs = []
@@ -128,6 +136,7 @@ def main(argv=None) -> int:
                     x, y = rng.uniform(-110, 110, 2)
                     lost_jobs.append(Run("tuned-pd", r, (float(x), float(y)), seed, 6.0))
             lost_results = list(pool.map(run_one, lost_jobs, chunksize=4))
+    elapsed = time.time() - started
     table: dict[tuple[str, str], dict] = {}
     for job, m in results:
         cell = table.setdefault((job.controller, job.rig), {"corners": [], "circle": None})
@@ -135,24 +144,59 @@ def main(argv=None) -> int:
             cell["circle"] = m
         else:
             cell["corners"].append(m)
-    print("| controller | " + " | ".join(rigs) + " |")
-    print("|---|" + "---|" * len(rigs))
+    lines = [
+        f"{_provenance(load_before, len(corners), len(jobs), elapsed, args.workers)}",
+        "",
+        "| controller | " + " | ".join(rigs) + " |",
+        "|---|" + "---|" * len(rigs),
+    ]
     for c in controllers:
         cells = [_cell(table[c, r]["corners"], table[c, r]["circle"]) for r in rigs]
-        print(f"| {c} | " + " | ".join(cells) + " |")
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
     bounds = [f"{bound_s(load_rig_profile(r), 10.0):.2f} s" for r in rigs]
-    print("| physical bound (10° tilt) | " + " | ".join(bounds) + " |")
+    lines.append("| physical bound (10° tilt) | " + " | ".join(bounds) + " |")
     if args.lost:
-        print()
+        lines.append("")
         for r in rigs:
             ms = [m for job, m in lost_results if job.rig == r]
             lost = sum(m["ball_lost"] for m in ms)
             settled = [m["settling_time_s"] for m in ms if m["settling_time_s"] is not None]
-            print(
+            lines.append(
                 f"- {r}: tuned-pd from {len(ms)} seeded random starts: {lost} balls lost, "
                 f"{len(settled)} settled (worst {max(settled):.2f} s)"
             )
+    text = "\n".join(lines) + "\n"
+    if args.out:
+        args.out.write_text(text, encoding="utf-8")
+        print(f"wrote {args.out}")
+    else:
+        print(text, end="")
     return 0
+
+
+def _provenance(load_before: str, corners: int, runs: int, elapsed_s: float, workers) -> str:
+    """When, where and under what load the table was made (for the docs)."""
+    import datetime
+    import os
+    import platform
+
+    now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    cpu = platform.processor() or platform.machine()
+    return (
+        f"`python scripts/compare_rigs.py` ({corners} corners per cell, seed 0, {runs} runs in "
+        f"{elapsed_s / 60:.1f} min over {workers or os.cpu_count()} processes), {now}, "
+        f"{platform.node()} ({cpu}, {os.cpu_count()} cores, Python {platform.python_version()}), "
+        f"load average {load_before} before, {_load()} after."
+    )
+
+
+def _load() -> str:
+    import os
+
+    try:
+        return " / ".join(f"{v:.1f}" for v in os.getloadavg())
+    except OSError:  # not on every OS
+        return "unknown"
 
 
 if __name__ == "__main__":

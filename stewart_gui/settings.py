@@ -110,6 +110,9 @@ class CameraSettings:
     marker_inset_mm: float = 0.0
     plate_shape: str = "rectangle"  # or "round"
     axis_check: dict | None = None  # {"rotation_deg", "mirrored", "ok"} of the last check
+    #: glass to software of the real camera, ms (0: unknown); ``stewart-gui fit --apply`` sets
+    #: it from a fitted run, and the hardware rig's latency compensation uses it
+    latency_ms: float = 0.0
 
 
 @dataclass
@@ -199,6 +202,7 @@ class Settings:
             ("camera.marker_mm", lambda v: _within(v, 1.0, 1000.0)),
             ("camera.marker_inset_mm", lambda v: _within(v, 0.0, 1000.0)),
             ("camera.plate_shape", lambda v: v in ("rectangle", "round")),
+            ("camera.latency_ms", lambda v: _within(v, 0.0, 1000.0)),
             ("camera.axis_check", _axis_check),
             ("controller", lambda v: 0 < len(v) <= MAX_NAME),
             ("estimator", lambda v: v == "default" or v in ESTIMATORS),

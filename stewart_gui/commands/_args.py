@@ -171,6 +171,18 @@ def output_file(*suffixes: str) -> Callable[[str], Path]:
     return parse
 
 
+def config_folder(text: str) -> str:
+    """An argparse ``type``: a folder for the settings (``--config DIR``): an existing folder,
+    or one that can be made (not a file)."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a file; --config takes a folder")
+    parent = next((p for p in path.absolute().parents if p.exists()), None)
+    if not path.exists() and (parent is None or not parent.is_dir()):
+        raise argparse.ArgumentTypeError(f"cannot make a folder at {text}")
+    return text
+
+
 def progress(
     iterable: Iterable | None = None,
     *,

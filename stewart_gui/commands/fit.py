@@ -3,9 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
-from stewart_gui.commands._args import add_alias, add_command, number, output_file, wrote
+from stewart_gui.commands._args import (
+    add_alias,
+    add_command,
+    config_folder,
+    number,
+    output_file,
+    wrote,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -21,6 +29,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         examples=[
             "stewart-gui fit run.csv",
             "stewart-gui fit run.csv --out my-rig.toml --servo-lag-ms 15 --json",
+            "stewart-gui fit run.csv --apply      # the app's hardware rig takes the latency",
         ],
     )
     p.add_argument("recording", metavar="RUN.csv", help="a CSV the loop's recorder wrote")
@@ -51,6 +60,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="servo dead band (default 0.2°)",
     )
     add_alias(p, "--dead-band", "dead_band", type=dead_band)
+    p.add_argument(
+        "--apply",
+        action="store_true",
+        help="also keep the fitted camera latency in the app's settings, so the hardware rig's "
+        "latency compensation uses it",
+    )
+    p.add_argument(
+        "--config",
+        metavar="DIR",
+        type=config_folder,
+        help="with --apply: the settings folder (default: the platform's)",
+    )
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
 
@@ -67,8 +88,9 @@ def run(args: argparse.Namespace) -> int:
     profile = rigfit.profile_from_fit(fit, name=out.name.split(".")[0] or "fitted")
     out.write_text(profile.to_toml(), encoding="utf-8")
     wrote(out, json_output=args.json)
+    applied = _apply(fit, args.config) if args.apply else None
     if args.json:
-        print_json({"fit": fit.to_dict(), "profile": str(out)})
+        print_json({"fit": fit.to_dict(), "profile": str(out), "settings": applied})
         return 0
     print(f"fitted {path.name} ({len(rec.t_s)} rows):")
     print(f"  frame rate       {fit.fps:.1f} fps")
@@ -78,4 +100,22 @@ def run(args: argparse.Namespace) -> int:
     print(f"  level bias       roll {fit.level_roll_deg:+.2f}°, pitch {fit.level_pitch_deg:+.2f}°")
     print(f"  noise            {fit.noise_mm:.2f} mm (misfit {fit.residual_mm:.2f} mm RMS)")
     print(f"use it with --rig {out}")
+    if applied:
+        print(
+            f"camera latency {fit.latency_ms:.0f} ms kept in {applied} (the hardware rig uses it)"
+        )
     return 0
+
+
+def _apply(fit, config: str | None) -> str:
+    """Keep the fitted latency in the app's settings; returns the settings file."""
+    from stewart_gui.settings import SETTINGS_FILE, config_dir, load_settings, save_settings
+
+    folder = config_dir(config)
+    folder.mkdir(parents=True, exist_ok=True)
+    settings, problem = load_settings(folder)
+    if problem:
+        print(f"stewart-gui fit: {problem}", file=sys.stderr)
+    settings.camera.latency_ms = round(min(1000.0, fit.latency_ms), 1)
+    save_settings(folder, settings)
+    return str(folder / SETTINGS_FILE)

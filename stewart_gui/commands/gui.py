@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
-from stewart_gui.commands._args import add_command
+from stewart_gui.commands._args import add_command, config_folder
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -22,21 +21,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--config",
         metavar="DIR",
-        type=_config_dir,
+        type=config_folder,
         help="settings folder (default: the platform's)",
     )
     parser.set_defaults(func=run)
-
-
-def _config_dir(text: str) -> str:
-    """A folder for the settings: an existing folder, or one that can be made (not a file)."""
-    path = Path(text)
-    if path.exists() and not path.is_dir():
-        raise argparse.ArgumentTypeError(f"{text} is a file; --config takes a folder")
-    parent = next((p for p in path.absolute().parents if p.exists()), None)
-    if not path.exists() and (parent is None or not parent.is_dir()):
-        raise argparse.ArgumentTypeError(f"cannot make a folder at {text}")
-    return text
 
 
 def run(args: argparse.Namespace) -> int:

@@ -13,6 +13,7 @@ together; the station (GUI), the experiments and the CLI all call it.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, Protocol, runtime_checkable
 
 from stewart_gui.core.geometry import PlatformGeometry, Pose
@@ -143,6 +144,9 @@ class HardwareRig:
         The simulator standing in for the source or the board (it must be one of them).
     frame_rate_hz : float
         The camera's frame rate (the simulator's when it is the source).
+    camera_latency_s : float
+        The real camera's latency, glass to software (a fitted rig's, ``stewart-gui fit
+        --apply``; 0 when unknown); the simulator's own when it is the source.
     """
 
     def __init__(
@@ -154,7 +158,10 @@ class HardwareRig:
         calibration: ServoCalibrationSet,
         simulator: SimRig | None = None,
         frame_rate_hz: float = DEFAULT_CAMERA_FPS,
+        camera_latency_s: float = 0.0,
     ) -> None:
+        if not (math.isfinite(camera_latency_s) and 0.0 <= camera_latency_s <= 1.0):
+            raise ValueError(f"camera latency must be 0-1 s, not {camera_latency_s!r}")
         if simulator is not None and simulator is not source and simulator is not board:
             raise ValueError(
                 "the simulator of a hardware rig must stand in for its source or board"
@@ -166,6 +173,7 @@ class HardwareRig:
         self.calibration = calibration
         self.clock: Any = simulator.clock if simulator is not None else WallClock()
         self._frame_rate_hz = float(frame_rate_hz)
+        self._camera_latency_s = float(camera_latency_s)
 
     @property
     def frame_rate_hz(self) -> float:
@@ -177,7 +185,7 @@ class HardwareRig:
     def camera_latency_s(self) -> float:
         if self.simulator is not None and self.source is self.simulator:
             return _sim_latency_s(self.simulator)
-        return 0.0
+        return self._camera_latency_s
 
     def actual_pose(self) -> Pose | None:
         if self.simulator is not None and self.board is self.simulator:

@@ -52,6 +52,18 @@ def excitation_duration_s() -> float:
     return LEAD_S + sum(2 * t + REST_S for _, _, t in DOUBLETS)
 
 
+def excitation_windows_s() -> list[tuple[float, float]]:
+    """The fit's windows, from the excitation's start: each doublet with 0.4 s before it and
+    0.5 s after, so that the ball's speed before and after it (the rate limit leaves a net
+    change; a delay does not) is in the same window."""
+    out = []
+    t = LEAD_S
+    for _, _, half in DOUBLETS:
+        out.append((t - 0.4, t + 2 * half + 0.5))
+        t += 2 * half + REST_S
+    return out
+
+
 def excitation_tilt_deg(t_s: float) -> tuple[float, float]:
     """The test tilt (roll, pitch) added at ``t_s`` after the excitation started."""
     t = t_s - LEAD_S
@@ -105,6 +117,8 @@ class Recording:
     y_mm: np.ndarray
     roll_deg: np.ndarray
     pitch_deg: np.ndarray
+    #: when each row's command went out, if known (default: the row's timestamp)
+    t_cmd_s: np.ndarray | None = None
 
 
 def read_recording(path: str | Path) -> Recording:
@@ -171,6 +185,7 @@ class FitResult:
 
 
 _STEP_S = 0.002
+_FK_ITERATIONS = 6
 RIM_MARGIN_MM = 100.0  # windows with the ball further out than this are left out
 
 
@@ -193,19 +208,21 @@ class _ServoReplay:
         )
         ok = np.all(np.isfinite(self.targets), axis=1)
         self.targets[~ok] = self.home
-        self.jinv = np.linalg.inv(servo_jacobian(self.geometry, Pose()))[3:5]
+        self.jinv = np.linalg.inv(servo_jacobian(self.geometry, Pose()))
         self.lag_s = lag_s
         self.dead_band_deg = dead_band_deg
         self.t = rec.t_s - rec.t_s[0]
+        self.t_cmd = (rec.t_s if rec.t_cmd_s is None else rec.t_cmd_s) - rec.t_s[0]
         self.grid = np.arange(-0.3, self.t[-1] + _STEP_S, _STEP_S)
-        self.row_of_step = np.searchsorted(self.t, self.grid, side="right") - 1
+        self.row_of_step = np.searchsorted(self.t_cmd, self.grid, side="right") - 1
 
-    def tilts_deg(self, speed: float) -> np.ndarray:
-        """(roll, pitch) per grid step for servos of ``speed`` s/60°."""
+    def tilts_deg(self, speed: float, slowdown: float = 0.0, backlash: float = 0.0) -> np.ndarray:
+        """(roll, pitch) per grid step for servos of ``speed`` s/60° that lose ``slowdown``
+        of it lifting the plate and have ``backlash`` degrees of play."""
         from stewart_gui.core.sim.servos import ServoBank, ServoSpec
 
         g = self.geometry
-        spec = ServoSpec(speed, self.lag_s, self.dead_band_deg, 0.0)
+        spec = ServoSpec(speed, self.lag_s, self.dead_band_deg, 0.0, backlash, slowdown)
         bank = ServoBank(spec, g.servo_min_deg, g.servo_max_deg, self.home)
         out = np.empty((len(self.grid), 6))
         last = -2
@@ -214,7 +231,19 @@ class _ServoReplay:
                 bank.command(self.targets[row])
                 last = row
             out[i] = bank.step(_STEP_S)
-        return (out - self.home) @ self.jinv.T
+        return self._tilts(out)
+
+    def _tilts(self, angles: np.ndarray) -> np.ndarray:
+        """(roll, pitch) of the plate the servo angles (N×6) hold: forward kinematics by
+        chord iterations from the linear guess (the home Jacobian alone is 10 % off at 13°)."""
+        from stewart_gui.core.kinematics import inverse_kinematics_many
+
+        pose = (angles - self.home) @ self.jinv.T
+        for _ in range(_FK_ITERATIONS):
+            residual = angles - inverse_kinematics_many(self.geometry, pose)
+            ok = np.all(np.isfinite(residual), axis=1)
+            pose[ok] += residual[ok] @ self.jinv.T
+        return pose[:, 3:5]
 
 
 class _Fitter:
@@ -226,10 +255,10 @@ class _Fitter:
         self.servos = servos
         self.t = servos.t
         self.grid = servos.grid
-        windows = [
-            np.flatnonzero((self.t >= a) & (self.t < a + 1.0))
-            for a in np.arange(0.2, self.t[-1] - 0.5, 1.0)
-        ]
+        spans = [(a, b) for a, b in excitation_windows_s() if b <= self.t[-1]]
+        if len(spans) < 4:  # not (all) the test tilts: plain 1 s windows
+            spans = [(a, a + 1.0) for a in np.arange(0.2, self.t[-1] - 0.5, 1.0)]
+        windows = [np.flatnonzero((self.t >= a) & (self.t < b)) for a, b in spans]
         # A window where the ball came near the rim may hold a bounce: not the rolling law.
         near = np.maximum(np.abs(rec.x_mm), np.abs(rec.y_mm)) > RIM_MARGIN_MM
         self.windows = [w for w in windows if len(w) >= 10 and not near[w].any()]
@@ -243,42 +272,121 @@ class _Fitter:
             trend[start : start + len(w), 2 * k + 1] = self.t[w] - self.t[w[0]]
             start += len(w)
         self.trend = trend
-        self._curves: dict[float, list] = {}
+        self._curves: dict[tuple, list] = {}
+        one = np.ones(len(self.rows))
+        self.weights = [one, one]
 
-    def _axis_curves(self, speed: float):
+    def weigh_timing(self, jitter_s: float, noise_mm: float) -> None:
+        """Weights for timestamps ``jitter_s`` off (standard deviation): a row's position is
+        then off by its speed times that, on top of ``noise_mm``."""
+        self.weights = []
+        for meas in (self.rec.x_mm, self.rec.y_mm):
+            smooth = np.convolve(meas, np.ones(5) / 5.0, mode="same")
+            speed = np.gradient(smooth, self.rec.t_s)[self.rows]
+            self.weights.append(1.0 / np.sqrt(noise_mm**2 + (speed * jitter_s) ** 2))
+
+    def _axis_curves(self, servo):
         """Per axis (x from pitch, y from roll): double integrals of sin(tilt) and cos(tilt)
-        and sin(tilt) itself, on the grid, for servos of ``speed`` s/60°."""
-        if speed not in self._curves:
+        and sin(tilt) itself, on the grid, for servos ``(speed s/60°, slowdown, backlash°)``."""
+        if servo not in self._curves:
             out = []
-            tilts = self.servos.tilts_deg(speed)
+            tilts = self.servos.tilts_deg(*servo)
             for theta, sign in ((tilts[:, 1], 1.0), (tilts[:, 0], -1.0)):
                 rad = np.radians(theta)
                 sin, cos = np.sin(rad), np.cos(rad)
                 twice = lambda f: np.cumsum(np.cumsum(f)) * _STEP_S * _STEP_S
-                out.append((sign * twice(sin), sign * twice(cos), sign * sin))
-            self._curves = {speed: out}  # keep one: the search moves on
-        return self._curves[speed]
+                # gain and bias; parallax (and the plate's h·θ̈ term, which integrates to it);
+                # vision's plate outline following the tilt a little late
+                cols = [sign * twice(sin), sign * twice(cos), sign * sin]
+                cols.append(sign * np.gradient(sin, _STEP_S))
+                out.append((tuple(cols), np.gradient(rad, _STEP_S) ** 2))
+            self._curves = {servo: out}  # keep one: the search moves on
+        return self._curves[servo]
 
-    def solve(self, delay: float, speed: float):
+    def solve(self, delay: float, servo):
         """(mean square misfit, [(gain, bias_rad, parallax) for x, y], residuals)."""
         at = self.t[self.rows] - delay
         total = 0.0
         found = []
         resid = []
-        for meas, (x_sin, x_cos, shift) in zip(
-            (self.rec.x_mm, self.rec.y_mm), self._axis_curves(speed)
+        for k, (meas, (curves, rate2)) in enumerate(
+            zip((self.rec.x_mm, self.rec.y_mm), self._axis_curves(servo))
         ):
-            basis = np.column_stack(
-                [np.interp(at, self.grid, c) for c in (x_sin, x_cos, shift)] + [self.trend]
-            )
+            cols = [np.interp(at, self.grid, c) for c in curves]
+            # k·x·θ̇², the rotating plate's centrifugal term, on the ball where it was
+            pos = np.interp(self.grid, self.t - delay, meas)
+            twice = np.cumsum(np.cumsum(pos * rate2)) * _STEP_S**2
+            cols.append(np.interp(at, self.grid, twice))
+            basis = np.column_stack(cols + [self.trend])
             y = meas[self.rows]
-            coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+            w = self.weights[k]
+            coef, *_ = np.linalg.lstsq(basis * w[:, None], y * w, rcond=None)
             r = y - basis @ coef
-            total += float(np.mean(r * r))
+            total += float(np.mean((r * w) ** 2))
+
             gain = float(coef[0])
             found.append((gain, float(coef[1] / gain) if gain else 0.0, float(coef[2])))
             resid.append(r)
         return total / 2.0, found, np.concatenate(resid)
+
+
+class _Search:
+    """The best (delay, servo) so far; the delay is searched for each servo model."""
+
+    def __init__(self, fitter: _Fitter) -> None:
+        self.fitter = fitter
+        self.best: tuple = (math.inf, 0.0, (0.17, 0.0, 0.0))
+
+    def reset(self) -> None:
+        """Forget the costs (the weights changed), keep the best servo as a start."""
+        _, delay, servo = self.best
+        self.best = (math.inf, delay, servo)
+        self.try_servo(servo)
+
+    def best_servo(self):
+        return self.best[2]
+
+    def try_servo(self, servo) -> float:
+        fitter = self.fitter
+        coarse = min((fitter.solve(float(d), servo)[0], float(d)) for d in _DELAYS_S)
+        d0 = coarse[1]
+        fine = np.arange(max(0.0, d0 - 0.005), d0 + 0.0051, 0.001)
+        cost, delay = min((fitter.solve(float(d), servo)[0], float(d)) for d in fine)
+        if cost < self.best[0]:
+            self.best = (cost, delay, servo)
+        return cost
+
+    def speeds(self, speeds) -> None:
+        _, slowdown, backlash = self.best[2]
+        for speed in speeds:
+            self.try_servo((float(speed), slowdown, backlash))
+
+    def servo_extras(self) -> None:
+        speed, slowdown, backlash = self.best[2]
+        for s in SLOWDOWNS:
+            self.try_servo((speed, s, backlash))
+        speed, slowdown, backlash = self.best[2]
+        for b in BACKLASHES_DEG:
+            self.try_servo((speed, slowdown, b))
+
+    def timing_noise(self) -> tuple[float, float]:
+        """(timestamp jitter s, position noise mm) from how the misfit grows with speed."""
+        fitter = self.fitter
+        _, delay, servo = self.best
+        _, _, resid = fitter.solve(delay, servo)
+        n = len(fitter.rows)
+        v2 = []
+        for meas in (fitter.rec.x_mm, fitter.rec.y_mm):
+            smooth = np.convolve(meas, np.ones(5) / 5.0, mode="same")
+            v2.append(np.gradient(smooth, fitter.rec.t_s)[fitter.rows] ** 2)
+        a = np.column_stack([np.ones(2 * n), np.concatenate(v2)])
+        (var0, var_t), *_ = np.linalg.lstsq(a, resid**2, rcond=None)
+        return math.sqrt(max(var_t, 0.0)), math.sqrt(max(var0, 0.01))
+
+
+_DELAYS_S = np.arange(0.0, 0.3, 0.005)
+SLOWDOWNS = (0.0, 0.15, 0.3, 0.45)
+BACKLASHES_DEG = (0.0, 0.25, 0.5, 0.75)
 
 
 def fit_recording(
@@ -297,22 +405,22 @@ def fit_recording(
     period = float(np.median(dt))
     for _ in range(5):  # frames the loop skipped count as whole periods
         period = float(dt.sum() / np.maximum(1.0, np.round(dt / period)).sum())
-    # A coarse grid of (delay, speed), then a finer one around the best.
-    best = (math.inf, 0.0, 0.0)
-    for fine in (False, True):
-        if fine:
-            d0, s0 = best[1], best[2]
-            delays = np.arange(max(0.0, d0 - 0.006), d0 + 0.0061, 0.001)
-            speeds = s0 * np.geomspace(0.85, 1.18, 12)
-        else:
-            delays, speeds = np.arange(0.0, 0.3, 0.005), np.geomspace(0.06, 0.6, 13)
-        for speed in speeds:
-            for delay in delays:
-                cost = fitter.solve(float(delay), float(speed))[0]
-                if cost < best[0]:
-                    best = (cost, float(delay), float(speed))
-    _, delay, speed = best
-    _, ((gain_x, bias_pitch, _), (gain_y, bias_roll, _)), resid = fitter.solve(delay, speed)
+    search = _Search(fitter)
+    # Unweighted, servos with no play and no loss lifting: a first model of the run.
+    search.speeds(np.geomspace(0.06, 0.6, 13))
+    search.speeds(search.best[2][0] * np.geomspace(0.85, 1.18, 9))
+    # How far the timestamps are off (a webcam stamped on arrival jitters): the misfit grows
+    # with the ball's speed times that. Weigh the rows for it and search again.
+    jitter_s, noise0 = search.timing_noise()
+    fitter.weigh_timing(jitter_s, noise0)
+    search.reset()
+    for _ in range(2):
+        search.speeds(search.best_servo()[0] * np.geomspace(0.7, 1.4, 9))
+        search.servo_extras()
+    search.speeds(search.best_servo()[0] * np.geomspace(0.9, 1.1, 7))
+    _, delay, servo = search.best
+    speed = servo[0]
+    _, ((gain_x, bias_pitch, _), (gain_y, bias_roll, _)), resid = fitter.solve(delay, servo)
     gain = 0.5 * (gain_x + gain_y)
     rms = float(np.sqrt(np.mean(resid * resid)))
     # Successive differences of the misfit see the frame-to-frame noise, not slow model error.

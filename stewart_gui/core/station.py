@@ -732,6 +732,7 @@ class Station:
                 geometry=self.geometry,
                 calibration=calibration or self._default_calibration(),
                 simulator=sim,
+                camera_latency_s=s.camera.latency_ms / 1000.0,
             )
         self.rig = rig
         self.preview_source = rig.source
