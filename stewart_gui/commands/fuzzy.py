@@ -254,18 +254,29 @@ def _convert(args: argparse.Namespace) -> int:
         raise CommandError(f"target must end in .json or .fis, got {target.name!r}")
     if not target.parent.is_dir():
         raise CommandError(f"no folder {str(target.parent)!r} for {target.name!r}")
+    from stewart_gui.core.control import copy_compensation
+
     rs = _load(args)
     try:
         if target.suffix.lower() == ".fis":
             write_fis(rs, target)
         else:
             rs.save(target)
+        # A .fis (or the rule set alone) cannot hold the controller's compensation (latency
+        # prediction, feedforward, integral): it goes beside it, where loading looks for it.
+        extra = copy_compensation(args.source, target)
     except ValueError as exc:  # what .fis cannot hold
         raise CommandError(str(exc)) from None
     except OSError as exc:
         raise CommandError(f"cannot write {target}: {exc.strerror or exc}") from None
     if args.json:
-        print(json.dumps({"wrote": str(target)}))
-    else:
-        print(f"wrote {target}")
+        print(json.dumps({"wrote": str(target), "compensation": str(extra) if extra else None}))
+        return 0
+    print(f"wrote {target}")
+    if extra is not None:
+        print(
+            f"note: {target.name} holds the fuzzy rules only; the controller's compensation "
+            f"(latency prediction, feedforward, integral) is in {extra} beside it, which "
+            f"stewart-gui loads with {target.name} (MATLAB ignores it)"
+        )
     return 0

@@ -658,17 +658,39 @@ def make_controller(name_or_path: str | Path, **options) -> Controller:
     return with_compensation(FuzzyController(load_ruleset(text), **options), text)
 
 
-def with_compensation(controller: Controller, name_or_path: str | Path) -> Controller:
-    """``controller`` wrapped in a :class:`CompensatedController` if the rule set it was made
-    from (a preset name or a .json path) has a ``NAME.control.toml`` beside it; else itself."""
+def compensation_file(name_or_path: str | Path) -> Path | None:
+    """The ``NAME.control.toml`` that comes with a rule set (a preset name, a .json or a .fis
+    path), or None when it has none."""
     text = str(name_or_path)
-    if Path(text).suffix.lower() == ".json":
+    if Path(text).suffix.lower() in (".json", ".fis"):
         extra = compensation_path(Path(text))
     else:
         from stewart_gui.data_files import resources_dir
 
         extra = compensation_path(resources_dir() / "presets" / f"{text}.json")
-    if extra.is_file():  # the rule set comes with latency compensation, feedforward, integral
+    return extra if extra.is_file() else None
+
+
+def copy_compensation(name_or_path: str | Path, rules_path: Path) -> Path | None:
+    """Write the compensation of the rule set ``name_or_path`` (if it has one) beside
+    ``rules_path`` (a .json or .fis just written), so that loading that file gives the same
+    controller; returns the file written, or None. Parsed and written again, never copied
+    blind (ValueError for a bad one)."""
+    extra = compensation_file(name_or_path)
+    if extra is None:
+        return None
+    target = compensation_path(rules_path)
+    if target.resolve() != extra.resolve():
+        target.write_text(Compensation.from_toml(extra).to_toml(), encoding="utf-8")
+    return target
+
+
+def with_compensation(controller: Controller, name_or_path: str | Path) -> Controller:
+    """``controller`` wrapped in a :class:`CompensatedController` if the rule set it was made
+    from (a preset name, a .json or a .fis path) has a ``NAME.control.toml`` beside it; else
+    itself."""
+    extra = compensation_file(name_or_path)
+    if extra is not None:  # the rule set comes with latency compensation, feedforward, integral
         return CompensatedController(controller, Compensation.from_toml(extra))
     return controller
 

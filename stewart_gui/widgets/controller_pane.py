@@ -231,14 +231,23 @@ class ControllerPane(QWidget):
             self.export_fis(Path(path))
 
     def export_fis(self, path: Path) -> bool:
+        from stewart_gui.core.control import copy_compensation
         from stewart_gui.core.fuzzy import write_fis
 
         try:
             write_fis(self.editor.ruleset, path)
+            # a .fis holds the rules only: the compensation goes beside it (NAME.control.toml)
+            extra = copy_compensation(self.session.settings.controller, path)
         except (OSError, ValueError) as exc:
             self.show_message(f"Not exported: {exc}", error=True)
             return False
-        self.show_message(f"Exported {path.name}")
+        if extra is None:
+            self.show_message(f"Exported {path.name}")
+        else:
+            self.show_message(
+                f"Exported {path.name}: the .fis holds the rules only; the compensation "
+                f"(latency prediction, feedforward, integral) is in {extra.name} beside it"
+            )
         return True
 
     def show_message(self, text: str, *, error: bool = False) -> None:

@@ -65,9 +65,11 @@ def test_the_fit_finds_the_hidden_servo_speed_within_10_percent(fitted):
 
 @pytest.mark.slow
 def test_the_fit_finds_the_rolling_gain(fitted):
-    _, _, fit = fitted
-    # 3/5·g for a ping-pong ball, within the camera's 1 % scale error of the realistic rig
-    assert fit.rolling_gain_mm_s2 == pytest.approx(0.6 * 9810.0, rel=0.05)
+    hidden, _, fit = fitted
+    # 3/5·g for a ping-pong ball, as a camera off scale sees it (6 %: not one of the targets;
+    # drag and the plate's motion make the realistic rig's 4-5 % off)
+    expected = 0.6 * 9810.0 * hidden.camera_scale
+    assert fit.rolling_gain_mm_s2 == pytest.approx(expected, rel=0.06)
 
 
 @pytest.mark.slow

@@ -154,3 +154,16 @@ def test_switching_to_pid_from_edits_can_be_undone_on_the_pid_page(pane):
     undo.click()
     assert pane.session.ruleset.to_dict() == edited
     assert pane.stack.currentWidget() is pane.editor
+
+
+def test_exporting_tuned_pd_to_fis_writes_its_compensation_beside_it(pane, tmp_path):
+    from stewart_gui.core.control import CompensatedController
+
+    assert pane.choose("tuned-pd")
+    path = tmp_path / "tuned.fis"
+    assert pane.export_fis(path)
+    assert (tmp_path / "tuned.control.toml").is_file()
+    assert "tuned.control.toml" in pane.message.text()
+    assert pane.choose("fuzzy1")
+    assert pane.choose(str(path))  # back in: the same controller, compensation and all
+    assert isinstance(pane.session.loop.controller, CompensatedController)

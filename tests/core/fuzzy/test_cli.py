@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from stewart_gui.core.fuzzy import load_preset
 from tests.support import REPO_ROOT, run_cli
 
@@ -128,3 +130,36 @@ def test_check_prints_fis_warnings_in_one_line_each():
     assert result.returncode == 0, result.stderr
     assert "warning: [Input1] (line 16): MF lines numbered [1, 2, 2]" in result.stderr
     assert "Traceback" not in result.stderr and "FisWarning" not in result.stderr
+
+
+def test_a_fis_of_tuned_pd_says_where_its_compensation_went_and_loads_back_the_same(tmp_path):
+    from stewart_gui.core.control import (
+        BallState,
+        CompensatedController,
+        Compensation,
+        compensation_file,
+        make_controller,
+    )
+
+    fis = tmp_path / "mine.fis"
+    result = run_cli("fuzzy", "convert", "tuned-pd", str(fis))
+    assert result.returncode == 0, result.stderr
+    extra = tmp_path / "mine.control.toml"
+    assert "compensation" in result.stdout and str(extra) in result.stdout
+    shipped = Compensation.from_toml(compensation_file("tuned-pd"))
+    assert Compensation.from_toml(extra) == shipped
+    # Back into the app: the .fis comes with the same compensation, and gives the same commands
+    # (to the .fis semantics' 1e-3 of the 10° output span).
+    original, again = make_controller("tuned-pd"), make_controller(str(fis))
+    assert isinstance(again, CompensatedController) and again.compensation == shipped
+    for c in (original, again):
+        c.set_delay(0.117, 0.08)
+    for i, (x, vx) in enumerate(((60.0, -80.0), (20.0, -30.0), (-4.0, 5.0), (2.0, 1.0))):
+        state = BallState(0.05 * i, x, -x / 2, vx, -vx / 2)
+        a, b = original.update(state, (0.0, 0.0), 0.05), again.update(state, (0.0, 0.0), 0.05)
+        assert b.roll_deg == pytest.approx(a.roll_deg, abs=0.01)
+        assert b.pitch_deg == pytest.approx(a.pitch_deg, abs=0.01)
+    # A rule set without compensation writes none and says nothing of it.
+    plain = run_cli("fuzzy", "convert", "fuzzy-pd", str(tmp_path / "pd.fis"))
+    assert "compensation" not in plain.stdout
+    assert not (tmp_path / "pd.control.toml").exists()
