@@ -2,19 +2,23 @@
 
 The excitation (:func:`excitation_tilt_deg`, :class:`ExcitedController`): while a controller
 holds the ball near the centre, tilt doublets are added on one axis at a time, small and slow,
-then larger and faster (+A for T, then −A for T: the ball ends where it started, at rest), so
-the record shows the delay (every doublet), the servos' rate limit (the 10° reversals) and the
-rolling gain and level bias (the ball's accelerations). About 8 s.
+then larger and faster (+A for T, then −A for T), so the record shows the delay (every
+doublet), the servos' rate limit (the 16° reversals: a slew of Δ lags by about Δ/(2·rate), so a
+doublet leaves the ball a net speed that grows with A²/rate, which a delay does not) and the
+rolling gain and level bias (the ball's accelerations). About 12 s.
 
 The fit (:func:`fit_recording`) reads what the loop's :class:`~stewart_gui.core.loop.Recorder`
 wrote: per row the frame's timestamp, the ball as measured (set point − error) and the tilt the
-loop sent. Per axis it models the plate's tilt as the sent tilt through the servos (a rate limit,
-as the worst servo of the geometry turns per degree of tilt, and a first-order lag) and the
-ball's acceleration as K·sin(tilt + bias); the measured position is that ball ``delay`` earlier.
-The record is cut in 1 s windows; in each, the ball's own starting position and speed are
-removed by least squares, so errors do not pile up; what remains is the model's misfit.
-Nelder–Mead minimises it over the delay, the servo speed, K and the two biases (the servo lag
-is taken from its rating: at 30–60 frames/s a lag looks the same as that much more delay).
+loop sent. It replays the sent tilts through the twin's servo model (rate limit, first-order
+lag, dead band) and forward kinematics, and models the ball's acceleration per axis as
+K·sin(tilt + bias) plus the rotating plate's k·x·θ̇²; the measured position is that ball
+``delay`` earlier, plus a parallax (and the plate's h·θ̈) term in sin(tilt) and one in its rate
+(vision's plate outline following a tilting plate a little late). The record is cut in windows
+around each doublet (:func:`excitation_windows_s`); in each, the ball's own starting position
+and speed are removed by least squares, so errors do not pile up. For each servo speed the
+delay is searched and the linear terms solved; then the rows are weighed for the timestamps'
+jitter (the misfit's growth with the ball's speed) and the search is repeated. The servo lag is
+taken from its rating: at 30–60 frames/s a lag looks the same as that much more delay.
 """
 
 from __future__ import annotations
@@ -216,13 +220,12 @@ class _ServoReplay:
         self.grid = np.arange(-0.3, self.t[-1] + _STEP_S, _STEP_S)
         self.row_of_step = np.searchsorted(self.t_cmd, self.grid, side="right") - 1
 
-    def tilts_deg(self, speed: float, slowdown: float = 0.0, backlash: float = 0.0) -> np.ndarray:
-        """(roll, pitch) per grid step for servos of ``speed`` s/60° that lose ``slowdown``
-        of it lifting the plate and have ``backlash`` degrees of play."""
+    def tilts_deg(self, speed: float) -> np.ndarray:
+        """(roll, pitch) per grid step for servos of ``speed`` s/60°."""
         from stewart_gui.core.sim.servos import ServoBank, ServoSpec
 
         g = self.geometry
-        spec = ServoSpec(speed, self.lag_s, self.dead_band_deg, 0.0, backlash, slowdown)
+        spec = ServoSpec(speed, self.lag_s, self.dead_band_deg, 0.0)
         bank = ServoBank(spec, g.servo_min_deg, g.servo_max_deg, self.home)
         out = np.empty((len(self.grid), 6))
         last = -2
@@ -272,25 +275,31 @@ class _Fitter:
             trend[start : start + len(w), 2 * k + 1] = self.t[w] - self.t[w[0]]
             start += len(w)
         self.trend = trend
-        self._curves: dict[tuple, list] = {}
+        self._curves: dict[float, list] = {}
         one = np.ones(len(self.rows))
         self.weights = [one, one]
+
+    def ball_speeds(self) -> list[np.ndarray]:
+        """The ball's speed at each fitted row per axis (mm/s, from the smoothed record)."""
+        out = []
+        for meas in (self.rec.x_mm, self.rec.y_mm):
+            smooth = np.convolve(meas, np.ones(5) / 5.0, mode="same")
+            out.append(np.gradient(smooth, self.rec.t_s)[self.rows])
+        return out
 
     def weigh_timing(self, jitter_s: float, noise_mm: float) -> None:
         """Weights for timestamps ``jitter_s`` off (standard deviation): a row's position is
         then off by its speed times that, on top of ``noise_mm``."""
-        self.weights = []
-        for meas in (self.rec.x_mm, self.rec.y_mm):
-            smooth = np.convolve(meas, np.ones(5) / 5.0, mode="same")
-            speed = np.gradient(smooth, self.rec.t_s)[self.rows]
-            self.weights.append(1.0 / np.sqrt(noise_mm**2 + (speed * jitter_s) ** 2))
+        self.weights = [
+            1.0 / np.sqrt(noise_mm**2 + (v * jitter_s) ** 2) for v in self.ball_speeds()
+        ]
 
-    def _axis_curves(self, servo):
+    def _axis_curves(self, speed: float):
         """Per axis (x from pitch, y from roll): double integrals of sin(tilt) and cos(tilt)
-        and sin(tilt) itself, on the grid, for servos ``(speed s/60°, slowdown, backlash°)``."""
-        if servo not in self._curves:
+        and sin(tilt) itself, on the grid, for servos of ``speed`` s/60°."""
+        if speed not in self._curves:
             out = []
-            tilts = self.servos.tilts_deg(*servo)
+            tilts = self.servos.tilts_deg(speed)
             for theta, sign in ((tilts[:, 1], 1.0), (tilts[:, 0], -1.0)):
                 rad = np.radians(theta)
                 sin, cos = np.sin(rad), np.cos(rad)
@@ -300,17 +309,17 @@ class _Fitter:
                 cols = [sign * twice(sin), sign * twice(cos), sign * sin]
                 cols.append(sign * np.gradient(sin, _STEP_S))
                 out.append((tuple(cols), np.gradient(rad, _STEP_S) ** 2))
-            self._curves = {servo: out}  # keep one: the search moves on
-        return self._curves[servo]
+            self._curves = {speed: out}  # keep one: the search moves on
+        return self._curves[speed]
 
-    def solve(self, delay: float, servo):
+    def solve(self, delay: float, speed: float):
         """(mean square misfit, [(gain, bias_rad, parallax) for x, y], residuals)."""
         at = self.t[self.rows] - delay
         total = 0.0
         found = []
         resid = []
         for k, (meas, (curves, rate2)) in enumerate(
-            zip((self.rec.x_mm, self.rec.y_mm), self._axis_curves(servo))
+            zip((self.rec.x_mm, self.rec.y_mm), self._axis_curves(speed))
         ):
             cols = [np.interp(at, self.grid, c) for c in curves]
             # k·x·θ̇², the rotating plate's centrifugal term, on the ball where it was
@@ -331,62 +340,38 @@ class _Fitter:
 
 
 class _Search:
-    """The best (delay, servo) so far; the delay is searched for each servo model."""
+    """The best (cost, delay, servo speed) so far; the delay is searched for each speed."""
 
     def __init__(self, fitter: _Fitter) -> None:
         self.fitter = fitter
-        self.best: tuple = (math.inf, 0.0, (0.17, 0.0, 0.0))
+        self.best: tuple[float, float, float] = (math.inf, 0.0, 0.17)
 
     def reset(self) -> None:
-        """Forget the costs (the weights changed), keep the best servo as a start."""
-        _, delay, servo = self.best
-        self.best = (math.inf, delay, servo)
-        self.try_servo(servo)
-
-    def best_servo(self):
-        return self.best[2]
-
-    def try_servo(self, servo) -> float:
-        fitter = self.fitter
-        coarse = min((fitter.solve(float(d), servo)[0], float(d)) for d in _DELAYS_S)
-        d0 = coarse[1]
-        fine = np.arange(max(0.0, d0 - 0.005), d0 + 0.0051, 0.001)
-        cost, delay = min((fitter.solve(float(d), servo)[0], float(d)) for d in fine)
-        if cost < self.best[0]:
-            self.best = (cost, delay, servo)
-        return cost
+        """Forget the costs (the weights changed), keep the best speed as a start."""
+        self.best = (math.inf, self.best[1], self.best[2])
+        self.speeds([self.best[2]])
 
     def speeds(self, speeds) -> None:
-        _, slowdown, backlash = self.best[2]
-        for speed in speeds:
-            self.try_servo((float(speed), slowdown, backlash))
-
-    def servo_extras(self) -> None:
-        speed, slowdown, backlash = self.best[2]
-        for s in SLOWDOWNS:
-            self.try_servo((speed, s, backlash))
-        speed, slowdown, backlash = self.best[2]
-        for b in BACKLASHES_DEG:
-            self.try_servo((speed, slowdown, b))
+        fitter = self.fitter
+        for speed in (float(s) for s in speeds):
+            coarse = min((fitter.solve(float(d), speed)[0], float(d)) for d in _DELAYS_S)
+            fine = np.arange(max(0.0, coarse[1] - 0.005), coarse[1] + 0.0051, 0.001)
+            cost, delay = min((fitter.solve(float(d), speed)[0], float(d)) for d in fine)
+            if cost < self.best[0]:
+                self.best = (cost, delay, speed)
 
     def timing_noise(self) -> tuple[float, float]:
         """(timestamp jitter s, position noise mm) from how the misfit grows with speed."""
         fitter = self.fitter
-        _, delay, servo = self.best
-        _, _, resid = fitter.solve(delay, servo)
+        _, delay, speed = self.best
+        _, _, resid = fitter.solve(delay, speed)
         n = len(fitter.rows)
-        v2 = []
-        for meas in (fitter.rec.x_mm, fitter.rec.y_mm):
-            smooth = np.convolve(meas, np.ones(5) / 5.0, mode="same")
-            v2.append(np.gradient(smooth, fitter.rec.t_s)[fitter.rows] ** 2)
-        a = np.column_stack([np.ones(2 * n), np.concatenate(v2)])
+        a = np.column_stack([np.ones(2 * n), np.concatenate(fitter.ball_speeds()) ** 2])
         (var0, var_t), *_ = np.linalg.lstsq(a, resid**2, rcond=None)
         return math.sqrt(max(var_t, 0.0)), math.sqrt(max(var0, 0.01))
 
 
 _DELAYS_S = np.arange(0.0, 0.3, 0.005)
-SLOWDOWNS = (0.0, 0.15, 0.3, 0.45)
-BACKLASHES_DEG = (0.0, 0.25, 0.5, 0.75)
 
 
 def fit_recording(
@@ -406,21 +391,16 @@ def fit_recording(
     for _ in range(5):  # frames the loop skipped count as whole periods
         period = float(dt.sum() / np.maximum(1.0, np.round(dt / period)).sum())
     search = _Search(fitter)
-    # Unweighted, servos with no play and no loss lifting: a first model of the run.
     search.speeds(np.geomspace(0.06, 0.6, 13))
-    search.speeds(search.best[2][0] * np.geomspace(0.85, 1.18, 9))
+    search.speeds(search.best[2] * np.geomspace(0.85, 1.18, 9))
     # How far the timestamps are off (a webcam stamped on arrival jitters): the misfit grows
     # with the ball's speed times that. Weigh the rows for it and search again.
-    jitter_s, noise0 = search.timing_noise()
-    fitter.weigh_timing(jitter_s, noise0)
+    fitter.weigh_timing(*search.timing_noise())
     search.reset()
-    for _ in range(2):
-        search.speeds(search.best_servo()[0] * np.geomspace(0.7, 1.4, 9))
-        search.servo_extras()
-    search.speeds(search.best_servo()[0] * np.geomspace(0.9, 1.1, 7))
-    _, delay, servo = search.best
-    speed = servo[0]
-    _, ((gain_x, bias_pitch, _), (gain_y, bias_roll, _)), resid = fitter.solve(delay, servo)
+    search.speeds(search.best[2] * np.geomspace(0.7, 1.4, 9))
+    search.speeds(search.best[2] * np.geomspace(0.93, 1.07, 5))
+    _, delay, speed = search.best
+    _, ((gain_x, bias_pitch, _), (gain_y, bias_roll, _)), resid = fitter.solve(delay, speed)
     gain = 0.5 * (gain_x + gain_y)
     rms = float(np.sqrt(np.mean(resid * resid)))
     # Successive differences of the misfit see the frame-to-frame noise, not slow model error.
