@@ -55,7 +55,7 @@ def test_the_fit_finds_the_hidden_level_bias_within_0_1_degree(fitted):
 @pytest.mark.slow
 @pytest.mark.xfail(
     reason="the webcam's 15 ms stamp jitter and vision's ~0.5 mm error move the servo speed by "
-    "up to 17 % (webcam timing) and 91 % (realistic rig) (docs/paper-reproduction.md)",
+    "up to 70 % (webcam timing) and 76 % (realistic rig) (docs/paper-reproduction.md)",
     strict=False,
 )
 def test_the_fit_finds_the_hidden_servo_speed_within_10_percent(fitted):
