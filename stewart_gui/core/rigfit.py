@@ -2,19 +2,23 @@
 
 The excitation (:func:`excitation_tilt_deg`, :class:`ExcitedController`): while a controller
 holds the ball near the centre, tilt doublets are added on one axis at a time, small and slow,
-then larger and faster (+A for T, then −A for T: the ball ends where it started, at rest), so
-the record shows the delay (every doublet), the servos' rate limit (the 10° reversals) and the
-rolling gain and level bias (the ball's accelerations). About 8 s.
+then larger and faster (+A for T, then −A for T), so the record shows the delay (every
+doublet), the servos' rate limit (the 16° reversals: a slew of Δ lags by about Δ/(2·rate), so a
+doublet leaves the ball a net speed that grows with A²/rate, which a delay does not) and the
+rolling gain and level bias (the ball's accelerations). About 12 s.
 
 The fit (:func:`fit_recording`) reads what the loop's :class:`~stewart_gui.core.loop.Recorder`
 wrote: per row the frame's timestamp, the ball as measured (set point − error) and the tilt the
-loop sent. Per axis it models the plate's tilt as the sent tilt through the servos (a rate limit,
-as the worst servo of the geometry turns per degree of tilt, and a first-order lag) and the
-ball's acceleration as K·sin(tilt + bias); the measured position is that ball ``delay`` earlier.
-The record is cut in 1 s windows; in each, the ball's own starting position and speed are
-removed by least squares, so errors do not pile up; what remains is the model's misfit.
-Nelder–Mead minimises it over the delay, the servo speed, K and the two biases (the servo lag
-is taken from its rating: at 30–60 frames/s a lag looks the same as that much more delay).
+loop sent. It replays the sent tilts through the twin's servo model (rate limit, first-order
+lag, dead band) and forward kinematics, and models the ball's acceleration per axis as
+K·sin(tilt + bias) plus the rotating plate's k·x·θ̇²; the measured position is that ball
+``delay`` earlier, plus a parallax (and the plate's h·θ̈) term in sin(tilt) and one in its rate
+(vision's plate outline following a tilting plate a little late). The record is cut in windows
+around each doublet (:func:`excitation_windows_s`); in each, the ball's own starting position
+and speed are removed by least squares, so errors do not pile up. For each servo speed the
+delay is searched and the linear terms solved; then the rows are weighed for the timestamps'
+jitter (the misfit's growth with the ball's speed) and the search is repeated. The servo lag is
+taken from its rating: at 30–60 frames/s a lag looks the same as that much more delay.
 """
 
 from __future__ import annotations
@@ -50,6 +54,18 @@ LEAD_S = 0.5  # the controller alone first
 
 def excitation_duration_s() -> float:
     return LEAD_S + sum(2 * t + REST_S for _, _, t in DOUBLETS)
+
+
+def excitation_windows_s() -> list[tuple[float, float]]:
+    """The fit's windows, from the excitation's start: each doublet with 0.4 s before it and
+    0.5 s after, so that the ball's speed before and after it (the rate limit leaves a net
+    change; a delay does not) is in the same window."""
+    out = []
+    t = LEAD_S
+    for _, _, half in DOUBLETS:
+        out.append((t - 0.4, t + 2 * half + 0.5))
+        t += 2 * half + REST_S
+    return out
 
 
 def excitation_tilt_deg(t_s: float) -> tuple[float, float]:
@@ -105,6 +121,8 @@ class Recording:
     y_mm: np.ndarray
     roll_deg: np.ndarray
     pitch_deg: np.ndarray
+    #: when each row's command went out, if known (default: the row's timestamp)
+    t_cmd_s: np.ndarray | None = None
 
 
 def read_recording(path: str | Path) -> Recording:
@@ -171,6 +189,7 @@ class FitResult:
 
 
 _STEP_S = 0.002
+_FK_ITERATIONS = 6
 RIM_MARGIN_MM = 100.0  # windows with the ball further out than this are left out
 
 
@@ -193,12 +212,13 @@ class _ServoReplay:
         )
         ok = np.all(np.isfinite(self.targets), axis=1)
         self.targets[~ok] = self.home
-        self.jinv = np.linalg.inv(servo_jacobian(self.geometry, Pose()))[3:5]
+        self.jinv = np.linalg.inv(servo_jacobian(self.geometry, Pose()))
         self.lag_s = lag_s
         self.dead_band_deg = dead_band_deg
         self.t = rec.t_s - rec.t_s[0]
+        self.t_cmd = (rec.t_s if rec.t_cmd_s is None else rec.t_cmd_s) - rec.t_s[0]
         self.grid = np.arange(-0.3, self.t[-1] + _STEP_S, _STEP_S)
-        self.row_of_step = np.searchsorted(self.t, self.grid, side="right") - 1
+        self.row_of_step = np.searchsorted(self.t_cmd, self.grid, side="right") - 1
 
     def tilts_deg(self, speed: float) -> np.ndarray:
         """(roll, pitch) per grid step for servos of ``speed`` s/60°."""
@@ -214,7 +234,19 @@ class _ServoReplay:
                 bank.command(self.targets[row])
                 last = row
             out[i] = bank.step(_STEP_S)
-        return (out - self.home) @ self.jinv.T
+        return self._tilts(out)
+
+    def _tilts(self, angles: np.ndarray) -> np.ndarray:
+        """(roll, pitch) of the plate the servo angles (N×6) hold: forward kinematics by
+        chord iterations from the linear guess (the home Jacobian alone is 10 % off at 13°)."""
+        from stewart_gui.core.kinematics import inverse_kinematics_many
+
+        pose = (angles - self.home) @ self.jinv.T
+        for _ in range(_FK_ITERATIONS):
+            residual = angles - inverse_kinematics_many(self.geometry, pose)
+            ok = np.all(np.isfinite(residual), axis=1)
+            pose[ok] += residual[ok] @ self.jinv.T
+        return pose[:, 3:5]
 
 
 class _Fitter:
@@ -226,10 +258,10 @@ class _Fitter:
         self.servos = servos
         self.t = servos.t
         self.grid = servos.grid
-        windows = [
-            np.flatnonzero((self.t >= a) & (self.t < a + 1.0))
-            for a in np.arange(0.2, self.t[-1] - 0.5, 1.0)
-        ]
+        spans = [(a, b) for a, b in excitation_windows_s() if b <= self.t[-1]]
+        if len(spans) < 4:  # not (all) the test tilts: plain 1 s windows
+            spans = [(a, a + 1.0) for a in np.arange(0.2, self.t[-1] - 0.5, 1.0)]
+        windows = [np.flatnonzero((self.t >= a) & (self.t < b)) for a, b in spans]
         # A window where the ball came near the rim may hold a bounce: not the rolling law.
         near = np.maximum(np.abs(rec.x_mm), np.abs(rec.y_mm)) > RIM_MARGIN_MM
         self.windows = [w for w in windows if len(w) >= 10 and not near[w].any()]
@@ -244,6 +276,23 @@ class _Fitter:
             start += len(w)
         self.trend = trend
         self._curves: dict[float, list] = {}
+        one = np.ones(len(self.rows))
+        self.weights = [one, one]
+
+    def ball_speeds(self) -> list[np.ndarray]:
+        """The ball's speed at each fitted row per axis (mm/s, from the smoothed record)."""
+        out = []
+        for meas in (self.rec.x_mm, self.rec.y_mm):
+            smooth = np.convolve(meas, np.ones(5) / 5.0, mode="same")
+            out.append(np.gradient(smooth, self.rec.t_s)[self.rows])
+        return out
+
+    def weigh_timing(self, jitter_s: float, noise_mm: float) -> None:
+        """Weights for timestamps ``jitter_s`` off (standard deviation): a row's position is
+        then off by its speed times that, on top of ``noise_mm``."""
+        self.weights = [
+            1.0 / np.sqrt(noise_mm**2 + (v * jitter_s) ** 2) for v in self.ball_speeds()
+        ]
 
     def _axis_curves(self, speed: float):
         """Per axis (x from pitch, y from roll): double integrals of sin(tilt) and cos(tilt)
@@ -255,7 +304,11 @@ class _Fitter:
                 rad = np.radians(theta)
                 sin, cos = np.sin(rad), np.cos(rad)
                 twice = lambda f: np.cumsum(np.cumsum(f)) * _STEP_S * _STEP_S
-                out.append((sign * twice(sin), sign * twice(cos), sign * sin))
+                # gain and bias; parallax (and the plate's h·θ̈ term, which integrates to it);
+                # vision's plate outline following the tilt a little late
+                cols = [sign * twice(sin), sign * twice(cos), sign * sin]
+                cols.append(sign * np.gradient(sin, _STEP_S))
+                out.append((tuple(cols), np.gradient(rad, _STEP_S) ** 2))
             self._curves = {speed: out}  # keep one: the search moves on
         return self._curves[speed]
 
@@ -265,20 +318,60 @@ class _Fitter:
         total = 0.0
         found = []
         resid = []
-        for meas, (x_sin, x_cos, shift) in zip(
-            (self.rec.x_mm, self.rec.y_mm), self._axis_curves(speed)
+        for k, (meas, (curves, rate2)) in enumerate(
+            zip((self.rec.x_mm, self.rec.y_mm), self._axis_curves(speed))
         ):
-            basis = np.column_stack(
-                [np.interp(at, self.grid, c) for c in (x_sin, x_cos, shift)] + [self.trend]
-            )
+            cols = [np.interp(at, self.grid, c) for c in curves]
+            # k·x·θ̇², the rotating plate's centrifugal term, on the ball where it was
+            pos = np.interp(self.grid, self.t - delay, meas)
+            twice = np.cumsum(np.cumsum(pos * rate2)) * _STEP_S**2
+            cols.append(np.interp(at, self.grid, twice))
+            basis = np.column_stack(cols + [self.trend])
             y = meas[self.rows]
-            coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+            w = self.weights[k]
+            coef, *_ = np.linalg.lstsq(basis * w[:, None], y * w, rcond=None)
             r = y - basis @ coef
-            total += float(np.mean(r * r))
+            total += float(np.mean((r * w) ** 2))
+
             gain = float(coef[0])
             found.append((gain, float(coef[1] / gain) if gain else 0.0, float(coef[2])))
             resid.append(r)
         return total / 2.0, found, np.concatenate(resid)
+
+
+class _Search:
+    """The best (cost, delay, servo speed) so far; the delay is searched for each speed."""
+
+    def __init__(self, fitter: _Fitter) -> None:
+        self.fitter = fitter
+        self.best: tuple[float, float, float] = (math.inf, 0.0, 0.17)
+
+    def reset(self) -> None:
+        """Forget the costs (the weights changed), keep the best speed as a start."""
+        self.best = (math.inf, self.best[1], self.best[2])
+        self.speeds([self.best[2]])
+
+    def speeds(self, speeds) -> None:
+        fitter = self.fitter
+        for speed in (float(s) for s in speeds):
+            coarse = min((fitter.solve(float(d), speed)[0], float(d)) for d in _DELAYS_S)
+            fine = np.arange(max(0.0, coarse[1] - 0.005), coarse[1] + 0.0051, 0.001)
+            cost, delay = min((fitter.solve(float(d), speed)[0], float(d)) for d in fine)
+            if cost < self.best[0]:
+                self.best = (cost, delay, speed)
+
+    def timing_noise(self) -> tuple[float, float]:
+        """(timestamp jitter s, position noise mm) from how the misfit grows with speed."""
+        fitter = self.fitter
+        _, delay, speed = self.best
+        _, _, resid = fitter.solve(delay, speed)
+        n = len(fitter.rows)
+        a = np.column_stack([np.ones(2 * n), np.concatenate(fitter.ball_speeds()) ** 2])
+        (var0, var_t), *_ = np.linalg.lstsq(a, resid**2, rcond=None)
+        return math.sqrt(max(var_t, 0.0)), math.sqrt(max(var0, 0.01))
+
+
+_DELAYS_S = np.arange(0.0, 0.3, 0.005)
 
 
 def fit_recording(
@@ -297,21 +390,16 @@ def fit_recording(
     period = float(np.median(dt))
     for _ in range(5):  # frames the loop skipped count as whole periods
         period = float(dt.sum() / np.maximum(1.0, np.round(dt / period)).sum())
-    # A coarse grid of (delay, speed), then a finer one around the best.
-    best = (math.inf, 0.0, 0.0)
-    for fine in (False, True):
-        if fine:
-            d0, s0 = best[1], best[2]
-            delays = np.arange(max(0.0, d0 - 0.006), d0 + 0.0061, 0.001)
-            speeds = s0 * np.geomspace(0.85, 1.18, 12)
-        else:
-            delays, speeds = np.arange(0.0, 0.3, 0.005), np.geomspace(0.06, 0.6, 13)
-        for speed in speeds:
-            for delay in delays:
-                cost = fitter.solve(float(delay), float(speed))[0]
-                if cost < best[0]:
-                    best = (cost, float(delay), float(speed))
-    _, delay, speed = best
+    search = _Search(fitter)
+    search.speeds(np.geomspace(0.06, 0.6, 13))
+    search.speeds(search.best[2] * np.geomspace(0.85, 1.18, 9))
+    # How far the timestamps are off (a webcam stamped on arrival jitters): the misfit grows
+    # with the ball's speed times that. Weigh the rows for it and search again.
+    fitter.weigh_timing(*search.timing_noise())
+    search.reset()
+    search.speeds(search.best[2] * np.geomspace(0.7, 1.4, 9))
+    search.speeds(search.best[2] * np.geomspace(0.93, 1.07, 5))
+    _, delay, speed = search.best
     _, ((gain_x, bias_pitch, _), (gain_y, bias_roll, _)), resid = fitter.solve(delay, speed)
     gain = 0.5 * (gain_x + gain_y)
     rms = float(np.sqrt(np.mean(resid * resid)))
