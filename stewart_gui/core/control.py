@@ -430,7 +430,7 @@ class Compensation:
     of it is before the measurement's timestamp (a webcam stamped on arrival: its latency).
 
     The servos (degrees of servo angle; a rig profile or a fit gives them, see
-    :meth:`CompensatedController.set_servo_play`): servo_backlash_deg and
+    :meth:`CompensatedController.set_rig`): servo_backlash_deg and
     servo_dead_band_deg, whose play the output stage undoes (:class:`_PlayInverse`; a servo
     counts as reversed once its desired angle came back ``reversal_deg``); servo_rate_deg_s,
     the speed at which the prediction lets the tilt reach a command (0: at once).

@@ -91,9 +91,11 @@ class ExcitedController:
         self.name = f"{getattr(inner, 'name', 'controller')} + test tilts"
         self.reset()
 
-    def set_delay(self, delay_s: float, stamp_lag_s: float = 0.0) -> None:
-        if hasattr(self.inner, "set_delay"):
-            self.inner.set_delay(delay_s, stamp_lag_s)
+    def set_rig(self, facts) -> None:
+        """Pass the rig's facts on to a compensating controller (:func:`~control.tell_rig`)."""
+        from stewart_gui.core.control import tell_rig
+
+        tell_rig(self.inner, facts)
 
     def reset(self) -> None:
         self.inner.reset()

@@ -110,3 +110,14 @@ def test_a_file_that_is_no_recording_is_refused(tmp_path):
         rigfit.read_recording(bad)
     with pytest.raises(ValueError, match="cannot read"):
         rigfit.read_recording(tmp_path / "none.csv")
+
+
+def test_the_excited_controller_passes_the_rig_on_to_the_one_it_wraps():
+    """A fit run's controller is told its rig like any other (core.control.tell_rig)."""
+    from stewart_gui.core.control import RigFacts, make_controller, tell_rig
+    from stewart_gui.core.rigfit import ExcitedController
+
+    excited = ExcitedController(make_controller("tuned-pd"))
+    tell_rig(excited, RigFacts(delay_s=0.123, stamp_lag_s=0.05, servo_backlash_deg=0.4))
+    comp = excited.inner.compensation
+    assert (comp.delay_s, comp.stamp_lag_s, comp.servo_backlash_deg) == (0.123, 0.05, 0.4)

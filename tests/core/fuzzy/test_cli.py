@@ -137,6 +137,7 @@ def test_a_fis_of_tuned_pd_says_where_its_compensation_went_and_loads_back_the_s
         BallState,
         CompensatedController,
         Compensation,
+        RigFacts,
         compensation_file,
         make_controller,
     )
@@ -153,7 +154,7 @@ def test_a_fis_of_tuned_pd_says_where_its_compensation_went_and_loads_back_the_s
     original, again = make_controller("tuned-pd"), make_controller(str(fis))
     assert isinstance(again, CompensatedController) and again.compensation == shipped
     for c in (original, again):
-        c.set_delay(0.117, 0.08)
+        c.set_rig(RigFacts(delay_s=0.117, stamp_lag_s=0.08))
     for i, (x, vx) in enumerate(((60.0, -80.0), (20.0, -30.0), (-4.0, 5.0), (2.0, 1.0))):
         state = BallState(0.05 * i, x, -x / 2, vx, -vx / 2)
         a, b = original.update(state, (0.0, 0.0), 0.05), again.update(state, (0.0, 0.0), 0.05)
