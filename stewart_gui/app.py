@@ -6,12 +6,15 @@ import argparse
 import sys
 
 
-def build_window(config: str | None = None, *, prepare: bool = True):
+def build_window(
+    config: str | None = None, *, prepare: bool = True, loop_process: bool | None = None
+):
     """Create the session and the main window from the settings in ``config`` (or the default).
 
     Returns the window (not shown). A settings file that cannot be read is set aside and the
     defaults are used; the window's status bar says so. ``prepare=False`` leaves opening the
-    camera, board and simulator to the caller (``window.session.prepare()``).
+    camera, board and simulator to the caller (``window.session.prepare()``). The live loop runs
+    in its own process unless ``loop_process`` (default: ``settings.loop_process``, true) is off.
     """
     from stewart_gui import settings as settings_io
     from stewart_gui.widgets.main_window import MainWindow
@@ -19,6 +22,8 @@ def build_window(config: str | None = None, *, prepare: bool = True):
 
     folder = settings_io.config_dir(config)
     settings, problem = settings_io.load_settings(folder)
+    if loop_process is not None:
+        settings.loop_process = loop_process
     session = Session(settings=settings, config_dir=folder)
     window = MainWindow(session=session)
     session.setParent(window)
@@ -30,11 +35,12 @@ def build_window(config: str | None = None, *, prepare: bool = True):
     return window
 
 
-def show_window(config: str | None = None):
-    """Build and show the main window; the devices open just after it is on screen."""
+def show_window(config: str | None = None, *, loop_process: bool | None = None):
+    """Build and show the main window; the devices open just after it is on screen (with the
+    loop in its own process, that process is asked for then, never waited for)."""
     from PySide6.QtCore import QTimer
 
-    window = build_window(config, prepare=False)
+    window = build_window(config, prepare=False, loop_process=loop_process)
     window.show()
     QTimer.singleShot(0, window.session.prepare)
     return window

@@ -144,8 +144,10 @@ class Settings:
     welcome_dismissed : bool
         The first-run welcome was closed for good.
     loop_process : bool
-        Run the live loop in its own process (``core.loop_host``) instead of a thread of the
-        GUI's.
+        The window runs its live loop in its own process (``core.loop_host``): true by default
+        (a file without the key gets it too); false runs it on a thread of the GUI's process
+        (an escape hatch for debugging). Only the window reads it: a bare ``Station`` runs its
+        loop in-process unless told otherwise.
     """
 
     schema_version: int = SCHEMA_VERSION
@@ -167,7 +169,7 @@ class Settings:
     history_s: float = 60.0
     plots_shown: list = field(default_factory=lambda: ["error", "tilt", "trajectory"])
     welcome_dismissed: bool = False
-    loop_process: bool = False
+    loop_process: bool = True
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

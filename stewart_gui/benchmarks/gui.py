@@ -35,16 +35,11 @@ print(time.time()); app.processEvents(); w.close(); dispose(w)
 """
 _IDLE = """
 import os, sys, time
-from pathlib import Path
 from PySide6.QtWidgets import QApplication
 app = QApplication([])
-from stewart_gui import settings as settings_io
 from stewart_gui.app import dispose, show_window
 hosted = sys.argv[4] == "hosted"
-if hosted:
-    Path(sys.argv[1]).mkdir(parents=True, exist_ok=True)
-    settings_io.save_settings(Path(sys.argv[1]), settings_io.Settings(loop_process=True))
-w = show_window(sys.argv[1])
+w = show_window(sys.argv[1], loop_process=hosted)
 def spin(seconds):
     end = time.monotonic() + seconds
     while time.monotonic() < end:
@@ -130,8 +125,12 @@ def _spin(app, seconds: float) -> None:
 
 
 def _loop_rate(session, app, seconds: float) -> float:
+    while not session.available:  # the loop's process opens the devices
+        _spin(app, 0.1)
     session.place_ball(100.0, 80.0)
     session.start()
+    while not session.running:
+        _spin(app, 0.1)
     _spin(app, 1.0)  # warm up: the first frames search the whole image for the plate
     ticks0, t0 = session.loop.ticks, time.perf_counter()
     _spin(app, seconds)

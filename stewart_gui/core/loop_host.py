@@ -352,16 +352,23 @@ class LoopHost:
 
     def call(self, name: str, *args, timeout_s: float = 5.0):
         """Call the host station's method ``name`` and wait for its result (plain data)."""
+        return self.request("call", name=name, args=list(args), kwargs={}, timeout_s=timeout_s)
+
+    def request(self, op: str, *, timeout_s: float = 5.0, **payload):
+        """Send a command and wait for the host to have done it (its result, plain data).
+
+        The events it sent meanwhile (e.g. ``devices`` after a ``build``) have been handled by
+        then: one queue, read in order by one thread."""
         with self._reply_ready:
             self._next_id += 1
             ident = self._next_id
-        self.send("call", name=name, args=list(args), kwargs={}, id=ident)
+        self.send(op, **payload, id=ident)
         end = time.monotonic() + timeout_s
         with self._reply_ready:
             while ident not in self._replies:
                 left = end - time.monotonic()
                 if left <= 0 or not self.alive:
-                    raise HostError(f"the loop's process did not answer {name}")
+                    raise HostError(f"the loop's process did not answer {payload.get('name', op)}")
                 self._reply_ready.wait(min(left, 0.1))
             reply = self._replies.pop(ident)
         if reply.get("error"):

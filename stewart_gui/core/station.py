@@ -32,6 +32,9 @@ TELEMETRY_S = 600.0
 #: tick is due: CPython's default is 5 ms, a third of a 60 Hz frame. Measured by
 #: ``stewart-gui bench station``.
 SWITCH_INTERVAL_S = 0.001
+#: How long a device change the user asked for waits for the loop's process to open the devices
+#: (a spawn under load, a serial board's handshake).
+DEVICES_TIMEOUT_S = 30.0
 
 
 def load_ruleset(name_or_path: str, edited_json: str):
@@ -127,12 +130,13 @@ class Station:
     ball_placed = Signal()
 
     def __init__(
-        self, settings, *, config_dir: Path | None = None, loop_process: bool | None = None
+        self, settings, *, config_dir: Path | None = None, loop_process: bool = False
     ) -> None:
         self.settings = settings
-        #: The loop (and the rig it drives) runs in its own process (``core.loop_host``); by
-        #: default as ``settings.loop_process`` says.
-        self.loop_process = bool(settings.loop_process if loop_process is None else loop_process)
+        #: The loop (and the rig it drives) runs in its own process (``core.loop_host``). Off by
+        #: default (the CLI, experiments, tests: nothing else competes for the interpreter); the
+        #: window's session turns it on as ``settings.loop_process`` says.
+        self.loop_process = bool(loop_process)
         self._host: Any = None  # the loop's process (a LoopHost) when loop_process
         self.config_dir = None if config_dir is None else Path(config_dir)
         self.state = "UNAVAILABLE"
@@ -746,9 +750,12 @@ class Station:
         """
         self._build_devices()
 
-    def _build_devices(self) -> bool:
+    def _build_devices(self, *, wait: bool = False) -> bool:
+        """Open the devices (the simulator standing in for what is missing); False when they
+        could not be set up. With the loop's process, ``wait`` waits for it to have opened them
+        (a device the user chose: the answer is shown at once); else the answer comes later."""
         if self.loop_process:
-            return self._build_hosted_devices()
+            return self._build_hosted_devices(wait=wait)
         try:
             self._build_devices_or_raise()
         except Exception as exc:
@@ -829,10 +836,11 @@ class Station:
         self._devices_stale = self._devices_stale or rebuild_simulator
 
     # ------------------------------------------------------- the loop in its own process
-    def _build_hosted_devices(self) -> bool:
+    def _build_hosted_devices(self, *, wait: bool) -> bool:
         """Ask the loop's process (started now if it is not there) to open the devices; the
-        answer comes as events (:meth:`_on_host_event`). Never waits for the process."""
-        from stewart_gui.core.loop_host import LoopHost
+        answer comes as events (:meth:`_on_host_event`). Unless ``wait``, never waits for the
+        process."""
+        from stewart_gui.core.loop_host import HostError, LoopHost
 
         host = self._host
         if host is None or not host.alive:
@@ -844,9 +852,17 @@ class Station:
             self._host = host = LoopHost(
                 self.settings.to_dict(), self.config_dir, on_event=self._on_host_event
             )
-        host.send("build", settings=self.settings.to_dict(), rebuild_simulator=self._devices_stale)
+        build = {"settings": self.settings.to_dict(), "rebuild_simulator": self._devices_stale}
         self._devices_stale = False
-        return True
+        if not wait:
+            host.send("build", **build)
+            return True
+        try:
+            host.request("build", timeout_s=DEVICES_TIMEOUT_S, **build)
+        except HostError as exc:
+            self._say(f"Devices could not be set up: {exc}", 0)
+            return False
+        return self.available
 
     def _on_host_event(self, event: dict) -> None:
         """An event from the loop's process (on its reader thread)."""
@@ -1104,7 +1120,7 @@ class Station:
         if self._refuse_while_running(what):
             return False
         getattr(self.settings, what).kind = kind
-        return self._build_devices()
+        return self._build_devices(wait=True)
 
     def reconnect_board(self) -> bool:
         """Connect the board again (after it was lost, or a first time); True when it answers."""

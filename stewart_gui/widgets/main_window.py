@@ -304,7 +304,7 @@ class MainWindow(QMainWindow):
 
         self.welcome = WelcomeCard(self)
         self.welcome.corner_asked.connect(self._on_welcome_corner)
-        self.welcome.start_asked.connect(self.action_start.trigger)
+        self.welcome.start_asked.connect(self._on_welcome_start)
         self.welcome.dismissed.connect(self._on_welcome_dismissed)
         self.welcome.show()
         self._place_welcome()
@@ -323,6 +323,11 @@ class MainWindow(QMainWindow):
             self.statusBar().showMessage(
                 "The simulator is not in use: put the real ball on the plate by hand", 6000
             )
+
+    def _on_welcome_start(self) -> None:
+        """Start, as the toolbar's Start does; the card has been followed: gone for this launch."""
+        self.action_start.trigger()
+        self._on_welcome_dismissed(False)
 
     def _on_welcome_dismissed(self, forever: bool) -> None:
         if forever:
@@ -424,9 +429,13 @@ class MainWindow(QMainWindow):
             on_hardware = self.session.board is not self.session.simulator
             loop.watch_heartbeat(HEARTBEAT_TIMEOUT_S if on_hardware else None)
         self.action_start.setEnabled(self.session.available and not running)
+        if self.welcome is not None:  # its Start is the toolbar's (greyed while the loop's
+            self.welcome.start_button.setEnabled(self.action_start.isEnabled())  # process starts)
         self.action_stop.setEnabled(running)
         if reason and state in ("FAULT", "E-STOP"):
             self.statusBar().showMessage(f"{state}: {reason}")
+        elif running and self.statusBar().currentMessage().startswith(("FAULT", "E-STOP")):
+            self.statusBar().clearMessage()  # it runs again (the loop's process says so next)
 
     def _on_message_posted(self, text: str, timeout_ms: int) -> None:
         self.statusBar().showMessage(text, timeout_ms)

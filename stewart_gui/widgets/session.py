@@ -103,7 +103,8 @@ class Session(QObject):
     config_dir : Path
         Where :meth:`save` writes them.
     station : Station, optional
-        An existing station to bridge (default: a new one on ``settings``).
+        An existing station to bridge (default: a new one on ``settings``, its loop in its own
+        process unless ``settings.loop_process`` is off).
     """
 
     state_changed = Signal(str, str)  # state, reason
@@ -126,7 +127,9 @@ class Session(QObject):
     ) -> None:
         super().__init__(parent)
         self.setObjectName("session")
-        self.station = station or Station(settings, config_dir=Path(config_dir))
+        self.station = station or Station(
+            settings, config_dir=Path(config_dir), loop_process=settings.loop_process
+        )
         st = self.station
         self._state_elsewhere.connect(self._on_state_elsewhere, Qt.ConnectionType.QueuedConnection)
         st.state_changed.connect(self._on_station_state)

@@ -1,7 +1,8 @@
 """The first-run welcome: a small card over the window saying what to do first.
 
 Not a dialog: the window works around it (Esc still stops the platform, every pane answers).
-"Got it" hides it until the next launch; "Don't show again" for good (kept in the settings).
+"Got it" hides it until the next launch, and so does its Start (which starts the loop);
+"Don't show again" hides it for good (kept in the settings).
 """
 
 from __future__ import annotations
@@ -56,6 +57,8 @@ class WelcomeCard(QFrame):
             button.setObjectName(name)
             button.clicked.connect(slot)
             row.addWidget(button)
+            if name == "button_welcome_start":
+                self.start_button = button
         layout.addLayout(row)
         self._buttons = row
 

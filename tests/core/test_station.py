@@ -33,6 +33,9 @@ def station():
 
 
 def test_a_station_without_hardware_runs_on_the_simulator(station):
+    # A bare station (CLI, experiments) keeps its loop in this process: the window's setting,
+    # on by default, is the window's to apply.
+    assert station.settings.loop_process and not station.loop_process
     assert isinstance(station.rig, SimulatedRig) and isinstance(station.rig, Rig)
     assert station.source is station.board is station.simulator
     assert station.state == "IDLE" and station.available

@@ -1,8 +1,15 @@
-"""Widget-test fixtures: a leak guard on every test, and a main window built on tmp settings."""
+"""Widget-test fixtures: a leak guard on every test, and a main window built on tmp settings.
+
+The window runs its live loop in its own process, as ``stewart-gui`` does. A test that needs the
+loop's internals in this process (the simulator object, the loop's thread, the rig's class) is
+marked ``@pytest.mark.loop_in_process`` (or a module sets ``pytestmark``): the ``window`` and
+``make_window`` fixtures then build it with ``loop_process=False``.
+"""
 
 from __future__ import annotations
 
 import gc
+import multiprocessing
 import os
 import threading
 from pathlib import Path
@@ -14,6 +21,14 @@ if os.environ.get("QT_QPA_PLATFORM", "offscreen") == "offscreen":
     )
 
 import pytest  # noqa: E402
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers",
+        "loop_in_process: the window's loop on a thread of the test's process "
+        "(settings.loop_process off), for tests that reach into the loop or the simulator",
+    )
 
 
 def _qt_objects(kind):
@@ -30,6 +45,7 @@ def leak_guard(qapp):
     from PySide6.QtCore import QCoreApplication, QEvent, QThread, QTimer
 
     threads_before = set(threading.enumerate())
+    children_before = set(multiprocessing.active_children())
     windows_before = {id(w) for w in qapp.topLevelWidgets() if w.isVisible()}
     timers_before = {id(t) for t in _qt_objects(QTimer) if _alive(t) and t.isActive()}
     yield
@@ -44,6 +60,7 @@ def leak_guard(qapp):
             leaked_threads.append(thread.name)
         elif thread.is_alive():
             leaked_threads.append(thread.name + " (daemon)")
+    children = _children_left(children_before)
     gc.collect()
     windows = [w for w in qapp.topLevelWidgets() if w.isVisible() and id(w) not in windows_before]
     timers = [
@@ -53,6 +70,8 @@ def leak_guard(qapp):
     problems = []
     if leaked_threads:
         problems.append(f"threads left running: {leaked_threads}")
+    if children:
+        problems.append(f"child processes left running: {children}")
     if windows:
         names = [w.objectName() or type(w).__name__ for w in windows]
         problems.append(f"windows left open: {names}")
@@ -65,6 +84,23 @@ def leak_guard(qapp):
     if qthreads:
         problems.append(f"QThreads left running: {len(qthreads)}")
     assert not problems, "; ".join(problems)
+
+
+def _children_left(before, timeout_s: float = 10.0) -> list[str]:
+    """The multiprocessing children this test started that are still alive after ``timeout_s``
+    (a closing window's loop process is given that long to level and end); they are killed."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        left = [c for c in multiprocessing.active_children() if c not in before]
+        if not left or time.monotonic() > deadline:
+            break
+        time.sleep(0.05)
+    for child in left:
+        child.kill()
+        child.join(2.0)
+    return [f"{c.name} (pid {c.pid})" for c in left]
 
 
 def _alive(obj) -> bool:
@@ -80,13 +116,37 @@ def config_dir(tmp_path):
 
 
 @pytest.fixture
-def window(qtbot, config_dir):
-    """The real main window on settings in tmp_path, shown offscreen, closed after the test."""
+def loop_process(request) -> bool | None:
+    """False for a test marked ``loop_in_process``; else None: as the settings say (the loop in
+    its own process unless the test's settings file turns it off), as the app does."""
+    return False if request.node.get_closest_marker("loop_in_process") else None
+
+
+@pytest.fixture
+def make_window(qtbot, loop_process):
+    """Build, show and wait for a main window on the settings in a folder (the loop's process,
+    if any, has opened the devices when it returns); closed after the test."""
     from stewart_gui.app import build_window
 
-    win = build_window(str(config_dir))
-    qtbot.addWidget(win)
-    win.show()
-    qtbot.waitExposed(win)
-    yield win
-    win.close()
+    made = []
+
+    def make(folder, size=None):
+        win = build_window(str(folder), loop_process=loop_process)
+        made.append(win)
+        qtbot.addWidget(win)
+        if size is not None:
+            win.resize(*size)
+        win.show()
+        qtbot.waitExposed(win)
+        qtbot.waitUntil(lambda: win.session.available, timeout=30000)
+        return win
+
+    yield make
+    for win in made:
+        win.close()
+
+
+@pytest.fixture
+def window(make_window, config_dir):
+    """The real main window on settings in tmp_path, shown offscreen, closed after the test."""
+    return make_window(config_dir)

@@ -10,6 +10,9 @@ from stewart_gui.core.vision import synth
 from stewart_gui.core.vision.lens import find_board
 from tests.widgets.helpers import SynthSource
 
+# Rendered frames are put into the window's own station as its preview source.
+pytestmark = pytest.mark.loop_in_process
+
 
 @pytest.fixture
 def camera(window):

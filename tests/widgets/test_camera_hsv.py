@@ -9,6 +9,9 @@ from PySide6.QtCore import QPoint, Qt
 from stewart_gui.core.vision import synth
 from tests.widgets.helpers import SynthSource
 
+# Rendered frames are put into the window's own station as its preview source.
+pytestmark = pytest.mark.loop_in_process
+
 
 @pytest.fixture
 def camera(window):

@@ -71,6 +71,7 @@ def test_an_edit_is_kept_in_the_settings_and_survives_a_restart(qtbot, pane, con
     again.close()
 
 
+@pytest.mark.loop_in_process  # the loop's controller object
 def test_pid_shows_its_gains_and_they_reach_the_controller(pane):
     assert pane.choose("pid")
     assert pane.session.ruleset is None

@@ -75,8 +75,9 @@ def test_escape_and_the_estop_button_with_a_file_dialog_open_on_x(xvfb_display, 
     assert report["platform"] == "xcb" and "error" not in report, report
     assert [g["gesture"] for g in report["gestures"]] == ["Esc"] * 3 + ["click E-STOP"]
     for g in report["gestures"]:
-        assert g["dialog_open"] and g["state_before"] == "running", g
-        assert g["state_after"] == "e-stop", g
+        assert g["dialog_open"] and g["state_before"] == "RUNNING", g
+        assert not g["estop_flag_before"] and g["estop_flag_after"], g
+        assert g["state_after"] == "E-STOP" and g["ticks_after_estop"] <= 1, g
         # From the real X input event sent (XTEST, as xdotool does) to the loop in E-STOP:
         # 100 ms, unless this machine is so loaded that the GUI takes longer than that to see
         # any key at all (then the E-STOP must add no more than a few ms to a plain key).

@@ -1,9 +1,18 @@
-"""Hardware choices: a missing camera falls back to the simulator; a real driver on loop://."""
+"""Hardware choices: a missing camera falls back to the simulator; a real driver on loop://.
+
+A device change waits for the loop's process to have opened the devices; what it says comes to
+the status bar as a queued signal a moment later (``_says``)."""
 
 from __future__ import annotations
 
+import pytest
 
-def test_a_missing_camera_falls_back_to_the_simulator_and_says_so(window):
+
+def _says(window, qtbot, text):
+    qtbot.waitUntil(lambda: text in window.statusBar().currentMessage(), timeout=5000)
+
+
+def test_a_missing_camera_falls_back_to_the_simulator_and_says_so(window, qtbot):
     hardware = window.panes["dock_hardware"]
     hardware.source_kind.setCurrentIndex(hardware.source_kind.findData("camera"))
     hardware.camera_index.setValue(63)  # no such camera here
@@ -12,7 +21,7 @@ def test_a_missing_camera_falls_back_to_the_simulator_and_says_so(window):
     assert window.session.settings.source.kind == "camera"
     assert "camera not available" in window.session.fallbacks["source"]
     assert window.session.source is window.session.simulator
-    assert "camera not available" in window.statusBar().currentMessage()
+    _says(window, qtbot, "camera not available")
     assert window.source_combo.currentData() == "sim"
     assert "camera not available" in window.source_combo.toolTip()
     assert hardware.source_kind.currentData() == "camera"  # the choice is kept, to try again
@@ -25,13 +34,14 @@ def test_a_missing_camera_falls_back_to_the_simulator_and_says_so(window):
     assert saved.source.kind == "camera" and saved.source.camera_index == 63
 
 
-def test_a_missing_video_file_is_refused_with_a_message(window, tmp_path):
+def test_a_missing_video_file_is_refused_with_a_message(window, qtbot, tmp_path):
     window.session.configure_source("video", video_path=str(tmp_path / "nothing.mp4"))
     assert window.session.settings.source.kind == "video"
     assert window.session.source is window.session.simulator
-    assert "camera not available" in window.statusBar().currentMessage()
+    _says(window, qtbot, "camera not available")
 
 
+@pytest.mark.loop_in_process  # the board's counters, read here
 def test_maestro_driver_over_a_loop_url_connects_and_counts(window, qtbot):
     hardware = window.panes["dock_hardware"]
     hardware.board_kind.setCurrentIndex(hardware.board_kind.findData("maestro"))
@@ -48,7 +58,7 @@ def test_maestro_driver_over_a_loop_url_connects_and_counts(window, qtbot):
     assert not session.board.connected
 
 
-def test_a_firmware_board_on_a_missing_port_is_not_connected_and_says_why(window, tmp_path):
+def test_a_firmware_board_on_a_missing_port_is_not_connected_and_says_why(window, qtbot, tmp_path):
     hardware = window.panes["dock_hardware"]
     session = window.session
     hardware.board_kind.setCurrentIndex(hardware.board_kind.findData("firmware"))
@@ -60,29 +70,29 @@ def test_a_firmware_board_on_a_missing_port_is_not_connected_and_says_why(window
     assert "board not connected" in session.fallbacks["board"]
     assert "Board not connected" in hardware.message.text()
     assert "Board connected" not in hardware.message.text()
-    assert "board not connected" in window.statusBar().currentMessage()
-    assert window.board_combo.currentData() == "sim"  # what is in use
+    _says(window, qtbot, "board not connected")
+    qtbot.waitUntil(lambda: window.board_combo.currentData() == "sim")  # what is in use
     assert hardware.board_kind.currentData() == "firmware"  # what was chosen, to try again
     # Picking the simulator again clears the fallback.
     session.choose_board("sim")
     assert not session.fallbacks and session.settings.board.kind == "sim"
 
 
-def test_a_saved_board_on_a_missing_port_is_reported_at_launch(qtbot, config_dir, tmp_path):
+def test_a_saved_board_on_a_missing_port_is_reported_at_launch(
+    qtbot, make_window, config_dir, tmp_path
+):
     import json
 
     from stewart_gui import settings as settings_io
-    from stewart_gui.app import build_window
 
     config_dir.mkdir(parents=True)
     (config_dir / settings_io.SETTINGS_FILE).write_text(
         json.dumps({"board": {"kind": "firmware", "port": str(tmp_path / "gone")}})
     )
-    win = build_window(str(config_dir))
-    qtbot.addWidget(win)
+    win = make_window(config_dir)
     assert "board not connected" in win.session.fallbacks["board"]
-    assert win.session.state == "IDLE"  # on the simulator, ready, and saying why
-    assert "board not connected" in win.statusBar().currentMessage()
+    qtbot.waitUntil(lambda: win.session.state == "IDLE")  # on the simulator, ready, saying why
+    _says(win, qtbot, "board not connected")
     assert win.session.settings.board.kind == "firmware"
     win.close()
 
@@ -94,6 +104,7 @@ def test_port_list_refreshes(window):
     assert "port" in hardware.link_label.text()
 
 
+@pytest.mark.loop_in_process  # reads the simulator's camera here
 def test_plate_size_sets_the_millimetre_scale(window, qtbot):
     # The plate's corners in the image map to ± half the side given, in mm.
     import numpy as np

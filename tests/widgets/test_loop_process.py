@@ -1,4 +1,4 @@
-"""The window with the live loop in its own process (settings.loop_process)."""
+"""The window with the live loop in its own process (settings.loop_process, on by default)."""
 
 from __future__ import annotations
 
@@ -19,15 +19,14 @@ def hosted_window(qtbot, config_dir):
     from stewart_gui.app import show_window
 
     config_dir.mkdir(parents=True, exist_ok=True)
-    settings_io.save_settings(config_dir, Settings(loop_process=True, welcome_dismissed=True))
+    settings_io.save_settings(config_dir, Settings(welcome_dismissed=True))
     win = show_window(str(config_dir))
     qtbot.addWidget(win)
     QCoreApplication.processEvents()  # the devices are asked for once the window is shown
     win.state_when_shown = (win.isVisible(), win.session.state, win.session.reason)
     qtbot.waitExposed(win)
     yield win
-    win.close()
-    qtbot.waitUntil(lambda: not multiprocessing.active_children(), timeout=5000)
+    win.close()  # the leak guard checks that its process ended
 
 
 def _ready(window, qtbot) -> None:
@@ -74,3 +73,18 @@ def test_a_dead_loop_process_is_a_fault_in_the_status_bar_not_a_traceback(hosted
     _ready(hosted_window, qtbot)
     hosted_window.action_start.trigger()  # a new process, and the loop runs again
     qtbot.waitUntil(lambda: session.running, timeout=20000)
+
+
+def test_a_settings_file_may_put_the_loop_back_on_a_thread_of_the_window(
+    qtbot, make_window, config_dir
+):
+    config_dir.mkdir(parents=True, exist_ok=True)
+    (config_dir / settings_io.SETTINGS_FILE).write_text('{"loop_process": false}')
+    win = make_window(config_dir)
+    session = win.session
+    assert session.station._host is None and not multiprocessing.active_children()
+    win.action_start.trigger()
+    qtbot.waitUntil(lambda: session.running, timeout=10000)
+    assert session.loop._thread.is_alive()  # the loop is a thread of this process
+    assert not multiprocessing.active_children()
+    session.stop()

@@ -1,4 +1,7 @@
-"""The window on the simulator with the loop running: balance, E-stop, faults, plots, panes."""
+"""The window on the simulator with the loop running: balance, E-stop, faults, plots, panes.
+
+The loop runs in its own process, as the app runs it; the tests that reach into the simulator's
+servos, the loop's thread or its controller object are marked ``loop_in_process``."""
 
 from __future__ import annotations
 
@@ -24,7 +27,7 @@ def running(window, qtbot):
     assert "Simulator" in window.statusBar().currentMessage() or session.state == "IDLE"
     session.simulator.place_ball(90.0, -70.0)
     window.action_start.trigger()
-    qtbot.waitUntil(lambda: session.running, timeout=3000)
+    qtbot.waitUntil(lambda: session.running, timeout=20000)
     return window
 
 
@@ -45,6 +48,7 @@ def test_window_balances_the_ball_on_the_simulator(running, qtbot):
     assert len(x) > 10 and x[-1] == pytest.approx(0.0)
 
 
+@pytest.mark.loop_in_process
 def test_escape_levels_the_platform_and_stops_the_loop(running, qtbot):
     session = running.session
     # Wait until the plate is tilting toward the far-off ball (servos take wall time to get there).
@@ -71,6 +75,7 @@ def test_escape_levels_the_platform_and_stops_the_loop(running, qtbot):
     assert running.action_start.isEnabled()
 
 
+@pytest.mark.loop_in_process
 def test_a_lost_board_faults_with_a_message_and_reconnecting_recovers(running, qtbot):
     session = running.session
     session.simulator.fail_board(True)  # the board is unplugged
@@ -88,10 +93,9 @@ def test_a_lost_board_faults_with_a_message_and_reconnecting_recovers(running, q
 
 
 def test_closing_the_window_stops_the_loop(running, qtbot):
-    loop = running.session.loop
-    thread = loop._thread
+    host = running.session.station._host  # the loop's process
     running.close()
-    assert not thread.is_alive()
+    assert not host.alive and host._process.exitcode == 0  # ended when asked, not killed
     assert running.session.loop is None and running.session.board is None
 
 
@@ -129,6 +133,7 @@ def test_the_editor_follows_the_live_operating_point(running, qtbot):
     assert "now" in editor.variable_editors[x_name].value_label.text()
 
 
+@pytest.mark.loop_in_process
 def test_simulator_pane_places_the_ball_and_applies_rig_settings(window):
     pane = window.panes["dock_simulator"]
     pane.place_ball(-50.0, 60.0)
@@ -242,6 +247,7 @@ def test_calibration_edits_apply_or_are_refused(window):
     assert hardware.cal_spins[(0, "min_us")].value() == pytest.approx(before.min_us)
 
 
+@pytest.mark.loop_in_process
 def test_jogging_a_servo_moves_only_that_one(window):
     session = window.session
     hardware = window.panes["dock_hardware"]
@@ -256,6 +262,7 @@ def test_jogging_a_servo_moves_only_that_one(window):
     np.testing.assert_allclose(session.simulator.servos.command_deg, level, atol=1e-6)
 
 
+@pytest.mark.loop_in_process
 def test_a_lost_camera_faults_with_a_message(running, qtbot):
     session = running.session
     session.simulator.fail_camera(True)  # the camera is unplugged
@@ -267,6 +274,7 @@ def test_a_lost_camera_faults_with_a_message(running, qtbot):
     qtbot.waitUntil(lambda: session.running, timeout=3000)
 
 
+@pytest.mark.loop_in_process
 def test_an_edit_reaches_the_running_controller(running, qtbot):
     editor = running.panes["dock_controller"].editor
     loop = running.session.loop
@@ -298,6 +306,7 @@ def test_finding_cameras_is_refused_while_the_loop_runs(running):
 
 
 @pytest.mark.slow
+@pytest.mark.loop_in_process
 def test_tuning_from_the_pane_reports_each_evaluation_and_flies_the_result(
     window, qtbot, monkeypatch
 ):

@@ -29,6 +29,19 @@ def test_missing_file_gives_defaults(tmp_path):
     assert loaded == s.Settings() and problem == ""
 
 
+def test_the_window_runs_its_loop_in_its_own_process_unless_a_file_says_not(tmp_path):
+    # A file written before the setting existed gets the new default, without a message.
+    (tmp_path / s.SETTINGS_FILE).write_text(json.dumps({"schema_version": 1, "controller": "pid"}))
+    loaded, problem = s.load_settings(tmp_path)
+    assert loaded.loop_process is True and loaded.controller == "pid" and problem == ""
+    # The escape hatch, kept across a save.
+    (tmp_path / s.SETTINGS_FILE).write_text(json.dumps({"loop_process": False}))
+    loaded, problem = s.load_settings(tmp_path)
+    assert loaded.loop_process is False and problem == ""
+    s.save_settings(tmp_path, loaded)
+    assert json.loads((tmp_path / s.SETTINGS_FILE).read_text())["loop_process"] is False
+
+
 @pytest.mark.parametrize(
     "text, words",
     [

@@ -7,7 +7,7 @@ import pytest
 
 def _start(window, qtbot):
     window.action_start.trigger()
-    qtbot.waitUntil(lambda: window.session.running, timeout=5000)
+    qtbot.waitUntil(lambda: window.session.running, timeout=20000)
 
 
 def test_after_a_restart_from_estop_the_window_says_running_not_estop(window, qtbot):
@@ -17,8 +17,8 @@ def test_after_a_restart_from_estop_the_window_says_running_not_estop(window, qt
     assert "E-STOP" in window.statusBar().currentMessage()
     _start(window, qtbot)
     qtbot.waitUntil(lambda: window.state_label.text() == "RUNNING", timeout=3000)
-    assert "E-STOP" not in window.statusBar().currentMessage()
-    assert "Running again" in window.statusBar().currentMessage()
+    assert "E-STOP" not in window.statusBar().currentMessage()  # not while it runs
+    qtbot.waitUntil(lambda: "Running again" in window.statusBar().currentMessage(), timeout=3000)
     assert window.reason_label.text() == ""
     window.session.stop()
 
@@ -37,15 +37,22 @@ def test_connecting_a_board_while_running_is_refused_and_never_claims_a_connecti
     window.session.stop()
 
 
-def test_a_failed_connect_keeps_the_chosen_kind_and_the_simulators_state(window, tmp_path):
+def test_a_failed_connect_keeps_the_chosen_kind_and_the_simulators_state(window, qtbot, tmp_path):
     hardware = window.panes["dock_hardware"]
-    sim = window.session.simulator
+    session = window.session
     window.panes["dock_simulator"].place_ball(-70.0, 45.0)
+    qtbot.waitUntil(lambda: session.simulator.ball_mm == pytest.approx((-70.0, 45.0), abs=0.5))
     hardware.board_kind.setCurrentIndex(hardware.board_kind.findData("ssc32"))
     hardware.port_combo.setCurrentText(str(tmp_path / "ttyUSB3"))  # no such device
-    hardware.connect_button.click()
-    assert hardware.board_kind.currentData() == "ssc32"  # the choice stays, to try again
-    assert "board not connected" in hardware.board_kind.toolTip()
-    assert window.session.simulator is sim  # not rebuilt: the ball is where it was put
-    assert sim.ball_mm == pytest.approx((-70.0, 45.0), abs=0.5)
+    hardware.connect_button.click()  # returns once the loop's process has tried it
     assert "Board connected" not in hardware.message.text()
+    assert "board not connected" in hardware.message.text().lower()
+    assert "board not connected" in session.fallbacks["board"]
+    qtbot.waitUntil(lambda: "board not connected" in hardware.board_kind.toolTip())
+    assert hardware.board_kind.currentData() == "ssc32"  # the choice stays, to try again
+    assert session.board is session.simulator
+    # Not rebuilt: the ball is where it was put (a new simulator starts it elsewhere), in the
+    # status the loop's process shares a few times a second.
+    qtbot.wait(300)
+    assert session.simulator.ball_mm == pytest.approx((-70.0, 45.0), abs=0.5)
+    assert "Board connected" not in window.statusBar().currentMessage()

@@ -1,7 +1,7 @@
 """Run by test_estop_xvfb.py in a child process on a real X server (Xvfb): the main window on
-the simulator with the loop running, a file dialog open, then real X input through the XTEST
-extension (what xdotool uses): Esc, then a click on the main window's E-STOP button. Prints
-one JSON line of what happened and how long each step took."""
+the simulator with the loop running (in its own process, as the app runs it), a file dialog open,
+then real X input through the XTEST extension (what xdotool uses): Esc, then a click on the main
+window's E-STOP button. Prints one JSON line of what happened and how long each step took."""
 
 from __future__ import annotations
 
@@ -89,9 +89,12 @@ def main() -> int:
             time.sleep(0.002)
         return cond()
 
+    def estop_flag() -> bool:  # what the loop's process reads before each tick
+        return session.station._host.estop_pressed
+
     def start_running() -> bool:
-        # The session hears of the loop's state through queued signals: let them arrive.
-        wait(lambda: session.state == session.loop.state.value.upper())
+        # Start is offered once the loop's process has opened the devices.
+        wait(win.action_start.isEnabled, timeout_s=60.0)
         session.place_ball(90.0, -70.0)
         win.action_start.trigger()
         return wait(lambda: session.running) and wait(
@@ -110,8 +113,8 @@ def main() -> int:
                 return
             record["dialog_open"] = d is not None and d.isVisible()
             record["dialog_active"] = d is not None and d.isActiveWindow()
-            record["state_before"] = session.loop.state.value
-            record["session_state_before"] = session.state
+            record["state_before"] = session.state
+            record["estop_flag_before"] = estop_flag()
             record["triggers_before"] = guard.triggered_count
             # Baseline: how long this GUI, as busy as it is now, takes to see a plain key.
             seen: list[float] = []
@@ -133,7 +136,11 @@ def main() -> int:
             t_sent = time.perf_counter()
             wait(lambda: guard.last_done_perf_s > t0, timeout_s=5.0)
             t1 = guard.last_done_perf_s if guard.last_done_perf_s > t0 else None
-            record["state_after"] = session.loop.state.value
+            record["state_after"] = session.state
+            record["estop_flag_after"] = estop_flag()
+            ticks = session.loop.ticks
+            wait(lambda: False, timeout_s=0.3)
+            record["ticks_after_estop"] = session.loop.ticks - ticks
             record["triggers_after"] = [guard.triggered_count, guard.last_reason]
             if t1 is not None:
                 record["ms_gesture_to_estop"] = (t1 - t0) * 1e3
