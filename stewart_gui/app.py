@@ -14,7 +14,8 @@ def build_window(
     Returns the window (not shown). A settings file that cannot be read is set aside and the
     defaults are used; the window's status bar says so. ``prepare=False`` leaves opening the
     camera, board and simulator to the caller (``window.session.prepare()``). The live loop runs
-    in its own process unless ``loop_process`` (default: ``settings.loop_process``, true) is off.
+    in its own process unless ``loop_process`` (default: ``settings.loop_process``, true) is off;
+    the argument is not written into the settings.
     """
     from stewart_gui import settings as settings_io
     from stewart_gui.widgets.main_window import MainWindow
@@ -22,9 +23,7 @@ def build_window(
 
     folder = settings_io.config_dir(config)
     settings, problem = settings_io.load_settings(folder)
-    if loop_process is not None:
-        settings.loop_process = loop_process
-    session = Session(settings=settings, config_dir=folder)
+    session = Session(settings=settings, config_dir=folder, loop_process=loop_process)
     window = MainWindow(session=session)
     session.setParent(window)
     window.restore_layout()

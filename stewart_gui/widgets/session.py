@@ -103,8 +103,10 @@ class Session(QObject):
     config_dir : Path
         Where :meth:`save` writes them.
     station : Station, optional
-        An existing station to bridge (default: a new one on ``settings``, its loop in its own
-        process unless ``settings.loop_process`` is off).
+        An existing station to bridge (default: a new one on ``settings``).
+    loop_process : bool, optional
+        The new station's loop runs in its own process (default: ``settings.loop_process``,
+        true unless the settings file turns it off); not written into the settings.
     """
 
     state_changed = Signal(str, str)  # state, reason
@@ -124,11 +126,14 @@ class Session(QObject):
         settings: Settings,
         config_dir: Path,
         station: Station | None = None,
+        loop_process: bool | None = None,
     ) -> None:
         super().__init__(parent)
         self.setObjectName("session")
+        if loop_process is None:
+            loop_process = settings.loop_process
         self.station = station or Station(
-            settings, config_dir=Path(config_dir), loop_process=settings.loop_process
+            settings, config_dir=Path(config_dir), loop_process=loop_process
         )
         st = self.station
         self._state_elsewhere.connect(self._on_state_elsewhere, Qt.ConnectionType.QueuedConnection)

@@ -124,8 +124,9 @@ def loop_process(request) -> bool | None:
 
 @pytest.fixture
 def make_window(qtbot, loop_process):
-    """Build, show and wait for a main window on the settings in a folder (the loop's process,
-    if any, has opened the devices when it returns); closed after the test."""
+    """Build, show and wait for a main window on the settings in a folder: it returns once Start
+    is offered (the loop's process, if any, has opened the devices and the window has heard of
+    it); closed after the test."""
     from stewart_gui.app import build_window
 
     made = []
@@ -138,7 +139,7 @@ def make_window(qtbot, loop_process):
             win.resize(*size)
         win.show()
         qtbot.waitExposed(win)
-        qtbot.waitUntil(lambda: win.session.available, timeout=30000)
+        qtbot.waitUntil(win.action_start.isEnabled, timeout=30000)
         return win
 
     yield make

@@ -90,7 +90,7 @@ def main() -> int:
         return cond()
 
     def estop_flag() -> bool:  # what the loop's process reads before each tick
-        return session.station._host.estop_pressed
+        return bool(session.station._host.estop_pressed)
 
     def start_running() -> bool:
         # Start is offered once the loop's process has opened the devices.
@@ -140,7 +140,7 @@ def main() -> int:
             record["estop_flag_after"] = estop_flag()
             ticks = session.loop.ticks
             wait(lambda: False, timeout_s=0.3)
-            record["ticks_after_estop"] = session.loop.ticks - ticks
+            record["ticks_after_estop"] = int(session.loop.ticks - ticks)
             record["triggers_after"] = [guard.triggered_count, guard.last_reason]
             if t1 is not None:
                 record["ms_gesture_to_estop"] = (t1 - t0) * 1e3
