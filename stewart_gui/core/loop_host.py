@@ -545,6 +545,8 @@ class _Host:
             loop.telemetry.clear()
             loop.estop_requested = self._estop_flag
             loop.tick_done.connect(self._on_tick)
+        self._board_t = -math.inf  # the new board's status, shared before the GUI looks
+        self._publish_status()
         rig = st.rig
         info: dict[str, Any] = {"type": "devices", "available": st.available}
         info["fallbacks"] = dict(st.fallbacks)

@@ -26,6 +26,8 @@ def running(window, qtbot):
     assert session.simulator is not None, "with no hardware the window starts on the simulator"
     assert "Simulator" in window.statusBar().currentMessage() or session.state == "IDLE"
     session.simulator.place_ball(90.0, -70.0)
+    # (the loop's process places it; its shared status says so a moment later)
+    qtbot.waitUntil(lambda: np.hypot(*session.simulator.ball_mm) > 100.0, timeout=5000)
     window.action_start.trigger()
     qtbot.waitUntil(lambda: session.running, timeout=20000)
     return window

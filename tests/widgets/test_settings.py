@@ -123,15 +123,12 @@ def test_a_bad_value_is_reset_to_its_default_with_a_message(tmp_path, data, fiel
     assert (tmp_path / s.SETTINGS_FILE).exists()
 
 
-def test_the_window_opens_on_settings_with_bad_names(qtbot, config_dir):
-    from stewart_gui.app import build_window
-
+def test_the_window_opens_on_settings_with_bad_names(qtbot, make_window, config_dir):
     config_dir.mkdir(parents=True)
     (config_dir / s.SETTINGS_FILE).write_text(
         json.dumps({"sim": {"ball": "lead"}, "estimator": "nope"})
     )
-    win = build_window(str(config_dir))
-    qtbot.addWidget(win)
+    win = make_window(config_dir)
     assert win.session.simulator is not None
     assert win.session.settings.sim.ball == s.Settings().sim.ball
     qtbot.waitUntil(lambda: "sim.ball" in win.statusBar().currentMessage(), timeout=2000)
