@@ -30,8 +30,22 @@ def build_window(
     if prepare:
         session.prepare()
     if problem:
-        session.message_posted.emit(problem, 15000)
+        _say_after_devices(session, problem)
     return window
+
+
+def _say_after_devices(session, text: str) -> None:
+    """Post ``text`` after what the opened devices say (with the loop in its own process, that
+    comes a moment later and would hide it), as it comes when they open here."""
+    if not session.station.loop_process or session.available:
+        session.message_posted.emit(text, 15000)
+        return
+
+    def say() -> None:
+        session.devices_changed.disconnect(say)
+        session.message_posted.emit(text, 15000)
+
+    session.devices_changed.connect(say)
 
 
 def show_window(config: str | None = None, *, loop_process: bool | None = None):

@@ -68,11 +68,10 @@ def test_layout_and_settings_survive_a_restart(qtbot, config_dir):
     second.close()
 
 
-def test_unreadable_settings_open_on_defaults_with_a_message(qtbot, config_dir):
+def test_unreadable_settings_open_on_defaults_with_a_message(qtbot, make_window, config_dir):
     config_dir.mkdir(parents=True)
     (config_dir / s.SETTINGS_FILE).write_text("{broken")
-    win = build_window(str(config_dir))
-    qtbot.addWidget(win)
+    win = make_window(config_dir)  # said after what the devices say, so it is not hidden
     assert "could not be read" in win.statusBar().currentMessage()
     # Defaults, except the ball's colour, learned from the simulator's camera on a first run.
     assert dataclasses.replace(win.session.settings, hsv_range=None) == s.Settings()
@@ -119,7 +118,7 @@ def test_gui_command_help(cli):
     assert result.returncode == 0 and "--config" in result.stdout
 
 
-def test_damaged_parts_of_the_settings_fall_back_with_messages(qtbot, config_dir):
+def test_damaged_parts_of_the_settings_fall_back_with_messages(qtbot, make_window, config_dir):
     settings = s.Settings(
         controller="fuzzy2",
         ruleset_json="{ not a rule set",
@@ -127,8 +126,7 @@ def test_damaged_parts_of_the_settings_fall_back_with_messages(qtbot, config_dir
         hsv_range={"h_min": 900},
     )
     s.save_settings(config_dir, settings)
-    win = build_window(str(config_dir))
-    qtbot.addWidget(win)
+    win = make_window(config_dir)
     text = "\n".join(win.messages)
     assert "Controller 'fuzzy2' not loaded" in text
     # Caught when the settings are read: reset to their defaults, with a message.
