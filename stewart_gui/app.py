@@ -6,12 +6,16 @@ import argparse
 import sys
 
 
-def build_window(config: str | None = None, *, prepare: bool = True):
+def build_window(
+    config: str | None = None, *, prepare: bool = True, loop_process: bool | None = None
+):
     """Create the session and the main window from the settings in ``config`` (or the default).
 
     Returns the window (not shown). A settings file that cannot be read is set aside and the
     defaults are used; the window's status bar says so. ``prepare=False`` leaves opening the
-    camera, board and simulator to the caller (``window.session.prepare()``).
+    camera, board and simulator to the caller (``window.session.prepare()``). The live loop runs
+    in its own process unless ``loop_process`` (default: ``settings.loop_process``, true) is off;
+    the argument is not written into the settings.
     """
     from stewart_gui import settings as settings_io
     from stewart_gui.widgets.main_window import MainWindow
@@ -19,22 +23,37 @@ def build_window(config: str | None = None, *, prepare: bool = True):
 
     folder = settings_io.config_dir(config)
     settings, problem = settings_io.load_settings(folder)
-    session = Session(settings=settings, config_dir=folder)
+    session = Session(settings=settings, config_dir=folder, loop_process=loop_process)
     window = MainWindow(session=session)
     session.setParent(window)
     window.restore_layout()
     if prepare:
         session.prepare()
     if problem:
-        session.message_posted.emit(problem, 15000)
+        _say_after_devices(session, problem)
     return window
 
 
-def show_window(config: str | None = None):
-    """Build and show the main window; the devices open just after it is on screen."""
+def _say_after_devices(session, text: str) -> None:
+    """Post ``text`` after what the opened devices say (with the loop in its own process, that
+    comes a moment later and would hide it), as it comes when they open here."""
+    if not session.station.loop_process or session.available:
+        session.message_posted.emit(text, 15000)
+        return
+
+    def say() -> None:
+        session.devices_changed.disconnect(say)
+        session.message_posted.emit(text, 15000)
+
+    session.devices_changed.connect(say)
+
+
+def show_window(config: str | None = None, *, loop_process: bool | None = None):
+    """Build and show the main window; the devices open just after it is on screen (with the
+    loop in its own process, that process is asked for then, never waited for)."""
     from PySide6.QtCore import QTimer
 
-    window = build_window(config, prepare=False)
+    window = build_window(config, prepare=False, loop_process=loop_process)
     window.show()
     QTimer.singleShot(0, window.session.prepare)
     return window

@@ -104,6 +104,9 @@ class Session(QObject):
         Where :meth:`save` writes them.
     station : Station, optional
         An existing station to bridge (default: a new one on ``settings``).
+    loop_process : bool, optional
+        The new station's loop runs in its own process (default: ``settings.loop_process``,
+        true unless the settings file turns it off); not written into the settings.
     """
 
     state_changed = Signal(str, str)  # state, reason
@@ -123,10 +126,15 @@ class Session(QObject):
         settings: Settings,
         config_dir: Path,
         station: Station | None = None,
+        loop_process: bool | None = None,
     ) -> None:
         super().__init__(parent)
         self.setObjectName("session")
-        self.station = station or Station(settings, config_dir=Path(config_dir))
+        if loop_process is None:
+            loop_process = settings.loop_process
+        self.station = station or Station(
+            settings, config_dir=Path(config_dir), loop_process=loop_process
+        )
         st = self.station
         self._state_elsewhere.connect(self._on_state_elsewhere, Qt.ConnectionType.QueuedConnection)
         st.state_changed.connect(self._on_station_state)
