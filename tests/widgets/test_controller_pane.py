@@ -157,6 +157,7 @@ def test_switching_to_pid_from_edits_can_be_undone_on_the_pid_page(pane):
     assert pane.stack.currentWidget() is pane.editor
 
 
+@pytest.mark.loop_in_process  # the loop's controller object
 def test_exporting_tuned_pd_to_fis_writes_its_compensation_beside_it(pane, tmp_path):
     from stewart_gui.core.control import CompensatedController
 
