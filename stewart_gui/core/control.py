@@ -425,8 +425,8 @@ class Compensation:
     action on the predicted error within ``integral_band_mm``, at most ``integral_limit_deg``
     (a plate that is not level at home, a camera off scale). rolling_factor: k of the ball
     (3/5 for a ping-pong ball). delay_s: the rig's, from the moment a measured position was
-    true to the servos acting (set from the rig profile when the loop is built; see
-    :attr:`~stewart_gui.core.sim.profiles.RigProfile.control_delay_s`); stamp_lag_s: how much
+    true to the servos acting (set from the rig's facts when the loop is built; see
+    :class:`RigFacts`); stamp_lag_s: how much
     of it is before the measurement's timestamp (a webcam stamped on arrival: its latency).
 
     The servos (degrees of servo angle; a rig profile or a fit gives them, see

@@ -181,7 +181,8 @@ def test_a_gui_job_on_the_webcam_rig_runs_the_controller_the_cli_runs():
     told = _told(cli)
     # the profile's own account of its delay, and its servos and plate as the file gives them
     assert told == RigFacts.from_profile(profile)
-    assert told.delay_s == pytest.approx(profile.control_delay_s)
+    # the webcam's 80 ms, half of a 30 fps frame waiting for the tick, and the servos' lag
+    assert told.delay_s == pytest.approx(0.080 + 0.5 / 30.0 + profile.servo_lag_ms / 1000.0)
     assert told.stamp_lag_s == pytest.approx(0.080)
     assert (told.servo_backlash_deg, told.servo_dead_band_deg) == (0.5, 0.25)
     assert told.servo_rate_deg_s == pytest.approx(60.0 / 0.17 * (1.0 - 0.5 * 0.3))

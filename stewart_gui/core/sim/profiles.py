@@ -102,24 +102,6 @@ class RigProfile:
             return self.latency_ms / 1000.0
         return self.latency_frames / self.fps
 
-    @property
-    def control_delay_s(self) -> float:
-        """From the moment a measured position was true to the moment the servos act on the
-        command computed from it: the camera's latency, half a frame of waiting for the loop's
-        tick, and the servos' lag (a latency-compensating controller predicts this far)."""
-        if self.sensor == "true":
-            wait = 0.0
-        else:
-            wait = 0.5 / self.fps
-        lag = 0.0 if self.ideal_servos else self.servo_lag_ms / 1000.0
-        return self.latency_s + wait + lag
-
-    @property
-    def stamp_lag_s(self) -> float:
-        """The part of :attr:`control_delay_s` before a frame's timestamp: the latency of a
-        camera stamped on arrival, nothing for one stamped at exposure."""
-        return self.latency_s if self.timestamp == "arrival" and self.sensor == "camera" else 0.0
-
     def replace(self, **changes: Any) -> RigProfile:
         """A copy with ``changes`` (attribute names), checked like a file's values."""
         new = dataclasses.replace(self, **changes)
