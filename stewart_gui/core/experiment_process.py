@@ -16,13 +16,13 @@ from __future__ import annotations
 import dataclasses
 import math
 import multiprocessing
-import os
 import queue as queue_module
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from stewart_gui.core.priority import lower_priority, share_the_loops_core
 
 #: Seconds of wall time between two progress messages from the job.
 PROGRESS_EVERY_S = 0.2
@@ -116,22 +116,6 @@ def _metrics_row(index: int, result) -> dict:
     row = result.to_dict()
     row["index"] = index
     return row
-
-
-def _lower_priority() -> None:
-    """The job yields to the live loop and the GUI: the lowest priority (POSIX nice 19; on
-    Windows, below-normal priority class). On a free core it runs as fast as ever."""
-    if hasattr(os, "nice"):
-        try:
-            os.nice(19)
-        except OSError:
-            pass
-    elif sys.platform == "win32":  # pragma: no cover - not on the CI's Linux
-        import ctypes
-
-        below_normal = 0x4000
-        kernel32 = ctypes.windll.kernel32  # type: ignore[attr-defined]
-        kernel32.SetPriorityClass(kernel32.GetCurrentProcess(), below_normal)
 
 
 def run_plan(plan: dict, send, cancel) -> None:
@@ -243,7 +227,8 @@ def _tune(plan: dict, config, cancel, send, on_time) -> dict:
 
 def _child(plan: dict, results, cancel) -> None:
     """The job process's entry point (module level: the spawn method imports it by name)."""
-    _lower_priority()
+    lower_priority()
+    share_the_loops_core()
     run_plan(plan, results.put, cancel)
 
 

@@ -214,8 +214,17 @@ class VisionSensor:
         frame = self.source.read()
         if frame is None:
             return None
-        det = self.pipeline.process(frame.image_bgr, tilt_deg=self.tilt_deg)
+        det = self.pipeline.process(frame.image_bgr, tilt_deg=self.tilt_deg, plate_later=True)
         return Measurement(frame.timestamp_s, det.ball_mm, frame, det)
+
+    def after_tick(self) -> None:
+        """The work that can wait until the command is out, so that every tick's path from
+        frame to servos costs about the same: the plate's routine re-detection, and the
+        source's own preparation of its next frame (the simulator draws it)."""
+        self.pipeline.refresh_plate()
+        prefetch = getattr(self.source, "prefetch", None)
+        if prefetch is not None:
+            prefetch()
 
 
 class IdealSensor:
@@ -677,6 +686,9 @@ class ControlLoop:
         self._stage = "camera lost"
         try:
             self._tick()
+            if isinstance(self.sensor, VisionSensor):
+                self._stage = "vision failed"
+                self.sensor.after_tick()
         except _Refused as exc:
             self._fault(str(exc))
         except Exception as exc:  # every stage inside the fault handling, never a dead thread

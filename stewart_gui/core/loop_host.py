@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from stewart_gui.core.loop import TELEMETRY_FIELDS, Telemetry
+from stewart_gui.core.priority import keep_off_the_loops_core, share_the_loops_core
 
 #: Rows of telemetry kept (10 minutes at 240 Hz, the fastest camera the settings allow); pages
 #: of shared memory cost nothing until written.
@@ -324,6 +325,7 @@ class LoopHost:
             name="stewart-gui loop",
             daemon=True,  # ended by multiprocessing if this process exits normally
         )
+        self._give_back_the_core = keep_off_the_loops_core()
         self._process.start()
         self._reader = threading.Thread(target=self._read_events, name="LoopHost events")
         self._reader.daemon = True
@@ -466,6 +468,7 @@ class LoopHost:
         if self._process.is_alive():
             self._process.terminate()
             self._process.join(1.0)
+        self._give_back_the_core()
         if self._reader is not threading.current_thread():
             self._reader.join(1.0)
         self._commands.cancel_join_thread()  # the process is gone: nothing will read the rest
@@ -481,6 +484,7 @@ class LoopHost:
 
 def _host_main(shm_name: str, settings: dict, config_dir, *, commands, events) -> None:
     """The loop process's entry point (module level: the spawn method imports it by name)."""
+    share_the_loops_core()
     _Host(shm_name, settings, config_dir, commands, events).serve()
 
 

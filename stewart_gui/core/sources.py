@@ -43,6 +43,9 @@ class Frame:
 
 @runtime_checkable
 class FrameSource(Protocol):
+    """A camera, a video file, the simulator. A source may also have ``prefetch()``: work for
+    the next frame that the loop runs in its idle time (the simulator draws it then)."""
+
     name: str
 
     def open(self) -> None: ...

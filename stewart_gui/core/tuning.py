@@ -32,6 +32,7 @@ from stewart_gui.core.control import (
     FuzzyController,
     PIDController,
 )
+from stewart_gui.core.priority import app_cpus, lower_priority, use_cpus
 from stewart_gui.core.sim.profiles import RigProfile, randomised
 
 
@@ -180,14 +181,23 @@ def seeded_rigs(base: RigProfile, count: int) -> list[RigProfile]:
     return [randomised(base, seed) for seed in range(max(1, count))]
 
 
-def _ignore_sigint() -> None:  # worker initializer: Ctrl-C is the parent's to handle
+def _worker_init(cpus: set[int] | None) -> None:
+    """Ctrl-C is the parent's to handle; the live loop and the GUI come first; every core the
+    tuning job had (it may keep to the loop's core itself: core.priority)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    lower_priority()
+    use_cpus(cpus)
 
 
 def make_pool(workers: int | None = None) -> ProcessPoolExecutor:
     """A pool of ``workers`` processes (default: every core), spawn context."""
     n = workers or os.cpu_count() or 1
-    return ProcessPoolExecutor(n, mp_context=get_context("spawn"), initializer=_ignore_sigint)
+    return ProcessPoolExecutor(
+        n,
+        mp_context=get_context("spawn"),
+        initializer=_worker_init,
+        initargs=(app_cpus(),),
+    )
 
 
 def evaluate(pool: Executor | None, jobs: Sequence[Job]) -> list[dict]:

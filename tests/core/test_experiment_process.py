@@ -206,3 +206,18 @@ def test_a_hardware_rig_is_told_what_its_camera_says_and_a_real_board_no_play():
     # the twin's camera (one frame at 60 fps, stamped at capture), a real board: no play known
     assert b.delay_s == pytest.approx(1 / 60 + 0.5 / 60 + 0.02) and b.stamp_lag_s == 0.0
     assert b.servo_dead_band_deg == b.servo_backlash_deg == b.servo_rate_deg_s == 0.0
+
+
+@pytest.mark.skipif(not hasattr(os, "SCHED_IDLE"), reason="Linux scheduling classes")
+def test_the_job_yields_to_the_live_loop_in_the_idle_class():
+    job = ExperimentJob(_plan(duration_s=600.0))
+    try:
+        end = time.monotonic() + 60.0
+        while not job.poll() and not job.finished and time.monotonic() < end:
+            time.sleep(0.02)  # the first progress message: the job's own code is running
+        assert os.sched_getscheduler(job.pid) == os.SCHED_IDLE
+        assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the caller keeps its class
+    finally:
+        job.cancel()
+        _wait_done(job)
+        job.close()

@@ -288,3 +288,25 @@ def test_the_vision_sees_the_tilt_the_loop_just_sent():
     cmds = np.c_[t["roll_cmd_deg"], t["pitch_cmd_deg"]]
     np.testing.assert_allclose(np.array(hints[-20:]), cmds[-21:-1])
     assert np.abs(t["roll_cmd_deg"]).max() > 1.0 and np.abs(t["pitch_cmd_deg"]).max() > 1.0
+
+
+def test_the_plates_routine_redetection_runs_after_the_command_is_out():
+    """Every few frames the plate is found again (a few ms): the loop runs that after the
+    board write, so no command waits for it; the next frame uses the refreshed plate."""
+    from stewart_gui.core.experiment import ExperimentConfig, build_sim_loop
+
+    loop, sim = build_sim_loop(_pid(), ExperimentConfig(duration_s=1.0))
+    sim.place_ball(100.0, -60.0)
+    pipeline, events = loop.sensor.pipeline, []
+    write, refresh, detect = sim.write_pulses, pipeline.refresh_plate, pipeline._redetect_plate
+    sim.write_pulses = lambda pulses: (events.append("w"), write(pulses))[1]
+    pipeline.refresh_plate = lambda: (events.append("r"), refresh())[1]
+    pipeline._redetect_plate = lambda frame: (events.append("p"), detect(frame))[1]
+    loop.run(1.0)
+    ticks = "".join(events)  # w(rite), r(efresh_plate), p(late found)
+    every = pipeline.config.plate_redetect_every
+    first = ticks.index("p")
+    assert "w" not in ticks[:first]  # the first frame finds the plate before any command
+    again = [i for i, c in enumerate(ticks) if c == "p" and i > first]
+    assert all(ticks[i - 1] == "r" for i in again)  # found again only inside refresh_plate()
+    assert len(again) >= ticks.count("w") // (every + 2)  # and as often as before

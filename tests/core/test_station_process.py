@@ -168,6 +168,7 @@ def test_the_loop_keeps_its_rate_while_an_experiment_runs(hosted):
     job = hosted.start_experiment(plan)
     assert _wait(lambda: job.poll() is not None and job.fraction > 0, 30.0)
     assert len({os.getpid(), hosted._host.pid, job.pid}) == 3
+    _assert_the_cores_are_shared_out(hosted._host.pid, job.pid)
     time.sleep(0.5)
     t0 = time.monotonic()
     time.sleep(3.0)
@@ -177,6 +178,34 @@ def test_the_loop_keeps_its_rate_while_an_experiment_runs(hosted):
     rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
     nominal = 1.0 / hosted.loop.config.period_s
     assert rate >= 0.8 * nominal, f"{rate:.1f} Hz with an experiment (nominal {nominal:.0f} Hz)"
+
+
+def _assert_the_cores_are_shared_out(loop_pid: int, job_pid: int) -> None:
+    """core.priority: the loop has the last core; the experiment fills its idle time there in
+    the idle class; this (the GUI's) process keeps to the others."""
+    if not hasattr(os, "sched_setaffinity") or len(_BEFORE) < 2:
+        return
+    last = max(_BEFORE)
+    assert os.sched_getaffinity(loop_pid) == {last}
+    assert os.sched_getaffinity(job_pid) == {last}
+    assert os.sched_getscheduler(job_pid) == os.SCHED_IDLE
+    assert os.sched_getaffinity(0) == _BEFORE - {last}
+
+
+_BEFORE = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else set()
+
+
+@pytest.mark.skipif(len(_BEFORE) < 2, reason="needs two cores and Linux affinity")
+def test_the_windows_process_gets_its_cores_back_when_the_loops_process_ends():
+    station = Station(Settings(), loop_process=True)
+    station.prepare()
+    try:
+        assert _wait(lambda: station.available), station.reason
+        assert max(_BEFORE) not in os.sched_getaffinity(0)
+    finally:
+        station.shutdown()
+    assert os.sched_getaffinity(0) == _BEFORE
+    assert "STEWART_GUI_LOOP_CPU" not in os.environ
 
 
 def test_the_loop_process_levels_and_ends_when_the_windows_process_dies(tmp_path):

@@ -89,10 +89,12 @@ class VirtualCamera:
             raise ValueError(f"camera rotation must be one of {ROTATIONS_DEG}, not {rotation_deg}")
         self.config.rotation_deg, self.config.mirrored = int(rotation_deg), bool(mirrored)
         self._view = np.linalg.inv(orientation_matrix(rotation_deg, mirrored))
+        self.version = getattr(self, "version", 0) + 1  # an image drawn before looks different
 
     def set_gradient(self, gradient: float) -> None:
         """Lighting: brightness falls by ``gradient`` from the top-left to the bottom-right."""
         self.config.gradient = gradient
+        self.version = getattr(self, "version", 0) + 1
         h, w = self._frame.shape[:2]
         if gradient <= 0.0:
             self._gain = None
@@ -144,8 +146,10 @@ class VirtualCamera:
         colour_bgr,
         *,
         ball_visible: bool = True,
+        noise: bool = True,
     ) -> np.ndarray:
-        """One frame (a buffer reused by the next call: copy it to keep it).
+        """One frame (a buffer reused by the next call: copy it to keep it); with ``noise``
+        False, without the sensor noise (:meth:`add_noise` adds it later, as it would have).
 
         Parameters
         ----------
@@ -183,9 +187,14 @@ class VirtualCamera:
             )
         if self._gain is not None:
             cv2.multiply(img, self._gain, dst=img, scale=1.0 / 255.0)
+        if noise:
+            self.add_noise(img)
+        return img
+
+    def add_noise(self, img: np.ndarray) -> None:
+        """The sensor noise on ``img``, in place (one draw of the camera's generator)."""
         if self._noise is not None:
             dy, dx = self.rng.integers(self._NOISE_MARGIN, size=2)
             h, w = img.shape[:2]
             cv2.add(img, self._noise[0][dy : dy + h, dx : dx + w], dst=img)
             cv2.subtract(img, self._noise[1][dy : dy + h, dx : dx + w], dst=img)
-        return img

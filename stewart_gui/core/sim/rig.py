@@ -157,6 +157,7 @@ class SimRig:
         self._tilt_rates = np.zeros(4)  # roll, pitch (deg) and their rates (deg/s), last step
         self._next_capture = 0
         self._delivered = -1
+        self._ahead: tuple[tuple, np.ndarray] | None = None  # (key, image) drawn by prefetch()
         self._connected = False
         self._counters = LinkCounters()
         self._open = False
@@ -300,17 +301,42 @@ class SimRig:
         if snap is None or snap.index <= self._delivered:
             return None
         self._delivered = snap.index
+        ahead, self._ahead = self._ahead, None
+        if ahead is not None and ahead[0] == self._image_key(snap):
+            img = ahead[1]  # drawn in the loop's idle time (prefetch)
+        else:
+            img = self._draw(snap).copy()
+        self.camera.add_noise(img)
+        stamp = snap.arrival_s if self.config.timing.timestamp == "arrival" else snap.t_s
+        return Frame(img, stamp, snap.index)
+
+    @_locked
+    def prefetch(self) -> None:
+        """Simulate up to now and draw the newest frame captured and not yet delivered, so the
+        next :meth:`read` only hands it over: the loop calls this after its board write, in
+        its idle time. A real camera's frame is exposed and buffered before it is read too;
+        the twin's own drawing should not cost the loop time a real rig does not spend."""
+        self._advance_to(self.clock.now())
+        snap = self._frames[-1] if self._frames else None
+        if snap is not None and snap.index > self._delivered:
+            self._ahead = (self._image_key(snap), self._draw(snap).copy())
+
+    def _image_key(self, snap: _Snapshot) -> tuple:
+        """What the image of ``snap`` depends on besides the snapshot itself."""
         ball = self.plant.config.ball
-        img = self.camera.render(
+        return (snap.index, self.camera.version, ball.radius_mm, tuple(ball.colour_bgr))
+
+    def _draw(self, snap: _Snapshot) -> np.ndarray:
+        ball = self.plant.config.ball
+        return self.camera.render(
             snap.rotation,
             snap.offset,
             snap.ball,
             ball.radius_mm,
             ball.colour_bgr,
             ball_visible=snap.visible,
+            noise=False,
         )
-        stamp = snap.arrival_s if self.config.timing.timestamp == "arrival" else snap.t_s
-        return Frame(img.copy(), stamp, snap.index)
 
     # -- ServoBoard ------------------------------------------------------------------------------
     port = "sim://"

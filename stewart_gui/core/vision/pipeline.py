@@ -367,6 +367,7 @@ class VisionPipeline:
         self._pale_ball = self.config.ball.s_min < 40
         self._plate: _Plate | None = None
         self._plate_age = 0
+        self._refresh_pending = False  # a periodic re-detection left for refresh_plate()
         self._last_ball: tuple[float, float] | None = None
         self._last_radius_px: float | None = None
         self._last_step_px = 0.0
@@ -557,7 +558,7 @@ class VisionPipeline:
         plate_like = (grey > plate.dark_threshold) if plate.light else (grey < plate.dark_threshold)
         return bool(np.any(plate_like != inside))
 
-    def _update_plate(self, frame: np.ndarray, timer: _Timer) -> None:
+    def _update_plate(self, frame: np.ndarray, timer: _Timer, later: bool = False) -> None:
         cfg = self.config
         if cfg.plate_corners_px is not None:
             if self._plate is None or self._plate.mask.shape != frame.shape[:2]:
@@ -572,17 +573,39 @@ class VisionPipeline:
                 or self._plate_age >= cfg.plate_redetect_every
             )
         else:
-            due = (
+            urgent = (
                 not cfg.tracking
-                or self._plate_age >= cfg.plate_redetect_every
+                or self._refresh_pending  # left for later, and later never came
                 or self._plate.mask.shape != frame.shape[:2]
                 or self._plate_moved(frame)
             )
+            due = urgent or self._plate_age >= cfg.plate_redetect_every
+            if due and not urgent and later:
+                # Only the routine re-detection waits; a moved plate is followed at once.
+                self._refresh_pending, due = True, False
         if not due:
             self._plate_age += 1
             timer.lap("plate")
             return
+        self._redetect_plate(frame)
+        timer.lap("plate")
+
+    def refresh_plate(self) -> None:
+        """Run the plate re-detection the last frame left for later (``process(...,
+        plate_later=True)``) on that frame. The live loop calls this after its board write, in
+        the tick's idle time, so the periodic re-detection (a few ms) never delays a command;
+        the next frame uses the refreshed plate."""
+        if not self._refresh_pending:
+            return
+        had_plate = self._plate is not None
+        self._redetect_plate(self._frame)
+        if had_plate and self._plate is None:
+            self._last_ball = None  # the plate went: its scale and window with it
+
+    def _redetect_plate(self, frame: np.ndarray) -> None:
+        cfg = self.config
         self._plate_age = 0
+        self._refresh_pending = False
         if cfg.markers:
             gray = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
             undistort = None if cfg.lens is None else cfg.lens.undistort_px
@@ -593,7 +616,6 @@ class VisionPipeline:
             else:
                 corners = self._smoother.update(mfit.corners_px)
                 self._plate = self._make_plate(corners, frame, False, None, "markers")
-            timer.lap("plate")
             return
         fit = self._find_plate_near(frame) if self._plate is not None else None
         if fit is None:
@@ -611,7 +633,6 @@ class VisionPipeline:
         else:
             corners = self._smoother.update(fit.corners_px)
             self._plate = self._make_plate(corners, frame, fit.light, fit.dark_threshold, "outline")
-        timer.lap("plate")
 
     def _find_plate_near(self, frame: np.ndarray) -> PlateFit | None:
         """Re-detect the plate around where it was (cheaper than the whole frame); None if it
@@ -1009,6 +1030,7 @@ class VisionPipeline:
         *,
         keep_stages: bool = False,
         tilt_deg: tuple[float, float] | None = None,
+        plate_later: bool = False,
     ) -> Detection:
         """Find the plate and the ball in one BGR frame.
 
@@ -1034,7 +1056,7 @@ class VisionPipeline:
             stages["raw"] = frame_bgr
         self._frame = frame_bgr
         plate_before = self._plate
-        self._update_plate(frame_bgr, timer)
+        self._update_plate(frame_bgr, timer, plate_later and not keep_stages)
         plate = self._plate
         if plate is None and plate_before is not None:
             self._last_ball = None  # the plate went: its scale and window with it

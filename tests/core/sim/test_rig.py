@@ -129,3 +129,47 @@ def test_bad_settings_are_refused():
         rig.set_ball("bowling")
     with pytest.raises(ValueError, match="speed"):
         rig.set_servo_speed(0)
+
+
+def _frames_with(prefetch: bool, change=None, n: int = 40):
+    from stewart_gui.core.sim.camera import CameraConfig
+
+    rig, clock = _rig(camera=CameraConfig(noise_sigma=6.0, gradient=0.2, latency_frames=1))
+    rig.place_ball(60.0, -40.0)
+    rig.write_pulses(rig.calibration.angles_to_pulses(rig.solver.angles_deg(3.0, -2.0)).pulses_us)
+    rig.open()
+    frames = []
+    for i in range(n):
+        clock.sleep_until(clock.now() + 1 / 60)
+        f = rig.read()
+        if f is not None:
+            frames.append(f)
+        if prefetch:
+            rig.prefetch()
+        if change is not None and i == n // 2:
+            change(rig)
+    return frames
+
+
+def test_a_frame_drawn_ahead_is_the_frame_read_would_have_drawn():
+    """prefetch() draws the next frame in the loop's idle time: the same pixels, noise and all."""
+    plain, ahead = _frames_with(False), _frames_with(True)
+    assert len(plain) == len(ahead) >= 35
+    for a, b in zip(plain, ahead):
+        assert (a.index, a.timestamp_s) == (b.index, b.timestamp_s)
+        np.testing.assert_array_equal(a.image_bgr, b.image_bgr)
+    assert len({f.image_bgr.tobytes() for f in ahead}) == len(ahead)  # noise differs frame to frame
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        lambda rig: rig.set_gradient(0.6),
+        lambda rig: rig.set_camera_orientation(90, True),
+        lambda rig: rig.set_ball("steel"),
+    ],
+)
+def test_a_change_between_prefetch_and_read_shows_in_the_next_frame(change):
+    plain, ahead = _frames_with(False, change), _frames_with(True, change)
+    for a, b in zip(plain, ahead):
+        np.testing.assert_array_equal(a.image_bgr, b.image_bgr)

@@ -378,3 +378,47 @@ def test_bad_frame_is_a_value_error():
         VisionPipeline().process(np.zeros((10, 10), np.uint8))
     with pytest.raises(ValueError, match="8-bit"):
         VisionPipeline().process(np.zeros((10, 10, 3), np.float32))
+
+
+def _shifted(dx_mm: float):
+    return render(SynthScene(plate_offset_mm=(dx_mm, 0.0), balls=[SynthBall(20, 10)]))
+
+
+def test_routine_plate_redetection_waits_for_refresh_plate():
+    """The live loop's way: the due re-detection runs in refresh_plate(), after the command."""
+    every = VisionConfig().plate_redetect_every
+    pipeline = VisionPipeline(config(plate_smoothing=0.0))
+    still = _shifted(0.0)
+    for _ in range(every + 1):  # found, then followed: the next frame's re-detection is due
+        pipeline.process(still.image_bgr, plate_later=True)
+    crept = _shifted(1.5)  # ~2 px: inside the edge probes' reach, so only the routine sees it
+    step_px = np.abs(crept.plate_corners_px - still.plate_corners_px).max()
+    assert 1.0 < step_px < 4.0
+    det = pipeline.process(crept.image_bgr, plate_later=True)  # due now, left for later
+    assert np.abs(det.plate_corners_px - still.plate_corners_px).max() < 0.5
+    assert error_mm(det, (20 + 1.5, 10)) <= 1.0  # the ball, on the plate as last found
+    pipeline.refresh_plate()
+    det = pipeline.process(crept.image_bgr, plate_later=True)
+    assert np.abs(det.plate_corners_px - crept.plate_corners_px).max() < 0.5
+    assert error_mm(det, (20, 10)) <= 1.0
+
+
+def test_a_redetection_left_for_later_and_never_run_runs_on_the_next_frame():
+    every = VisionConfig().plate_redetect_every
+    pipeline = VisionPipeline(config(plate_smoothing=0.0))
+    for _ in range(every + 2):  # the last one's re-detection is left for later
+        pipeline.process(_shifted(0.0).image_bgr, plate_later=True)
+    crept = _shifted(1.5)
+    # A caller that asks for later but never calls refresh_plate(): the next frame does it.
+    det = pipeline.process(crept.image_bgr, plate_later=True)
+    assert np.abs(det.plate_corners_px - crept.plate_corners_px).max() < 0.5
+
+
+def test_a_moved_plate_is_followed_at_once_even_when_refreshes_wait():
+    pipeline = VisionPipeline(config())
+    for _ in range(2):
+        pipeline.process(_shifted(0.0).image_bgr, plate_later=True)
+    moved = render(SynthScene(plate_offset_mm=(15, -10), balls=[SynthBall(20, 10)]))
+    det = pipeline.process(moved.image_bgr, plate_later=True)
+    assert np.abs(det.plate_corners_px - moved.plate_corners_px).max() < 0.5
+    assert error_mm(det, (20, 10)) <= 1.0
