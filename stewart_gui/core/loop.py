@@ -435,6 +435,12 @@ class LoopState(str, enum.Enum):
     ESTOP = "e-stop"
 
 
+#: How often a frame-synced tick looks again for a frame that is due (s).
+FRAME_POLL_S = 0.001
+#: How far after a late frame's arrival the synced ticks fall from then on (s).
+FRAME_MARGIN_S = 0.001
+
+
 @dataclass
 class LoopConfig:
     """period_s: tick period. on_fault: "level" or "hold". ball_lost_frames: frames in a row
@@ -446,7 +452,13 @@ class LoopConfig:
     farther than this from the plate's centre (on either axis) is a sensor fault, not a
     position to chase. command_limit_deg: a controller's tilt (roll and pitch together) beyond
     this is a controller fault, not a command to clamp; None means 1.25 times the workspace's
-    largest tilt (controllers are limited to its smallest, so only a broken one gets there)."""
+    largest tilt (controllers are limited to its smallest, so only a broken one gets there).
+    frame_sync: a tick that finds no new frame looks again every :data:`FRAME_POLL_S` for up
+    to half a period (the frame is due any moment) instead of a whole period later, and the
+    ticks then follow the frames' phase, :data:`FRAME_MARGIN_S` after them: a loop on its own
+    clock at the camera's rate otherwise sits on the frames' arrival and, with any jitter,
+    misses one now and then (a doubled period). The live loop syncs; experiments keep the
+    fixed grid of ticks (the same results as ever)."""
 
     period_s: float = 0.01
     on_fault: str = "level"
@@ -456,6 +468,7 @@ class LoopConfig:
     relative_rate: bool = True
     ball_limit_mm: float = 1000.0
     command_limit_deg: float | None = None
+    frame_sync: bool = False
 
     def __post_init__(self) -> None:
         if self.on_fault not in ("level", "hold"):
@@ -646,14 +659,25 @@ class ControlLoop:
         self._last_heartbeat_s = time.monotonic()  # a run starts with the GUI's benefit of doubt
         self._set_state(LoopState.RUNNING, "running")
         period = self.config.period_s
+        sync = self.config.frame_sync
         clock = self.clock
         try:
             t_next = clock.now()
             t_end = None if duration_s is None else t_next + duration_s
+            waiting = False
             while not self._stop.is_set() and self.state is LoopState.RUNNING:
                 if t_end is not None and t_next >= t_end - 1e-9:
                     break
+                t_tick = clock.now()
                 self.tick()
+                if sync:
+                    if self._no_frame and t_tick - t_next < period / 2:
+                        waiting = True  # the frame is due: look again in a moment
+                        clock.sleep_until(t_tick + FRAME_POLL_S)
+                        continue
+                    if waiting and not self._no_frame:
+                        t_next = t_tick + FRAME_MARGIN_S  # follow the frames, just after them
+                    waiting = False
                 t_next += period
                 now = clock.now()
                 if t_next < now - period:  # fell behind (a slow tick): skip, don't burst
@@ -686,7 +710,7 @@ class ControlLoop:
         self._stage = "camera lost"
         try:
             self._tick()
-            if isinstance(self.sensor, VisionSensor):
+            if isinstance(self.sensor, VisionSensor) and not self._no_frame:
                 self._stage = "vision failed"
                 self.sensor.after_tick()
         except _Refused as exc:
@@ -699,6 +723,7 @@ class ControlLoop:
         perf = time.perf_counter
         cfg = self.config
         t0 = perf()
+        self._no_frame = False
         if self.estop_requested is not None and self.estop_requested():
             self.estop()
             return
@@ -709,6 +734,7 @@ class ControlLoop:
         m = self.sensor.read()
         t1 = perf()
         now = self.clock.now()
+        self._no_frame = m is None
         if m is None:
             since = now - (self._last_seen_t if self._last_seen_t is not None else self._started_t)
             if since > cfg.camera_timeout_s:

@@ -273,6 +273,7 @@ def build_loop(
     period_s: float | None = None,
     telemetry_s: float = 120.0,
     setpoint=(0.0, 0.0),
+    frame_sync: bool = False,
 ) -> ControlLoop:
     """The control loop closed around ``rig`` (the one place a loop is assembled).
 
@@ -291,6 +292,8 @@ def build_loop(
     telemetry_s : float
         Seconds of telemetry kept.
     setpoint : tuple or trajectory
+    frame_sync : bool
+        The ticks follow the camera's frames (the live loop; :class:`LoopConfig`).
     """
     if ideal_sensor:
         if rig.simulator is None:
@@ -313,6 +316,6 @@ def build_loop(
         geometry=rig.geometry,
         calibration=rig.calibration,
         clock=rig.clock,
-        config=LoopConfig(period_s=period, telemetry_s=telemetry_s),
+        config=LoopConfig(period_s=period, telemetry_s=telemetry_s, frame_sync=frame_sync),
         setpoint=setpoint,
     )

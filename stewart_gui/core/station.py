@@ -808,6 +808,7 @@ class Station:
             vision_config=dataclasses.replace(self.pipeline.config),
             telemetry_s=TELEMETRY_S,
             setpoint=tuple(s.setpoint_mm),
+            frame_sync=True,
         )
         self.loop.state_changed.connect(self._on_loop_state)
         self.available = True

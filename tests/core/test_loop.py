@@ -12,6 +12,7 @@ from stewart_gui.core.control import PIDController, make_estimator
 from stewart_gui.core.geometry import PlatformGeometry, Pose
 from stewart_gui.core.kinematics import inverse_kinematics
 from stewart_gui.core.loop import (
+    FRAME_MARGIN_S,
     TELEMETRY_FIELDS,
     ControlLoop,
     IdealSensor,
@@ -310,3 +311,43 @@ def test_the_plates_routine_redetection_runs_after_the_command_is_out():
     again = [i for i, c in enumerate(ticks) if c == "p" and i > first]
     assert all(ticks[i - 1] == "r" for i in again)  # found again only inside refresh_plate()
     assert len(again) >= ticks.count("w") // (every + 2)  # and as often as before
+
+
+class _CameraFrames:
+    """The rig's camera frames, with the true ball (the vision is not under test here)."""
+
+    def __init__(self, rig):
+        self.rig = rig
+
+    def read(self):
+        from stewart_gui.core.loop import Measurement
+
+        frame = self.rig.read()
+        return None if frame is None else Measurement(frame.timestamp_s, self.rig.ball_mm, frame)
+
+
+@pytest.mark.parametrize("sync", [False, True])
+def test_frame_synced_ticks_take_each_frame_as_it_arrives(sync):
+    """Frames that arrive 1.8 ms after the ticks of a loop on its own clock wait a whole
+    period (14.8 ms more); a frame-synced loop looks again within a millisecond and then ticks
+    just after the frames (LoopConfig.frame_sync)."""
+    from stewart_gui.core.sim.rig import CameraTiming
+
+    period = 1 / 60
+    late_s = 0.0185  # one frame and 1.83 ms
+    timing = CameraTiming(latency_s=late_s, timestamp="arrival")
+    loop, rig = _loop(SimConfig(timing=timing), LoopConfig(period_s=period, frame_sync=sync))
+    loop.sensor = _CameraFrames(rig)
+    rig.open()
+    rig.place_ball(40.0, -30.0)
+    handled = []
+    loop.tick_done.connect(lambda _i: handled.append(loop.clock.now()))
+    loop.run(2.0)
+    arrivals = loop.telemetry.latest(10.0)["t_s"]
+    wait_ms = (np.array(handled) - arrivals[-len(handled) :]) * 1e3
+    assert len(handled) >= 2.0 / period - 3  # every frame, once
+    if sync:
+        assert np.median(wait_ms) <= 1.0 + 1e3 * FRAME_MARGIN_S
+        np.testing.assert_allclose(np.diff(handled)[5:], period, atol=1e-6)
+    else:
+        assert np.median(wait_ms) == pytest.approx(1e3 * (2 * period - late_s), abs=0.1)

@@ -318,8 +318,11 @@ class SimRig:
         the twin's own drawing should not cost the loop time a real rig does not spend."""
         self._advance_to(self.clock.now())
         snap = self._frames[-1] if self._frames else None
-        if snap is not None and snap.index > self._delivered:
-            self._ahead = (self._image_key(snap), self._draw(snap).copy())
+        if snap is None or snap.index <= self._delivered:
+            return
+        key = self._image_key(snap)
+        if self._ahead is None or self._ahead[0] != key:
+            self._ahead = (key, self._draw(snap).copy())
 
     def _image_key(self, snap: _Snapshot) -> tuple:
         """What the image of ``snap`` depends on besides the snapshot itself."""
