@@ -12,6 +12,7 @@ from stewart_gui.core.control import PIDController, make_estimator
 from stewart_gui.core.geometry import PlatformGeometry, Pose
 from stewart_gui.core.kinematics import inverse_kinematics
 from stewart_gui.core.loop import (
+    FRAME_MARGIN_S,
     TELEMETRY_FIELDS,
     ControlLoop,
     IdealSensor,
@@ -288,3 +289,65 @@ def test_the_vision_sees_the_tilt_the_loop_just_sent():
     cmds = np.c_[t["roll_cmd_deg"], t["pitch_cmd_deg"]]
     np.testing.assert_allclose(np.array(hints[-20:]), cmds[-21:-1])
     assert np.abs(t["roll_cmd_deg"]).max() > 1.0 and np.abs(t["pitch_cmd_deg"]).max() > 1.0
+
+
+def test_the_plates_routine_redetection_runs_after_the_command_is_out():
+    """Every few frames the plate is found again (a few ms): the loop runs that after the
+    board write, so no command waits for it; the next frame uses the refreshed plate."""
+    from stewart_gui.core.experiment import ExperimentConfig, build_sim_loop
+
+    loop, sim = build_sim_loop(_pid(), ExperimentConfig(duration_s=1.0))
+    sim.place_ball(100.0, -60.0)
+    pipeline, events = loop.sensor.pipeline, []
+    write, refresh, detect = sim.write_pulses, pipeline.refresh_plate, pipeline._redetect_plate
+    sim.write_pulses = lambda pulses: (events.append("w"), write(pulses))[1]
+    pipeline.refresh_plate = lambda: (events.append("r"), refresh())[1]
+    pipeline._redetect_plate = lambda frame: (events.append("p"), detect(frame))[1]
+    loop.run(1.0)
+    ticks = "".join(events)  # w(rite), r(efresh_plate), p(late found)
+    every = pipeline.config.plate_redetect_every
+    first = ticks.index("p")
+    assert "w" not in ticks[:first]  # the first frame finds the plate before any command
+    again = [i for i, c in enumerate(ticks) if c == "p" and i > first]
+    assert all(ticks[i - 1] == "r" for i in again)  # found again only inside refresh_plate()
+    assert len(again) >= ticks.count("w") // (every + 2)  # and as often as before
+
+
+class _CameraFrames:
+    """The rig's camera frames, with the true ball (the vision is not under test here)."""
+
+    def __init__(self, rig):
+        self.rig = rig
+
+    def read(self):
+        from stewart_gui.core.loop import Measurement
+
+        frame = self.rig.read()
+        return None if frame is None else Measurement(frame.timestamp_s, self.rig.ball_mm, frame)
+
+
+@pytest.mark.parametrize("sync", [False, True])
+def test_frame_synced_ticks_take_each_frame_as_it_arrives(sync):
+    """Frames that arrive 1.8 ms after the ticks of a loop on its own clock wait a whole
+    period (14.8 ms more); a frame-synced loop looks again within a millisecond and then ticks
+    just after the frames (LoopConfig.frame_sync)."""
+    from stewart_gui.core.sim.rig import CameraTiming
+
+    period = 1 / 60
+    late_s = 0.0185  # one frame and 1.83 ms
+    timing = CameraTiming(latency_s=late_s, timestamp="arrival")
+    loop, rig = _loop(SimConfig(timing=timing), LoopConfig(period_s=period, frame_sync=sync))
+    loop.sensor = _CameraFrames(rig)
+    rig.open()
+    rig.place_ball(40.0, -30.0)
+    handled = []
+    loop.tick_done.connect(lambda _i: handled.append(loop.clock.now()))
+    loop.run(2.0)
+    arrivals = loop.telemetry.latest(10.0)["t_s"]
+    wait_ms = (np.array(handled) - arrivals[-len(handled) :]) * 1e3
+    assert len(handled) >= 2.0 / period - 3  # every frame, once
+    if sync:
+        assert np.median(wait_ms) <= 1.0 + 1e3 * FRAME_MARGIN_S
+        np.testing.assert_allclose(np.diff(handled)[5:], period, atol=1e-6)
+    else:
+        assert np.median(wait_ms) == pytest.approx(1e3 * (2 * period - late_s), abs=0.1)
