@@ -82,8 +82,11 @@ def _interleaved_us(funcs: dict, frames, repeat: int) -> dict[str, tuple[float, 
 
 
 def _lens_cost(frames, ball, repeat: int) -> BenchRow:
-    """What the lens correction adds to a tracking frame: the same frames tracked with and
-    without a lens model (k1 = -0.1, so the plate is still found alike), taking turns."""
+    """What the lens correction adds to a tracking frame: the time spent in the lens model's
+    calls (the ball's centre every frame; the plate's outline, corrected before it is fitted,
+    and its drawn outline and corners at each re-detection) while the pipeline tracks the
+    frames, per frame; beside it the same frames tracked with and without a lens model
+    (k1 = -0.1, so the plate is still found alike), taking turns."""
     from stewart_gui.core.vision import VisionConfig, VisionPipeline
     from stewart_gui.core.vision.synth import SynthCamera
 
@@ -93,23 +96,33 @@ def _lens_cost(frames, ball, repeat: int) -> BenchRow:
     plain.process(frames[-1])
     corrected.process(frames[-1])
     times = _interleaved_us({"plain": plain.process, "lens": corrected.process}, frames, repeat)
-    # The lens work itself: the ball's centre every frame; the plate's outline (about 1500
-    # points, corrected before it is fitted) and its 72-point drawn outline at each re-detection.
-    outline = np.column_stack([np.linspace(130, 510, 1500), np.linspace(50, 430, 1500)])
-    point_us = median_time_us(lambda: lens.undistort_px([(320.0, 240.0)]), repeat=2000)
-    plate_us = median_time_us(
-        lambda: (lens.undistort_px(outline), lens.distort_px(outline[:72])), repeat=200
-    )
-    every = VisionConfig().plate_redetect_every
-    per_frame = point_us + plate_us / every
+    spent = {"undistort_px": [], "distort_px": []}
+
+    def timed(name):
+        method = getattr(lens, name)
+
+        def call(points):
+            start = time.perf_counter()
+            out = method(points)
+            spent[name].append((time.perf_counter() - start) * 1e6)
+            return out
+
+        return call
+
+    lens.undistort_px = timed("undistort_px")  # type: ignore[method-assign]
+    lens.distort_px = timed("distort_px")  # type: ignore[method-assign]
+    for frame in itertools.islice(itertools.cycle(frames), repeat):
+        corrected.process(frame)
+    per_frame = sum(map(sum, spent.values())) / repeat
     return BenchRow(
         "vision",
         "lens correction (points only), per tracking frame",
         per_frame,
         target="<= 50 us per frame",
         extra={
-            "undistort_ball_us": round(point_us, 2),
-            "plate_outline_us_every_5_frames": round(plate_us, 1),
+            "undistort_calls_per_frame": round(len(spent["undistort_px"]) / repeat, 2),
+            "distort_calls_per_frame": round(len(spent["distort_px"]) / repeat, 2),
+            "undistort_ball_us": round(statistics.median(spent["undistort_px"]), 2),
             "tracking_with_lens_us": round(times["lens"][0], 1),
             "tracking_without_us": round(times["plain"][0], 1),
         },

@@ -435,9 +435,9 @@ class VisionPipeline:
             camera = np.array([*(turn @ cam_image[:2]), cam_image[2]])
             if not camera[2] > cfg.ball_diameter_mm:
                 camera = None  # a degenerate outline; no parallax correction
-        outline = self._distort(outline_ideal)
-        center = self._distort(center_ideal)[0]
-        corners_seen = self._distort(corners)
+        # As seen: the outline, centre and corners through the lens in one call.
+        seen = self._distort(np.vstack([outline_ideal, center_ideal, corners]))
+        outline, center, corners_seen = seen[:-5], seen[-5], seen[-4:]
         # The ROI is the outline grown by most of a ball radius: the ball's image overhangs
         # the plate's outline near the edges (its centre is above the plate).
         margin = max(2.0, 0.8 * self._expected_radius_px(px_per_mm, camera))

@@ -27,6 +27,13 @@ def cyclic_prev(a: np.ndarray) -> np.ndarray:
     return np.concatenate([a[-1:], a[:-1]])
 
 
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of N x 3 arrays (np.cross without its overhead)."""
+    a0, a1, a2 = a.T
+    b0, b1, b2 = b.T
+    return np.column_stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def cyclic_opposite(a: np.ndarray) -> np.ndarray:
     """Of four, each one's opposite (np.roll(a, 2))."""
     return a[[2, 3, 0, 1]]
@@ -53,7 +60,7 @@ def order_corners(points: np.ndarray) -> np.ndarray:
     ang = np.arctan2(pts[:, 1] - c[1], pts[:, 0] - c[0])
     pts = pts[np.argsort(ang)]  # counter-clockwise in maths = clockwise on screen
     start = int(np.argmin(pts.sum(axis=1)))
-    return np.roll(pts, -start, axis=0)
+    return np.concatenate([pts[start:], pts[:start]])
 
 
 def plate_corners_mm(width_mm: float, height_mm: float, shape: str = "rectangle") -> np.ndarray:
@@ -121,13 +128,13 @@ def _collapse(poly: np.ndarray, i: int) -> np.ndarray | None:
     return np.delete(out, (i + 1) % n, axis=0)
 
 
-def _quad_from_hull(hull: np.ndarray, contour: np.ndarray) -> np.ndarray | None:
+def _quad_from_hull(hull: np.ndarray, contour: np.ndarray, step: int = 4) -> np.ndarray | None:
     """Four rough corners of a plate's convex outline, or None if it is not a quadrilateral.
 
     A ball on the plate's edge either bulges a side (its dark, shaded rim) or cuts a corner
     off. While more than four vertices remain, each way to lose one (drop a vertex, or extend
     the neighbours of a short edge to where they meet) is tried, and the one whose sides run
-    along the most outline pixels is kept.
+    along the most outline pixels (every ``step``-th) is kept.
     """
     perimeter = cv2.arcLength(hull, True)
     for tolerance in (0.01, 0.02, 0.035):
@@ -139,7 +146,7 @@ def _quad_from_hull(hull: np.ndarray, contour: np.ndarray) -> np.ndarray | None:
     poly = poly.astype(np.float64)
     if len(poly) < 4:
         return None
-    pts = contour.reshape(-1, 2)[::4].astype(np.float64)
+    pts = contour.reshape(-1, 2)[::step].astype(np.float64)
     while len(poly) > 4:
         options = [np.delete(poly, i, axis=0) for i in range(len(poly))]
         options += [q for i in range(len(poly)) if (q := _collapse(poly, i)) is not None]
@@ -147,14 +154,16 @@ def _quad_from_hull(hull: np.ndarray, contour: np.ndarray) -> np.ndarray | None:
     return poly
 
 
-def _refine_quad(contour: np.ndarray, rough: np.ndarray, iterations: int = 4) -> np.ndarray:
+def _refine_quad(
+    contour: np.ndarray, rough: np.ndarray, iterations: int = 4, step: int = 3
+) -> np.ndarray:
     """Corners as intersections of lines fitted to each side's outline pixels.
 
     Each side's line is a least-squares fit to the outline pixels near the middle of the
     current side; a few rounds converge even when a rough corner was pulled off by a ball at
     the plate's corner. The four sides are fitted at once.
     """
-    pts = contour.reshape(-1, 2)[::3].astype(np.float64)  # every third pixel is plenty
+    pts = contour.reshape(-1, 2)[::step].astype(np.float64)  # every third pixel is plenty
     inside = pts.mean(axis=0)
     sq = np.column_stack([pts[:, 0] ** 2, pts[:, 0] * pts[:, 1], pts[:, 1] ** 2])
     corners = rough
@@ -184,7 +193,7 @@ def _refine_quad(contour: np.ndarray, rough: np.ndarray, iterations: int = 4) ->
         # The outline runs through the rim pixels' centres, half a pixel inside the edge.
         c += 0.5 * np.sign(a * inside[0] + b * inside[1] + c)
         lines = np.column_stack([a, b, c])
-        p = np.cross(cyclic_prev(lines), lines)  # corner i = side i-1 x side i
+        p = cross_rows(cyclic_prev(lines), lines)  # corner i = side i-1 x side i
         if np.abs(p[:, 2]).min() < 1e-9:
             return corners
         new = p[:, :2] / p[:, 2:3]
@@ -269,7 +278,7 @@ def _robust_sides(pts: np.ndarray, corners: np.ndarray) -> np.ndarray:
             n = np.array([-(b - a)[1], (b - a)[0]]) / float(np.hypot(*(b - a)))
             lines[i] = [n[0], n[1], -(n @ a)]
     arr = np.array(lines, np.float64)
-    p = np.cross(cyclic_prev(arr), arr)
+    p = cross_rows(cyclic_prev(arr), arr)
     if np.abs(p[:, 2]).min() < 1e-9:
         return corners
     new = p[:, :2] / p[:, 2:3]
@@ -400,10 +409,13 @@ def _plausible(corners: np.ndarray, shape_hw) -> bool:
 
 def _fit_region(contour, area, shape: str, undistort) -> np.ndarray | None:
     """Corners (TL, TR, BR, BL) of a plate whose outline is ``contour``, or None."""
+    step = 3  # the fit reads every third outline pixel
     if undistort is not None:
-        contour = undistort(contour.reshape(-1, 2).astype(np.float64)).astype(np.float32)
-        contour = contour.reshape(-1, 1, 2)
+        # Only the pixels the fit reads are corrected (a third of the outline's points).
+        contour = undistort(contour.reshape(-1, 2)[::step].astype(np.float64))
+        contour = contour.astype(np.float32).reshape(-1, 1, 2)
         area = cv2.contourArea(contour)
+        step = 1
     hull = cv2.convexHull(contour)
     if shape == "round":
         if len(contour) < 5:
@@ -413,10 +425,10 @@ def _fit_region(contour, area, shape: str, undistort) -> np.ndarray | None:
         if area < 0.8 * np.pi * d1 * d2 / 4:
             return None  # not an ellipse
         return order_corners(_ellipse_square(_refine_ellipse(contour, ellipse)))
-    rough = _quad_from_hull(hull, contour)
+    rough = _quad_from_hull(hull, contour, max(1, 4 * step // 3))
     if rough is None or area < 0.85 * cv2.contourArea(rough.astype(np.float32)):
         return None
-    return order_corners(_refine_quad(contour, order_corners(rough)))
+    return order_corners(_refine_quad(contour, order_corners(rough), step=step))
 
 
 def find_plate(
