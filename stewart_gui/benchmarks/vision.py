@@ -82,10 +82,11 @@ def _interleaved_us(funcs: dict, frames, repeat: int) -> dict[str, tuple[float, 
 
 
 def _lens_cost(frames, ball, repeat: int) -> BenchRow:
-    """What the lens correction adds to a tracking frame: the time spent in the lens model's
-    calls (the ball's centre every frame; the plate's outline, corrected before it is fitted,
-    and its drawn outline and corners at each re-detection) while the pipeline tracks the
-    frames, per frame; beside it the same frames tracked with and without a lens model
+    """What the lens correction adds to a tracking frame: the lens model's calls timed inside
+    the pipeline while it tracks the frames (the ball's centre every frame; at each plate
+    re-detection the outline's pixels the fit reads, then the drawn outline and corners), per
+    frame: each kind of call's median time (so that a preemption does not count) times its
+    calls per frame. Beside it the same frames tracked with and without a lens model
     (k1 = -0.1, so the plate is still found alike), taking turns."""
     from stewart_gui.core.vision import VisionConfig, VisionPipeline
     from stewart_gui.core.vision.synth import SynthCamera
@@ -96,33 +97,31 @@ def _lens_cost(frames, ball, repeat: int) -> BenchRow:
     plain.process(frames[-1])
     corrected.process(frames[-1])
     times = _interleaved_us({"plain": plain.process, "lens": corrected.process}, frames, repeat)
-    spent = {"undistort_px": [], "distort_px": []}
+    spent: dict[str, list[float]] = {"ball": [], "outline": [], "distort": []}
 
-    def timed(name):
-        method = getattr(lens, name)
-
+    def timed(method, kind):
         def call(points):
             start = time.perf_counter()
             out = method(points)
+            name = kind or ("ball" if len(out) == 1 else "outline")
             spent[name].append((time.perf_counter() - start) * 1e6)
             return out
 
         return call
 
-    lens.undistort_px = timed("undistort_px")  # type: ignore[method-assign]
-    lens.distort_px = timed("distort_px")  # type: ignore[method-assign]
+    lens.undistort_px = timed(lens.undistort_px, None)  # type: ignore[method-assign]
+    lens.distort_px = timed(lens.distort_px, "distort")  # type: ignore[method-assign]
     for frame in itertools.islice(itertools.cycle(frames), repeat):
         corrected.process(frame)
-    per_frame = sum(map(sum, spent.values())) / repeat
+    per_kind = {k: statistics.median(v) * len(v) / repeat for k, v in spent.items() if v}
     return BenchRow(
         "vision",
         "lens correction (points only), per tracking frame",
-        per_frame,
+        sum(per_kind.values()),
         target="<= 50 us per frame",
         extra={
-            "undistort_calls_per_frame": round(len(spent["undistort_px"]) / repeat, 2),
-            "distort_calls_per_frame": round(len(spent["distort_px"]) / repeat, 2),
-            "undistort_ball_us": round(statistics.median(spent["undistort_px"]), 2),
+            **{f"{k}_us_per_frame": round(v, 2) for k, v in per_kind.items()},
+            "outline_calls_per_frame": round(len(spent["outline"]) / repeat, 3),
             "tracking_with_lens_us": round(times["lens"][0], 1),
             "tracking_without_us": round(times["plain"][0], 1),
         },
