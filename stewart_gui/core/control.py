@@ -442,6 +442,16 @@ class Compensation:
     within ``observer_band_mm`` of the set point for ``observer_dwell_s`` (until it leaves twice
     that band), and on the loop's estimate before (the approach the inner controller was tuned
     on). Without the observer the play inverse always acts.
+
+    approach: far from the set point, a time-optimal-like law takes over from the inner
+    controller (:meth:`CompensatedController._approach`): it drives the ball onto a braking
+    curve, the speed v_b(d) = A·(√(T² + 2d/A) − T) from which full tilt stops it in the distance
+    d left (A = ``approach_accel_fraction`` · k·g·sin(limit), T the half time the servos' tilt
+    rate needs to swing the plate from one limit to the other, both axes at once), as a
+    velocity loop on the predicted state (the observer's once it runs) whose gain times the
+    delay it predicts across is ``approach_loop_gain``; within ``approach_near_mm`` of the set
+    point the inner controller alone acts, beyond ``approach_far_mm`` the approach alone,
+    blended linearly between.
     """
 
     predict: bool = True
@@ -464,6 +474,11 @@ class Compensation:
     servo_dead_band_deg: float = 0.0
     reversal_deg: float = 0.05
     level_trim: bool = False
+    approach: bool = False
+    approach_accel_fraction: float = 0.7
+    approach_loop_gain: float = 1.15
+    approach_near_mm: float = 10.0
+    approach_far_mm: float = 30.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -478,6 +493,7 @@ class Compensation:
             "observer_band_mm",
             "observer_dwell_s",
             "servo_rate_deg_s",
+            "approach_near_mm",
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -488,10 +504,16 @@ class Compensation:
             "measurement_noise_mm",
             "accel_noise_mm_s2",
             "bias_noise_mm_s2",
+            "approach_accel_fraction",
+            "approach_loop_gain",
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"compensation {name} must be > 0, not {v}")
+        if not self.approach_accel_fraction <= 1.0:
+            raise ValueError("compensation approach_accel_fraction must be at most 1")
+        if not (math.isfinite(self.approach_far_mm) and self.approach_far_mm > self.approach_near_mm):
+            raise ValueError("compensation approach_far_mm must exceed approach_near_mm")
         if self.stamp_lag_s > self.delay_s:
             raise ValueError("compensation stamp_lag_s cannot exceed delay_s")
 
@@ -699,6 +721,7 @@ class _PlayInverse:
         self.width_deg = comp.servo_dead_band_deg + 0.5 * comp.servo_backlash_deg
         self.reversal_deg = comp.reversal_deg
         self.tilt_rate_deg_s = (0.0, 0.0)
+        self._rate_deg_s = comp.servo_rate_deg_s
         if self.width_deg <= 0.0 and comp.servo_rate_deg_s <= 0.0:
             return
         import numpy as np
@@ -717,6 +740,14 @@ class _PlayInverse:
         n = len(self._servo)
         self._dir = [0] * n
         self._turn = [0.0] * n
+
+    def swing_s(self, u_x: float, u_y: float) -> float:
+        """How long the servos take (at the servo rate; 0 if not known) to move the plate's
+        tilt by (u_x, u_y): the busiest servo's share of that move, at its rate."""
+        if self._rate_deg_s <= 0.0:
+            return 0.0
+        roll, pitch = u_y, -u_x
+        return max(abs(jr * roll + jp * pitch) for jr, jp in self._servo) / self._rate_deg_s
 
     def apply(self, u_x: float, u_y: float) -> tuple[float, float]:
         """The command (per-axis u) with the play's inverse added."""
@@ -902,6 +933,42 @@ class CompensatedController:
     #: A gap between measurements longer than this (s) restarts the observer.
     OBSERVER_GAP_S = 0.4
 
+    def _approach(self, error: float, rate: float, inner: float, half: float) -> float:
+        """Axis ``i``'s command with the approach law blended in (:class:`Compensation`):
+        ``error`` and ``rate`` the (predicted) ball relative to the set point, ``inner`` the
+        inner controller's command, ``half`` half the time the servos need to swing the plate
+        from full tilt one way to full tilt the other (both axes at once while both approach).
+
+        A proximate time-optimal law: u = K·(rate + sign(error)·g(|error|)), saturated. Far
+        out g is the braking curve less the speed s = limit/K the loop needs to ask for full
+        tilt, so that on the curve itself the plate is full back; near the set point g is the
+        line λ·d tangent to that curve through the origin (a linear PD of K·λ and K).
+        """
+        comp = self.compensation
+        d = abs(error)
+        if d <= comp.approach_near_mm:
+            return inner
+        limit = self.output_limit_deg
+        # the velocity loop's gain K (deg per mm/s): its rate K·k·g·π/180 (1/s) times the
+        # delay it predicts across is the loop gain asked for (the delay bounds how stiff the
+        # loop can be; one control period at least)
+        kg_deg = comp.rolling_factor * G_MM_S2 * math.pi / 180.0
+        gain = comp.approach_loop_gain / (kg_deg * max(comp.delay_s, 0.01))
+        accel = comp.approach_accel_fraction * comp.rolling_factor * G_MM_S2
+        accel *= math.sin(math.radians(limit))
+        slack = limit / gain
+        # the tangent point: q = sqrt(half² + 2·d_t/accel), the line's slope 1/q
+        lead = accel * half + slack
+        q = (lead + math.sqrt(lead * lead - (accel * half) ** 2)) / accel
+        if d <= 0.5 * accel * (q * q - half * half):
+            target = d / q
+        else:
+            target = accel * (math.sqrt(half * half + 2.0 * d / accel) - half) - slack
+        sign = 1.0 if error > 0.0 else -1.0
+        far = _clamp(gain * (rate + sign * target), limit)
+        w = min(1.0, (d - comp.approach_near_mm) / (comp.approach_far_mm - comp.approach_near_mm))
+        return w * far + (1.0 - w) * inner
+
     def update(
         self, state: BallState, setpoint_mm: tuple[float, float], dt_s: float
     ) -> TiltCommand:
@@ -921,6 +988,7 @@ class CompensatedController:
         if predicting:
             self._carry(p, v, t_true, t_act)
         obs = self._obs
+        near = (p, v)  # the approach law's state: the observer's, quieter, once it runs
         if obs is not None:
             # Once the ball has stayed near the set point for a while, the observer's quieter
             # state (small moves: the servos follow the commands as its model says); on the
@@ -928,6 +996,7 @@ class CompensatedController:
             q, w = list(obs.p), list(obs.v)
             if predicting:
                 self._carry(q, w, t_true, t_act, (obs.b[0], obs.b[1]))
+            near = (q, w)
             far = math.hypot(p[0] - setpoint_mm[0], p[1] - setpoint_mm[1])
             band = comp.observer_band_mm
             if far > 2.0 * band:
@@ -946,6 +1015,15 @@ class CompensatedController:
         cmd = self.inner.update(ahead, (sp[0], sp[1]), dt_s)
         u = [-cmd.pitch_deg, cmd.roll_deg]
         kg = comp.rolling_factor * G_MM_S2
+        if comp.approach:
+            pa, va = near
+            errors = [pa[i] - sp[i] for i in (0, 1)]
+            swing = [
+                math.copysign(self.output_limit_deg, e) if abs(e) > comp.approach_near_mm else 0.0
+                for e in errors
+            ]
+            half = self._play.swing_s(swing[0], swing[1])  # from +limit to -limit: twice this
+            u = [self._approach(errors[i], va[i] - v_sp[i], u[i], half) for i in (0, 1)]
         for i in (0, 1):
             if comp.feedforward:
                 u[i] -= math.degrees(math.asin(_clamp(a_sp[i] / kg, 0.5)))

@@ -298,3 +298,48 @@ def test_facts_as_a_fit_measures_them_are_off_by_its_tolerances():
     assert (fit.servo_rate_deg_s, fit.servo_backlash_deg) == pytest.approx((270.0, 0.75))
     with pytest.raises(ValueError):
         RigFacts(delay_s=0.01, stamp_lag_s=0.02)
+
+
+def _approach_only(**changes) -> Compensation:
+    values = {"predict": False, "feedforward": False, "delay_s": 0.0, "approach": True}
+    values.update(approach_near_mm=0.0, approach_far_mm=0.01, approach_accel_fraction=0.8)
+    return Compensation(**{**values, **changes})
+
+
+def test_the_approach_brakes_at_full_tilt_on_the_braking_curve():
+    # Servos of unknown rate (T = 0): the braking curve is v = sqrt(2·A·d), A = 0.8·k·g·sin 10°.
+    # A ball 80 mm out at rest gets full tilt toward the centre; one on the curve, full tilt back.
+    a = 0.8 * KG * math.sin(math.radians(10.0))
+    c = CompensatedController(_Echo(), _approach_only())
+    assert c.update(BallState(0.0, 80.0, 0.0, 0.0, 0.0), (0.0, 0.0), 0.01).pitch_deg == -10.0
+    c.reset()
+    on_curve = -math.sqrt(2.0 * a * 80.0)
+    braking = c.update(BallState(0.0, 80.0, 0.0, on_curve, 0.0), (0.0, 0.0), 0.01)
+    assert braking.pitch_deg == pytest.approx(10.0)
+
+
+def test_the_approach_is_near_the_bang_bang_time_on_a_rolling_ball():
+    # a = −k·g·sin(u) with no delay and instant servos: bang-bang at the 10° limit brings the
+    # ball from 120 mm to rest at the centre in 2·sqrt(120 mm / (k·g·sin 10°)) = 0.685 s; the
+    # approach (braking planned at 0.8 of full tilt, then a linear tail) within 15 % of that.
+    bang = 2.0 * math.sqrt(120.0 / (KG * math.sin(math.radians(10.0))))
+    c = CompensatedController(_Echo(), _approach_only())
+    x, v, dt = 120.0, 0.0, 0.001
+    inside = None
+    past = 0.0
+    for k in range(3000):
+        u = -c.update(BallState(k * dt, x, 0.0, v, 0.0), (0.0, 0.0), dt).pitch_deg
+        v -= KG * math.sin(math.radians(u)) * dt
+        x += v * dt
+        past = min(past, x)
+        if abs(x) > 2.0:
+            inside = None
+        elif inside is None:
+            inside = (k + 1) * dt
+    assert inside is not None and 0.85 * bang < inside < 1.15 * bang
+    assert past > -2.0  # no overshoot beyond 2 mm
+
+
+def test_the_approach_needs_a_blend_zone():
+    with pytest.raises(ValueError, match="approach_far_mm"):
+        Compensation(approach_near_mm=10.0, approach_far_mm=10.0)
