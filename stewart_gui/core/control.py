@@ -512,7 +512,9 @@ class Compensation:
                 raise ValueError(f"compensation {name} must be > 0, not {v}")
         if not self.approach_accel_fraction <= 1.0:
             raise ValueError("compensation approach_accel_fraction must be at most 1")
-        if not (math.isfinite(self.approach_far_mm) and self.approach_far_mm > self.approach_near_mm):
+        if not (
+            math.isfinite(self.approach_far_mm) and self.approach_far_mm > self.approach_near_mm
+        ):
             raise ValueError("compensation approach_far_mm must exceed approach_near_mm")
         if self.stamp_lag_s > self.delay_s:
             raise ValueError("compensation stamp_lag_s cannot exceed delay_s")
