@@ -991,6 +991,7 @@ class CompensatedController:
             self._carry(p, v, t_true, t_act)
         obs = self._obs
         near = (p, v)  # the approach law's state: the observer's, quieter, once it runs
+        holding = False  # the ball held near the set point: the approach law stands down
         if obs is not None:
             # Once the ball has stayed near the set point for a while, the observer's quieter
             # state (small moves: the servos follow the commands as its model says); on the
@@ -1008,7 +1009,7 @@ class CompensatedController:
             if self._near_since is not None and t - self._near_since >= comp.observer_dwell_s:
                 bias = (obs.b[0], obs.b[1])
                 p, v = q, w
-                regulating = True
+                regulating = holding = True
         if predicting:
             d = comp.delay_s - comp.stamp_lag_s  # the set point is known at the stamp
             sp = [sp[i] + v_sp[i] * d + 0.5 * a_sp[i] * d * d for i in (0, 1)]
@@ -1017,7 +1018,7 @@ class CompensatedController:
         cmd = self.inner.update(ahead, (sp[0], sp[1]), dt_s)
         u = [-cmd.pitch_deg, cmd.roll_deg]
         kg = comp.rolling_factor * G_MM_S2
-        if comp.approach:
+        if comp.approach and not holding:
             pa, va = near
             errors = [pa[i] - sp[i] for i in (0, 1)]
             swing = [

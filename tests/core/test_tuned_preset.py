@@ -59,13 +59,9 @@ def test_default_twin_settles_with_5_percent_overshoot(tuned, start, error):
     assert m.overshoot_pct <= 5.0
 
 
-@pytest.mark.xfail(
-    reason="not met with fitted facts: seeds 0-9 x corners (under load) settle in 1.08-1.10 s "
-    "told the twin's truth, 1.12-1.50 s ('+') and 1.07-1.47 s ('-') told it within the fit's "
-    "tolerances (1.12 / 1.07-1.37 s without the level trim): a 0.1 deg level error or 10 ms of "
-    "latency off costs the approach's last 5 mm",
-    strict=False,
-)
+# Corners, under load, issue 14's approach law: seeds 0-2 settle in 0.92-0.93 s told the twin's
+# truth, 1.02-1.03 s ('+') and 0.85-0.88 s ('-') told it within the fit's tolerances (braking
+# planned at 0.85 of full tilt, seeds 0-19: 0.90-0.92 / 0.98-1.00 / 0.82-0.87 s); the bound 0.68 s.
 @pytest.mark.parametrize("error", FIT_ERRORS)
 def test_default_twin_settles_in_1_1_s_from_every_corner(tuned, error):
     config = _config("default", error)
@@ -82,9 +78,10 @@ def test_default_twin_tracks_the_circle_within_1_mm_rms(tuned):
 
 
 @pytest.mark.xfail(
-    reason="not met with margin: seeds 0-9 x corners (under load, with the level trim) settle "
-    "in 1.10-1.83 s ('+'), 1.03-2.07 s ('-', 15 of 40 over 1.8 s), 1.03-2.20 s told the truth; "
-    "the ball stalls 4-7 mm out on the servos' play before the observer takes over",
+    reason="not met with margin: seeds 0-2 x corners (under load, with the approach law) settle "
+    "in 1.27-1.80 s told the truth, 1.33-2.00 s ('+'), 1.10-1.77 s ('-'); the velocity loop "
+    "the webcam's 117 ms (80 +- 15 ms, stamped on arrival) allows is soft: on some seeds the "
+    "ball brakes early and stalls 15-50 mm out before the tail",
     strict=False,
 )
 @pytest.mark.parametrize("error", FIT_ERRORS)
