@@ -59,9 +59,9 @@ def test_default_twin_settles_with_5_percent_overshoot(tuned, start, error):
     assert m.overshoot_pct <= 5.0
 
 
-# Corners, under load, issue 14's approach law: seeds 0-2 settle in 0.92-0.93 s told the twin's
-# truth, 1.02-1.03 s ('+') and 0.85-0.88 s ('-') told it within the fit's tolerances (braking
-# planned at 0.85 of full tilt, seeds 0-19: 0.90-0.92 / 0.98-1.00 / 0.82-0.87 s); the bound 0.68 s.
+# Corners, under load, issue 14's approach law: seeds 0-19 settle in 0.92-0.95 s told the twin's
+# truth, 1.02-1.03 s ('+') and 0.85-0.88 s ('-') told it within the fit's tolerances, overshoot
+# at most 1.9 %; the bound 0.68 s.
 @pytest.mark.parametrize("error", FIT_ERRORS)
 def test_default_twin_settles_in_1_1_s_from_every_corner(tuned, error):
     config = _config("default", error)
@@ -78,8 +78,9 @@ def test_default_twin_tracks_the_circle_within_1_mm_rms(tuned):
 
 
 @pytest.mark.xfail(
-    reason="not met with margin: seeds 0-2 x corners (under load, with the approach law) settle "
-    "in 1.27-1.80 s told the truth, 1.33-2.00 s ('+'), 1.10-1.77 s ('-'); the velocity loop "
+    reason="not met: seeds 0-19 x corners (under load, with the approach law) settle in "
+    "1.13-2.40 s told the truth, 1.23-2.50 s ('+'), 1.10-2.23 s ('-') (7, 13, 9 of 80 over "
+    "1.8 s; seed 0 within 2 s); the velocity loop "
     "the webcam's 117 ms (80 +- 15 ms, stamped on arrival) allows is soft: on some seeds the "
     "ball brakes early and stalls 15-50 mm out before the tail",
     strict=False,
@@ -94,7 +95,8 @@ def test_webcam_rig_settles_in_2_s_from_every_corner(tuned, error):
 @pytest.mark.parametrize("seed", [0, 3])
 def test_webcam_rig_steady_band_within_2_mm(tuned, seed):
     # The backlash and dead band's limit cycle (about +-2 mm before issue 14's play inverse and
-    # observer) and the webcam's noise: at most 1.96 mm over seeds 0-9 with the '+' facts
+    # observer) and the webcam's noise: at most 2.07 mm over seeds 0-19 with the '+' facts (1.67
+    # over seeds 0-2; seeds 0 and 3 here)
     config = _config("real-webcam", "+", seed=seed)
     band = [run_experiment(tuned, start, config).metrics.band_peak_mm for start in corner_starts()]
     assert max(band) <= 2.0
