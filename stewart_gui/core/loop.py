@@ -262,10 +262,19 @@ TELEMETRY_FIELDS: tuple[str, ...] = (
     "kinematics_ms",
     "board_ms",
     "work_ms",
+    # When, for a fit of the rig (core.rigfit): the frame's number and its camera's own stamp
+    # (NaN if none), and on the loop's clock the tick's start and the moment the pulses went out.
+    "frame_index",
+    "frame_capture_s",
+    "tick_s",
+    "sent_s",
 )
 _F = {name: i for i, name in enumerate(TELEMETRY_FIELDS)}
 _SERVOS, _PULSES, _TIMINGS = _F["servo0_deg"], _F["pulse0_us"], _F["sense_ms"]
-assert (_SERVOS, _PULSES, _TIMINGS, len(TELEMETRY_FIELDS)) == (16, 22, 28, 35), "tick() layout"
+_STAMPS = _F["frame_index"]
+assert (_SERVOS, _PULSES, _TIMINGS, _STAMPS, len(TELEMETRY_FIELDS)) == (16, 22, 28, 35, 39), (
+    "tick() layout"
+)
 
 
 class Telemetry:
@@ -381,6 +390,9 @@ class Recorder:
             self._file = self.csv_path.open("w", newline="", encoding="utf-8")
             self._csv = csv.writer(self._file)
             self._csv.writerow(fields)
+        # Times to the microsecond whatever their size (a driver's clock counts from boot);
+        # everything else to six significant digits.
+        self._formats = ["{:.6f}" if f.endswith("_s") else "{:.6g}" for f in fields]
         self.video_path = Path(video_path) if video_path else None
         self._fps = fps
         self._video: Any = None  # a cv2.VideoWriter once the first frame arrives
@@ -389,7 +401,7 @@ class Recorder:
 
     def write(self, row: np.ndarray, frame_bgr: np.ndarray | None = None) -> None:
         if self._csv is not None:
-            self._csv.writerow([f"{v:.6g}" for v in row])
+            self._csv.writerow([fmt.format(v) for fmt, v in zip(self._formats, row)])
         self.rows += 1
         if frame_bgr is not None and self.video_path is not None:
             if self._video is None:
@@ -694,6 +706,7 @@ class ControlLoop:
             silent = time.monotonic() - self._last_heartbeat_s
             if silent > self._heartbeat_timeout_s:
                 raise _Refused(f"GUI not responding: no heartbeat for {silent:.2f} s")
+        t_tick = self.clock.now()
         m = self.sensor.read()
         t1 = perf()
         now = self.clock.now()
@@ -781,6 +794,7 @@ class ControlLoop:
         if self._estop.is_set() or (self.estop_requested is not None and self.estop_requested()):
             return  # E-STOP pressed during this tick: only the level pose goes out now
         self.board.write_pulses(pulses)
+        t_sent = self.clock.now()
         if isinstance(self.sensor, VisionSensor):  # a round plate's tilt for the next frame
             self.sensor.tilt_deg = (roll, pitch)
         t5 = perf()
@@ -808,7 +822,7 @@ class ControlLoop:
         row[_PULSES:_TIMINGS] = pulses
         timings = getattr(m.detection, "timings_ms", None) if m.detection is not None else None
         vision = float(timings.get("total", 0.0)) if isinstance(timings, dict) else 0.0
-        row[_TIMINGS:] = (
+        row[_TIMINGS:_STAMPS] = (
             (t1 - t0) * 1e3,
             vision,
             (t2 - t1) * 1e3,
@@ -816,6 +830,12 @@ class ControlLoop:
             (t4 - t3) * 1e3,
             (t5 - t4) * 1e3,
             (t5 - t0) * 1e3,
+        )
+        row[_STAMPS:] = (
+            getattr(m.frame, "index", math.nan),
+            getattr(m.frame, "capture_s", math.nan),
+            t_tick,
+            t_sent,
         )
         self.telemetry.append(row)
         if self.recorder is not None:

@@ -24,70 +24,93 @@ taken from its rating: at 30–60 frames/s a lag looks the same as that much mor
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-#: (axis, amplitude deg, half-period s) of each doublet, with a rest of REST_S after each.
-DOUBLETS = (
-    ("pitch", 1.0, 0.4),
-    ("roll", 1.0, 0.4),
-    ("pitch", 3.0, 0.25),
-    ("roll", 3.0, 0.25),
-    ("pitch", 5.0, 0.15),
-    ("roll", 5.0, 0.15),
-    ("pitch", -5.0, 0.15),
-    ("roll", -5.0, 0.15),
-    ("pitch", 8.0, 0.12),
-    ("roll", 8.0, 0.12),
-    ("pitch", -8.0, 0.12),
-    ("roll", -8.0, 0.12),
+#: (axis, amplitude deg, beat s) of each test, with a rest of REST_S after each: +A for a beat,
+#: −A for two, +A for one (the tilt's first and second integrals come back to zero, so with
+#: instant servos the ball ends where and as it began; the servos' rate limit leaves it offset).
+TESTS = (
+    ("pitch", 1.0, 0.3),
+    ("roll", 1.0, 0.3),
+    ("pitch", 3.0, 0.2),
+    ("roll", 3.0, 0.2),
+    ("pitch", 6.0, 0.15),
+    ("roll", 6.0, 0.15),
+    ("pitch", -10.0, 0.12),
+    ("roll", -10.0, 0.12),
+    ("pitch", 12.0, 0.1),
+    ("roll", 12.0, 0.1),
+    ("pitch", -12.0, 0.1),
+    ("roll", -12.0, 0.1),
 )
+BEATS = 4  # a test lasts four beats
 #: The holding controller's share of the tilt is limited to this, so that with the test tilt the
 #: plate stays inside its workspace (a saturated servo would hide its speed).
 HOLD_LIMIT_DEG = 6.0
-REST_S = 0.6
+REST_S = 0.7
+HOLD_OFF_S = 0.2  # the controller held off this long after each test
 LEAD_S = 0.5  # the controller alone first
 
 
 def excitation_duration_s() -> float:
-    return LEAD_S + sum(2 * t + REST_S for _, _, t in DOUBLETS)
+    return LEAD_S + sum(BEATS * t + REST_S for _, _, t in TESTS)
 
 
 def excitation_windows_s() -> list[tuple[float, float]]:
-    """The fit's windows, from the excitation's start: each doublet with 0.4 s before it and
-    0.5 s after, so that the ball's speed before and after it (the rate limit leaves a net
+    """The fit's windows, from the excitation's start: each test with 0.4 s before it and
+    0.5 s after, so that the ball's state before and after it (the rate limit leaves a net
     change; a delay does not) is in the same window."""
     out = []
     t = LEAD_S
-    for _, _, half in DOUBLETS:
-        out.append((t - 0.4, t + 2 * half + 0.5))
-        t += 2 * half + REST_S
+    for _, _, beat in TESTS:
+        out.append((t - 0.4, t + BEATS * beat + 0.5))
+        t += BEATS * beat + REST_S
     return out
 
 
 def excitation_tilt_deg(t_s: float) -> tuple[float, float]:
     """The test tilt (roll, pitch) added at ``t_s`` after the excitation started."""
+    axis, tilt = _test_at(t_s)
+    return (tilt, 0.0) if axis == "roll" else (0.0, tilt)
+
+
+def _test_at(t_s: float) -> tuple[str | None, float]:
+    """(the axis whose holding controller is held off, or None; the test tilt on it) at
+    ``t_s``: the axis is held off from its test's start until HOLD_OFF_S after its end."""
     t = t_s - LEAD_S
-    if t < 0:
-        return 0.0, 0.0
-    for axis, amp, half in DOUBLETS:
-        if t < 2 * half:
-            u = amp if t < half else -amp
-            return (u, 0.0) if axis == "roll" else (0.0, u)
-        t -= 2 * half + REST_S
-    return 0.0, 0.0
+    for axis, amp, beat in TESTS:
+        if t < 0:  # the lead, or a rest
+            return None, 0.0
+        if t < BEATS * beat:
+            return axis, -amp if beat <= t < 3 * beat else amp
+        t -= BEATS * beat
+        if t < HOLD_OFF_S:
+            return axis, 0.0
+        t -= REST_S
+    return None, 0.0
 
 
 class ExcitedController:
     """A controller with the test tilts added (from its first update), for recording a run
-    that :func:`fit_recording` can fit."""
+    that :func:`fit_recording` can fit.
+
+    During a test the controller's output on the test's axis is replaced by its recent mean
+    (what holds the ball against the plate's level error; it goes on seeing the ball, so its
+    state stays current): it would answer the ball's swing late, by the camera's latency, and
+    swing it further (to the rim, with a webcam's 80 ms). A test brings the ball back by
+    itself; the controller takes that axis again HOLD_OFF_S after the test, once the camera
+    has shown its end. The other axis it holds throughout."""
+
+    MEAN_S = 1.0  # the time constant of the output's recent mean
 
     def __init__(self, inner) -> None:
         self.inner = inner
-        self.output_limit_deg = HOLD_LIMIT_DEG + max(abs(a) for _, a, _ in DOUBLETS)
+        self.output_limit_deg = HOLD_LIMIT_DEG + max(abs(a) for _, a, _ in TESTS)
         self.name = f"{getattr(inner, 'name', 'controller')} + test tilts"
         self.reset()
 
@@ -100,6 +123,7 @@ class ExcitedController:
     def reset(self) -> None:
         self.inner.reset()
         self._t0: float | None = None
+        self._mean = {"roll": 0.0, "pitch": 0.0}
 
     def update(self, state, setpoint_mm, dt_s):
         from stewart_gui.core.control import TiltCommand
@@ -107,24 +131,37 @@ class ExcitedController:
         if self._t0 is None:
             self._t0 = state.t_s
         cmd = self.inner.update(state, setpoint_mm, dt_s)
-        roll, pitch = excitation_tilt_deg(state.t_s - self._t0)
-        hold = HOLD_LIMIT_DEG
-        return TiltCommand(
-            max(-hold, min(hold, cmd.roll_deg)) + roll, max(-hold, min(hold, cmd.pitch_deg)) + pitch
-        )
+        held_off, tilt = _test_at(state.t_s - self._t0)
+        limit = HOLD_LIMIT_DEG
+        out = {}
+        for axis, value in (("roll", cmd.roll_deg), ("pitch", cmd.pitch_deg)):
+            if axis == held_off:
+                out[axis] = self._mean[axis] + tilt
+                continue
+            out[axis] = max(-limit, min(limit, value))
+            self._mean[axis] += (out[axis] - self._mean[axis]) * min(1.0, dt_s / self.MEAN_S)
+        return TiltCommand(out["roll"], out["pitch"])
+
+
+#: Columns a recording may have (older ones have none): the frame's number, the camera driver's
+#: stamp of it, and on the loop's clock the tick's start and when its pulses went out.
+STAMP_COLUMNS = ("frame_index", "frame_capture_s", "tick_s", "sent_s")
 
 
 @dataclass
 class Recording:
-    """A recorded run, as the fit needs it (seconds, mm, degrees)."""
+    """A recorded run, as the fit needs it (seconds, mm, degrees); the stamps None where the
+    recording has none (see :data:`STAMP_COLUMNS`)."""
 
     t_s: np.ndarray
     x_mm: np.ndarray
     y_mm: np.ndarray
     roll_deg: np.ndarray
     pitch_deg: np.ndarray
-    #: when each row's command went out, if known (default: the row's timestamp)
-    t_cmd_s: np.ndarray | None = None
+    frame_index: np.ndarray | None = None
+    capture_s: np.ndarray | None = None
+    tick_s: np.ndarray | None = None
+    sent_s: np.ndarray | None = None
 
 
 def read_recording(path: str | Path) -> Recording:
@@ -142,7 +179,9 @@ def read_recording(path: str | Path) -> Recording:
                 raise ValueError(
                     f"{path.name}: not a recording of the loop (no column {', '.join(missing)})"
                 )
-            cols = {c: header.index(c) for c in (*need, "roll_deg", "pitch_deg")}
+            names = (*need, "roll_deg", "pitch_deg")
+            names += tuple(c for c in STAMP_COLUMNS if c in header)
+            cols = {c: header.index(c) for c in names}
             rows = []
             for n, row in enumerate(reader, start=2):
                 try:
@@ -152,22 +191,58 @@ def read_recording(path: str | Path) -> Recording:
     except OSError as exc:
         raise ValueError(f"cannot read {path}: {exc.strerror or exc}") from None
     data = np.array(rows, float).reshape(-1, len(cols))
-    if len(data) < 60 or not np.all(np.isfinite(data)):
-        raise ValueError(f"{path.name}: needs at least 60 finite rows to fit, has {len(data)}")
     c = list(cols)
+    core = data[:, : len(need) + 2]
+    if len(data) < 60 or not np.all(np.isfinite(core)):
+        raise ValueError(f"{path.name}: needs at least 60 finite rows to fit, has {len(data)}")
     t = data[:, c.index("t_s")]
     if np.any(np.diff(t) <= 0):
         order = np.argsort(t, kind="stable")
         data, t = data[order], t[order]
         keep = np.concatenate([[True], np.diff(t) > 0])
         data, t = data[keep], t[keep]
+    stamps = {}
+    for name in STAMP_COLUMNS:
+        column = data[:, c.index(name)] if name in cols else None
+        stamps[name] = column if column is not None and np.all(np.isfinite(column)) else None
     return Recording(
         t,
         data[:, c.index("setpoint_x_mm")] - data[:, c.index("error_x_mm")],
         data[:, c.index("setpoint_y_mm")] - data[:, c.index("error_y_mm")],
         data[:, c.index("roll_deg")],
         data[:, c.index("pitch_deg")],
+        stamps["frame_index"],
+        stamps["frame_capture_s"],
+        stamps["tick_s"],
+        stamps["sent_s"],
     )
+
+
+def frame_times(rec: Recording) -> tuple[np.ndarray, np.ndarray | None]:
+    """(each row's frame time, each row's command time or None), on the rows' clock.
+
+    The frame time is the capture's, moved by a constant onto the rows' stamps (the fit's
+    delay then measures glass to software): from the camera driver's stamps where the
+    recording has them, else from the frames' numbers on a steady grid (the grid's period and
+    phase by least squares), else the rows' own stamps (stamped on arrival, they jitter).
+    The command times are when the pulses went out (``sent_s``, on the loop's clock), moved
+    onto the rows' clock by the earliest a frame was read after its stamp (a frame stamped on
+    arrival is read at the next tick: the earliest of some hundreds comes within a fraction
+    of a millisecond); None for a recording without them.
+    """
+    t = rec.t_s
+    base = None
+    if rec.capture_s is not None:
+        base = rec.capture_s
+    elif rec.frame_index is not None:
+        k = rec.frame_index - rec.frame_index[0]
+        period, _ = np.polyfit(k, t, 1)
+        base = k * period
+    t_frame = t if base is None else base + float(np.median(t - base))
+    t_cmd = None
+    if rec.tick_s is not None and rec.sent_s is not None:
+        t_cmd = rec.sent_s - float(np.min(rec.tick_s - t))
+    return t_frame, t_cmd
 
 
 @dataclass
@@ -201,7 +276,9 @@ class _ServoReplay:
     kinematics of each row, the tilt from the servo angles through the inverse Jacobian at
     home (what :class:`~stewart_gui.core.sim.rig.SimRig` converges to)."""
 
-    def __init__(self, rec: Recording, geometry, lag_s: float, dead_band_deg: float) -> None:
+    def __init__(
+        self, rec: Recording, t_cmd, geometry, lag_s: float, dead_band_deg: float
+    ) -> None:
         from stewart_gui.core.geometry import PlatformGeometry, Pose
         from stewart_gui.core.kinematics import servo_jacobian
         from stewart_gui.core.loop import PoseSolver
@@ -218,7 +295,7 @@ class _ServoReplay:
         self.lag_s = lag_s
         self.dead_band_deg = dead_band_deg
         self.t = rec.t_s - rec.t_s[0]
-        self.t_cmd = (rec.t_s if rec.t_cmd_s is None else rec.t_cmd_s) - rec.t_s[0]
+        self.t_cmd = (rec.t_s if t_cmd is None else t_cmd) - rec.t_s[0]
         self.grid = np.arange(-0.3, self.t[-1] + _STEP_S, _STEP_S)
         self.row_of_step = np.searchsorted(self.t_cmd, self.grid, side="right") - 1
 
@@ -385,7 +462,10 @@ def fit_recording(
     geometry=None,
 ) -> FitResult:
     """Fit delay, servo speed, rolling gain, level bias and noise to a recorded run."""
-    fitter = _Fitter(rec, _ServoReplay(rec, geometry, servo_lag_ms / 1000.0, dead_band_deg))
+    t_frame, t_cmd = frame_times(rec)
+    rec = dataclasses.replace(rec, t_s=t_frame)
+    replay = _ServoReplay(rec, t_cmd, geometry, servo_lag_ms / 1000.0, dead_band_deg)
+    fitter = _Fitter(rec, replay)
     if not fitter.windows:
         raise ValueError("the recording is too short to fit (needs a few seconds)")
     dt = np.diff(rec.t_s)
@@ -407,9 +487,10 @@ def fit_recording(
     rms = float(np.sqrt(np.mean(resid * resid)))
     # Successive differences of the misfit see the frame-to-frame noise, not slow model error.
     noise = float(np.std(np.diff(resid)) / math.sqrt(2.0))
-    # A row's command goes out on the loop's next tick after its frame arrives: on average
-    # half a period later than its timestamp. The rest of the delay is the camera's.
-    latency = max(0.0, delay - 0.5 * period)
+    # Without the send times a row's command was taken to go out at its frame's stamp: it goes
+    # out on the loop's next tick after its frame arrives, on average half a period later.
+    # The rest of the delay is the camera's.
+    latency = max(0.0, delay - (0.5 * period if t_cmd is None else 0.0))
     return FitResult(
         fps=1.0 / period,
         latency_ms=latency * 1000.0,

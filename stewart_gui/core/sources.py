@@ -13,6 +13,7 @@ again to reopen it.
 from __future__ import annotations
 
 import contextlib
+import math
 import platform
 import re
 import threading
@@ -34,11 +35,18 @@ class SourceError(Exception):
 
 @dataclass(frozen=True)
 class Frame:
-    """One frame: the BGR image, when it was taken (s, on the source's clock), its number."""
+    """One frame: the BGR image, when it was taken (s, on the source's clock), its number.
+
+    capture_s: the camera's own stamp of the frame's buffer, where the driver gives one (s, on
+    the driver's clock, whose zero is its own): OpenCV's ``CAP_PROP_POS_MSEC`` on V4L2, MSMF
+    and AVFoundation is the buffer's time, taken once the frame is exposed and transferred, not
+    when the software got it, so it lacks the arrival's jitter. NaN when there is none.
+    """
 
     image_bgr: np.ndarray
     timestamp_s: float
     index: int
+    capture_s: float = math.nan
 
 
 @runtime_checkable
@@ -167,8 +175,11 @@ class LatestFrameReader:
                         return
                     continue
                 failures = 0
+                # the driver's buffer time in ms (0 or less: this backend gives none)
+                buffer_ms = float(self._capture.get(cv2.CAP_PROP_POS_MSEC) or 0.0)
+                stamp = buffer_ms / 1000.0 if buffer_ms > 0.0 else math.nan
                 with self._lock:
-                    self._frame = Frame(image, now - self._t0, self._count)
+                    self._frame = Frame(image, now - self._t0, self._count, stamp)
                     self._count += 1
                     self._last_frame_t = now
         finally:

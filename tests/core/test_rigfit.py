@@ -94,13 +94,13 @@ def test_fit_command_writes_a_profile_the_twin_loads_and_applies_the_latency(fit
     assert settings.camera.latency_ms == pytest.approx(profile.latency_ms, abs=0.05)
 
 
-def test_the_excitation_windows_hold_each_doublet_whole():
+def test_the_excitation_windows_hold_each_test_whole():
     t = rigfit.LEAD_S
     windows = rigfit.excitation_windows_s()
-    assert len(windows) == len(rigfit.DOUBLETS)
-    for (a, b), (_, _, half) in zip(windows, rigfit.DOUBLETS):
-        assert a < t and t + 2 * half < b
-        t += 2 * half + rigfit.REST_S
+    assert len(windows) == len(rigfit.TESTS)
+    for (a, b), (_, _, beat) in zip(windows, rigfit.TESTS):
+        assert a < t and t + rigfit.BEATS * beat < b
+        t += rigfit.BEATS * beat + rigfit.REST_S
 
 
 def test_a_file_that_is_no_recording_is_refused(tmp_path):

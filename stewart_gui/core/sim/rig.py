@@ -52,6 +52,9 @@ from stewart_gui.core.sim.servos import ServoBank, ServoSpec
 from stewart_gui.core.sources import Frame, SourceError
 
 TIMESTAMPS = ("capture", "arrival")
+#: The virtual camera driver's clock reads this much at the simulation's zero (as V4L2's
+#: monotonic clock counts from boot): a fit must not take the driver's zero for the loop's.
+DRIVER_EPOCH_S = 3600.0
 
 
 @dataclass
@@ -64,6 +67,15 @@ class CameraTiming:
     frame, as a camera's centroid wobbles. timestamp: frames carry their "capture" time (a
     camera that stamps its exposure) or their "arrival" time (a webcam read by OpenCV: the
     latency is invisible to the software).
+
+    Every frame also carries the driver's own stamp of its buffer (``Frame.capture_s``, as
+    OpenCV's ``CAP_PROP_POS_MSEC`` gives it on V4L2, MSMF and AVFoundation) and the camera's
+    frame number (``Frame.index``, dropped frames leave gaps). The driver stamps a buffer once
+    the frame is exposed and its transfer has begun: ``stamp_offset_s`` after the capture (None:
+    one frame period, the exposure and the sensor's readout, never more than the latency),
+    with ``stamp_jitter_s`` of jitter (USB frames and interrupts, about a millisecond, where
+    the arrival's jitter is the decoding, the buffer queue and the reading thread), never
+    after the frame arrived; the driver's clock has its own zero (:data:`DRIVER_EPOCH_S`).
     """
 
     latency_s: float | None = None
@@ -71,6 +83,8 @@ class CameraTiming:
     drop_fraction: float = 0.0
     centroid_noise_px: float = 0.0
     timestamp: str = "capture"
+    stamp_offset_s: float | None = None
+    stamp_jitter_s: float = 0.001
 
 
 @dataclass
@@ -95,6 +109,7 @@ class _Snapshot:
     index: int
     t_s: float
     arrival_s: float
+    driver_s: float
     rotation: np.ndarray
     offset: np.ndarray
     ball: tuple[float, float]
@@ -153,6 +168,7 @@ class SimRig:
         self.time_s = self.clock.now()
         self._frames: collections.deque[_Snapshot] = collections.deque()
         self._timing_rng = np.random.default_rng([cfg.seed, 14])  # apart from the camera's noise
+        self._stamp_rng = np.random.default_rng([cfg.seed, 15])  # the driver's stamps, apart
         self._last_arrival_s = -math.inf
         self._tilt_rates = np.zeros(4)  # roll, pitch (deg) and their rates (deg/s), last step
         self._next_capture = 0
@@ -259,6 +275,11 @@ class SimRig:
             latency = max(0.0, latency + float(rng.normal(0.0, timing.jitter_s)))
         arrival = max(t_capture + latency, self._last_arrival_s)  # frames arrive in order
         self._last_arrival_s = arrival
+        offset = timing.stamp_offset_s
+        if offset is None:
+            offset = min(1.0 / self._fps(), self._latency_s())
+        driver = t_capture + offset + float(self._stamp_rng.normal(0.0, timing.stamp_jitter_s))
+        driver = min(driver, arrival) + DRIVER_EPOCH_S
         p = self.pose
         rotation = self.solver.rotation(p[3], p[4], p[5]).copy()
         frames = self._frames
@@ -267,6 +288,7 @@ class SimRig:
                 self._next_capture - 1,
                 t_capture,
                 arrival,
+                driver,
                 rotation,
                 p[:3].copy(),
                 (x, y),
@@ -310,7 +332,7 @@ class SimRig:
             ball_visible=snap.visible,
         )
         stamp = snap.arrival_s if self.config.timing.timestamp == "arrival" else snap.t_s
-        return Frame(img.copy(), stamp, snap.index)
+        return Frame(img.copy(), stamp, snap.index, snap.driver_s)
 
     # -- ServoBoard ------------------------------------------------------------------------------
     port = "sim://"
