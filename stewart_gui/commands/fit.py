@@ -61,6 +61,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_alias(p, "--dead-band", "dead_band", type=dead_band)
     p.add_argument(
+        "--backlash-deg",
+        dest="backlash",
+        type=number(0.0, 5.0, unit="°"),
+        default=0.0,
+        metavar="DEG",
+        help="the servos' gear play, assumed (default 0°): at each reversal it reads as a "
+        "slower servo",
+    )
+    p.add_argument(
+        "--load-slowdown",
+        type=number(0.0, 0.9),
+        metavar="FRACTION",
+        help="the servos' speed lost lifting the plate, assumed (default: fitted, 0 to 0.5)",
+    )
+    p.add_argument(
         "--apply",
         action="store_true",
         help="also keep the fitted camera latency in the app's settings, so the hardware rig's "
@@ -83,7 +98,13 @@ def run(args: argparse.Namespace) -> int:
     lag, dead_band = args.servo_lag, args.dead_band
     path = Path(args.recording)
     rec = rigfit.read_recording(path)
-    fit = rigfit.fit_recording(rec, servo_lag_ms=lag, dead_band_deg=dead_band)
+    fit = rigfit.fit_recording(
+        rec,
+        servo_lag_ms=lag,
+        dead_band_deg=dead_band,
+        backlash_deg=args.backlash,
+        load_slowdown=args.load_slowdown,
+    )
     out = Path(args.out) if args.out else path.with_suffix(".rig.toml")
     profile = rigfit.profile_from_fit(fit, name=out.name.split(".")[0] or "fitted")
     out.write_text(profile.to_toml(), encoding="utf-8")
@@ -95,7 +116,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"fitted {path.name} ({len(rec.t_s)} rows):")
     print(f"  frame rate       {fit.fps:.1f} fps")
     print(f"  latency          {fit.latency_ms:.0f} ms (servo lag {fit.servo_lag_ms:g} ms assumed)")
-    print(f"  servo speed      {fit.servo_speed_s_per_60deg:.3f} s/60°")
+    print(
+        f"  servo speed      {fit.servo_speed_s_per_60deg:.3f} s/60° "
+        f"({fit.load_slowdown:.0%} of it lost lifting)"
+    )
     print(f"  rolling gain     {fit.rolling_gain_mm_s2:.0f} mm/s² per unit sin(tilt)")
     print(f"  level bias       roll {fit.level_roll_deg:+.2f}°, pitch {fit.level_pitch_deg:+.2f}°")
     print(f"  noise            {fit.noise_mm:.2f} mm (misfit {fit.residual_mm:.2f} mm RMS)")

@@ -179,8 +179,8 @@ def read_recording(path: str | Path) -> Recording:
                 raise ValueError(
                     f"{path.name}: not a recording of the loop (no column {', '.join(missing)})"
                 )
-            names = (*need, "roll_deg", "pitch_deg")
-            names += tuple(c for c in STAMP_COLUMNS if c in header)
+            stamps = [c for c in STAMP_COLUMNS if c in header]
+            names = (*need, "roll_deg", "pitch_deg", *stamps)
             cols = {c: header.index(c) for c in names}
             rows = []
             for n, row in enumerate(reader, start=2):
@@ -201,20 +201,20 @@ def read_recording(path: str | Path) -> Recording:
         data, t = data[order], t[order]
         keep = np.concatenate([[True], np.diff(t) > 0])
         data, t = data[keep], t[keep]
-    stamps = {}
+    found: dict[str, np.ndarray | None] = {}
     for name in STAMP_COLUMNS:
         column = data[:, c.index(name)] if name in cols else None
-        stamps[name] = column if column is not None and np.all(np.isfinite(column)) else None
+        found[name] = column if column is not None and np.all(np.isfinite(column)) else None
     return Recording(
         t,
         data[:, c.index("setpoint_x_mm")] - data[:, c.index("error_x_mm")],
         data[:, c.index("setpoint_y_mm")] - data[:, c.index("error_y_mm")],
         data[:, c.index("roll_deg")],
         data[:, c.index("pitch_deg")],
-        stamps["frame_index"],
-        stamps["frame_capture_s"],
-        stamps["tick_s"],
-        stamps["sent_s"],
+        found["frame_index"],
+        found["frame_capture_s"],
+        found["tick_s"],
+        found["sent_s"],
     )
 
 
@@ -247,7 +247,7 @@ def frame_times(rec: Recording) -> tuple[np.ndarray, np.ndarray | None]:
 
 @dataclass
 class FitResult:
-    """What the fit found (with the rating it assumed for the servo lag)."""
+    """What the fit found (with what it assumed of the servos: lag, play, speed lost lifting)."""
 
     fps: float
     latency_ms: float
@@ -258,6 +258,8 @@ class FitResult:
     level_pitch_deg: float
     noise_mm: float
     residual_mm: float
+    servo_backlash_deg: float = 0.0
+    load_slowdown: float = 0.0
 
     def to_dict(self) -> dict:
         from dataclasses import asdict
@@ -276,9 +278,7 @@ class _ServoReplay:
     kinematics of each row, the tilt from the servo angles through the inverse Jacobian at
     home (what :class:`~stewart_gui.core.sim.rig.SimRig` converges to)."""
 
-    def __init__(
-        self, rec: Recording, t_cmd, geometry, lag_s: float, dead_band_deg: float
-    ) -> None:
+    def __init__(self, rec: Recording, t_cmd, geometry, servo: dict) -> None:
         from stewart_gui.core.geometry import PlatformGeometry, Pose
         from stewart_gui.core.kinematics import servo_jacobian
         from stewart_gui.core.loop import PoseSolver
@@ -292,8 +292,10 @@ class _ServoReplay:
         ok = np.all(np.isfinite(self.targets), axis=1)
         self.targets[~ok] = self.home
         self.jinv = np.linalg.inv(servo_jacobian(self.geometry, Pose()))
-        self.lag_s = lag_s
-        self.dead_band_deg = dead_band_deg
+        self.lag_s = servo["servo_lag_ms"] / 1000.0
+        self.dead_band_deg = servo["dead_band_deg"]
+        self.backlash_deg = servo["backlash_deg"]
+        self.load_slowdown = servo["load_slowdown"]
         self.t = rec.t_s - rec.t_s[0]
         self.t_cmd = (rec.t_s if t_cmd is None else t_cmd) - rec.t_s[0]
         self.grid = np.arange(-0.3, self.t[-1] + _STEP_S, _STEP_S)
@@ -304,7 +306,9 @@ class _ServoReplay:
         from stewart_gui.core.sim.servos import ServoBank, ServoSpec
 
         g = self.geometry
-        spec = ServoSpec(speed, self.lag_s, self.dead_band_deg, 0.0)
+        spec = ServoSpec(
+            speed, self.lag_s, self.dead_band_deg, 0.0, self.backlash_deg, self.load_slowdown
+        )
         bank = ServoBank(spec, g.servo_min_deg, g.servo_max_deg, self.home)
         out = np.empty((len(self.grid), 6))
         last = -2
@@ -354,7 +358,7 @@ class _Fitter:
             trend[start : start + len(w), 2 * k + 1] = self.t[w] - self.t[w[0]]
             start += len(w)
         self.trend = trend
-        self._curves: dict[float, list] = {}
+        self._curves: dict[tuple[float, float], list] = {}
         one = np.ones(len(self.rows))
         self.weights = [one, one]
 
@@ -376,7 +380,8 @@ class _Fitter:
     def _axis_curves(self, speed: float):
         """Per axis (x from pitch, y from roll): double integrals of sin(tilt) and cos(tilt)
         and sin(tilt) itself, on the grid, for servos of ``speed`` s/60°."""
-        if speed not in self._curves:
+        key = (speed, self.servos.load_slowdown)
+        if key not in self._curves:
             out = []
             tilts = self.servos.tilts_deg(speed)
             for theta, sign in ((tilts[:, 1], 1.0), (tilts[:, 0], -1.0)):
@@ -388,8 +393,8 @@ class _Fitter:
                 cols = [sign * twice(sin), sign * twice(cos), sign * sin]
                 cols.append(sign * np.gradient(sin, _STEP_S))
                 out.append((tuple(cols), np.gradient(rad, _STEP_S) ** 2))
-            self._curves = {speed: out}  # keep one: the search moves on
-        return self._curves[speed]
+            self._curves = {key: out}  # keep one: the search moves on
+        return self._curves[key]
 
     def solve(self, delay: float, speed: float):
         """(mean square misfit, [(gain, bias_rad, parallax) for x, y], residuals)."""
@@ -419,30 +424,45 @@ class _Fitter:
 
 
 class _Search:
-    """The best (cost, delay, servo speed) so far; the delay is searched for each speed."""
+    """The best (cost, delay, servo speed, speed lost lifting) so far; the delay is searched
+    for each speed."""
 
     def __init__(self, fitter: _Fitter) -> None:
         self.fitter = fitter
-        self.best: tuple[float, float, float] = (math.inf, 0.0, 0.17)
+        self.best: tuple[float, float, float, float] = (
+            math.inf,
+            0.0,
+            0.17,
+            fitter.servos.load_slowdown,
+        )
 
     def reset(self) -> None:
         """Forget the costs (the weights changed), keep the best speed as a start."""
-        self.best = (math.inf, self.best[1], self.best[2])
-        self.speeds([self.best[2]])
+        self.best = (math.inf, *self.best[1:])
+        self.speeds([self.best[2]], self.best[3])
 
-    def speeds(self, speeds) -> None:
+    def speeds(self, speeds, loss: float | None = None) -> None:
+        """Try these speeds (s/60°), with ``loss`` of it lost lifting (None: the best's)."""
         fitter = self.fitter
+        loss = self.best[3] if loss is None else loss
+        fitter.servos.load_slowdown = loss
+        # once a delay is found, the next speeds' are near it (a tenth of the speed moves it
+        # by a few ms)
+        delays = _DELAYS_S
+        if math.isfinite(self.best[0]):
+            delays = delays[np.abs(delays - self.best[1]) <= 0.03]
         for speed in (float(s) for s in speeds):
-            coarse = min((fitter.solve(float(d), speed)[0], float(d)) for d in _DELAYS_S)
+            coarse = min((fitter.solve(float(d), speed)[0], float(d)) for d in delays)
             fine = np.arange(max(0.0, coarse[1] - 0.005), coarse[1] + 0.0051, 0.001)
             cost, delay = min((fitter.solve(float(d), speed)[0], float(d)) for d in fine)
             if cost < self.best[0]:
-                self.best = (cost, delay, speed)
+                self.best = (cost, delay, speed, loss)
+        fitter.servos.load_slowdown = self.best[3]
 
     def timing_noise(self) -> tuple[float, float]:
         """(timestamp jitter s, position noise mm) from how the misfit grows with speed."""
         fitter = self.fitter
-        _, delay, speed = self.best
+        _, delay, speed, _ = self.best
         _, _, resid = fitter.solve(delay, speed)
         n = len(fitter.rows)
         a = np.column_stack([np.ones(2 * n), np.concatenate(fitter.ball_speeds()) ** 2])
@@ -451,6 +471,7 @@ class _Search:
 
 
 _DELAYS_S = np.arange(0.0, 0.3, 0.005)
+_LOSSES = (0.1, 0.2, 0.3, 0.4, 0.5)  # of the speed lost lifting, tried
 
 
 def fit_recording(
@@ -458,13 +479,27 @@ def fit_recording(
     *,
     servo_lag_ms: float = 20.0,
     dead_band_deg: float = 0.2,
+    backlash_deg: float = 0.0,
+    load_slowdown: float | None = None,
     rolling_factor: float = 3.0 / 5.0,
     geometry=None,
 ) -> FitResult:
-    """Fit delay, servo speed, rolling gain, level bias and noise to a recorded run."""
+    """Fit delay, servo speed, the speed lost lifting (unless ``load_slowdown`` is given),
+    rolling gain, level bias and noise to a recorded run; the servos' lag, dead band and play
+    are assumed.
+
+    The speed lost lifting shows apart from the speed: the servos lifting one side of the
+    plate then lag those lowering the other, the plate heaves and turns about another line,
+    and the misfit of the realistic twin halves at its true loss."""
     t_frame, t_cmd = frame_times(rec)
     rec = dataclasses.replace(rec, t_s=t_frame)
-    replay = _ServoReplay(rec, t_cmd, geometry, servo_lag_ms / 1000.0, dead_band_deg)
+    servo = {
+        "servo_lag_ms": servo_lag_ms,
+        "dead_band_deg": dead_band_deg,
+        "backlash_deg": backlash_deg,
+        "load_slowdown": load_slowdown or 0.0,
+    }
+    replay = _ServoReplay(rec, t_cmd, geometry, servo)
     fitter = _Fitter(rec, replay)
     if not fitter.windows:
         raise ValueError("the recording is too short to fit (needs a few seconds)")
@@ -475,13 +510,25 @@ def fit_recording(
     search = _Search(fitter)
     search.speeds(np.geomspace(0.06, 0.6, 13))
     search.speeds(search.best[2] * np.geomspace(0.85, 1.18, 9))
+    if load_slowdown is None:
+        # A loss L slows the lifting half of the servos to (1 - L): the speed a fit without it
+        # found is about the mean of the two, so each loss starts from its share of that.
+        found = search.best[2]
+        for loss in _LOSSES:
+            rated = found / (0.5 * (1.0 + 1.0 / (1.0 - loss)))
+            search.speeds(rated * np.geomspace(0.93, 1.07, 3), loss)
     # How far the timestamps are off (a webcam stamped on arrival jitters): the misfit grows
     # with the ball's speed times that. Weigh the rows for it and search again.
     fitter.weigh_timing(*search.timing_noise())
     search.reset()
     search.speeds(search.best[2] * np.geomspace(0.7, 1.4, 9))
+    if load_slowdown is None:
+        loss = search.best[3]
+        for near in (loss - 0.05, loss + 0.05):
+            if 0.0 <= near <= _LOSSES[-1]:
+                search.speeds(search.best[2] * np.geomspace(0.95, 1.05, 3), near)
     search.speeds(search.best[2] * np.geomspace(0.93, 1.07, 5))
-    _, delay, speed = search.best
+    _, delay, speed, loss = search.best
     _, ((gain_x, bias_pitch, _), (gain_y, bias_roll, _)), resid = fitter.solve(delay, speed)
     gain = 0.5 * (gain_x + gain_y)
     rms = float(np.sqrt(np.mean(resid * resid)))
@@ -501,6 +548,8 @@ def fit_recording(
         level_pitch_deg=math.degrees(bias_pitch),
         noise_mm=noise,
         residual_mm=rms,
+        servo_backlash_deg=backlash_deg,
+        load_slowdown=loss,
     )
 
 
@@ -517,7 +566,8 @@ def profile_from_fit(fit: FitResult, *, name: str = "fitted", base=None):
         description=(
             "Written by `stewart-gui fit`: "
             f"{fit.fps:.1f} fps, latency {fit.latency_ms:.0f} ms, servos "
-            f"{fit.servo_speed_s_per_60deg:.3f} s/60° (lag {fit.servo_lag_ms:g} ms assumed), "
+            f"{fit.servo_speed_s_per_60deg:.3f} s/60° (lag {fit.servo_lag_ms:g} ms, play "
+            f"{fit.servo_backlash_deg:g}°, {fit.load_slowdown:.0%} lost lifting assumed), "
             f"rolling gain {fit.rolling_gain_mm_s2:.0f} mm/s², level bias roll "
             f"{fit.level_roll_deg:+.2f}° pitch {fit.level_pitch_deg:+.2f}°, noise "
             f"{fit.noise_mm:.2f} mm."
@@ -527,6 +577,8 @@ def profile_from_fit(fit: FitResult, *, name: str = "fitted", base=None):
         timestamp="arrival",
         servo_speed_s_per_60deg=round(min(5.0, max(0.01, fit.servo_speed_s_per_60deg)), 4),
         servo_lag_ms=fit.servo_lag_ms,
+        backlash_deg=fit.servo_backlash_deg,
+        load_slowdown=fit.load_slowdown,
         level_roll_deg=round(max(-5.0, min(5.0, fit.level_roll_deg)), 3),
         level_pitch_deg=round(max(-5.0, min(5.0, fit.level_pitch_deg)), 3),
         centroid_noise_px=round(min(20.0, fit.noise_mm / mm_per_px), 3),

@@ -5,11 +5,15 @@ The hidden rigs have realistic timing: a webcam stamped on arrival (the latency 
 software) with 15 ms of jitter, 1 % dropped frames and 0.3 px of centroid noise, and one the
 whole realistic rig (backlash, dead band, speed lost lifting, drag, plate motion), each with
 other hidden latency, servo speed and level bias. Issue 14's targets: latency within 10 ms,
-servo rate within 10 %, level bias within 0.1°. The servo rate does not hold under the
-webcam's jitter (see docs/paper-reproduction.md, "Fitting the twin to a rig")."""
+servo rate within 10 %, level bias within 0.1°. The recording keeps each frame's number and
+the camera driver's stamp of it and each command's send time, as the app records them on
+hardware (see docs/paper-reproduction.md, "Fitting the twin to a rig")."""
 
 from __future__ import annotations
 
+import dataclasses
+
+import numpy as np
 import pytest
 
 from stewart_gui.core import rigfit
@@ -36,6 +40,9 @@ def fitted(tmp_path_factory, request):
     path = tmp_path_factory.mktemp("fit") / "run.csv"
     run = rigfit.record_excitation(hidden, path, seed=seed)
     assert not run.metrics.ball_lost
+    # the test tilts keep the ball well inside the rim: every test's window is fitted
+    far = max(abs(run.trace["x_mm"]).max(), abs(run.trace["y_mm"]).max())
+    assert far < rigfit.RIM_MARGIN_MM
     return hidden, path, rigfit.fit_recording(rigfit.read_recording(path))
 
 
@@ -53,14 +60,11 @@ def test_the_fit_finds_the_hidden_level_bias_within_0_1_degree(fitted):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="the webcam's 15 ms stamp jitter and vision's ~0.5 mm error move the servo speed by "
-    "up to 70 % (webcam timing) and 76 % (realistic rig) (docs/paper-reproduction.md)",
-    strict=False,
-)
 def test_the_fit_finds_the_hidden_servo_speed_within_10_percent(fitted):
     hidden, _, fit = fitted
     assert fit.servo_speed_s_per_60deg == pytest.approx(hidden.servo_speed_s_per_60deg, rel=0.10)
+    # and the share lost lifting (the realistic rig's 30 %, none on the webcam rig)
+    assert fit.load_slowdown == pytest.approx(hidden.load_slowdown, abs=0.1)
 
 
 @pytest.mark.slow
@@ -121,3 +125,80 @@ def test_the_excited_controller_passes_the_rig_on_to_the_one_it_wraps():
     tell_rig(excited, RigFacts(delay_s=0.123, stamp_lag_s=0.05, servo_backlash_deg=0.4))
     comp = excited.inner.compensation
     assert (comp.delay_s, comp.stamp_lag_s, comp.servo_backlash_deg) == (0.123, 0.05, 0.4)
+
+
+def _stamped_run(seed: int = 0, n: int = 400, fps: float = 30.0):
+    """A webcam's stamps, made here: a capture grid with 1 % of the frames dropped, arrival
+    80 ms later with 15 ms of jitter (in order), the driver's stamp a frame after the capture
+    with 1 ms of jitter on a clock that counts from boot, and the loop's clock 5 s apart from
+    the arrival stamps, its tick reading each frame up to a frame period after it arrived."""
+    rng = np.random.default_rng(seed)
+    k = np.flatnonzero(rng.random(int(n * 1.02)) > 0.01)[:n]
+    capture = k / fps
+    arrival = np.maximum.accumulate(capture + 0.080 + rng.normal(0.0, 0.015, n))
+    driver = capture + 1.0 / fps + rng.normal(0.0, 0.001, n) + 12345.0
+    tick = arrival + rng.uniform(0.0, 1.0 / fps, n) + 5.0
+    sent = tick + 0.002
+    return k, capture, arrival, driver, tick, sent
+
+
+def test_frame_times_come_from_the_drivers_stamps_or_the_frames_numbers():
+    """The rows' frame times are the capture grid moved onto the arrival stamps (what the
+    software's clock says of glass to software), the jitter gone; the send times come onto
+    the same clock."""
+    k, capture, arrival, driver, tick, sent = _stamped_run()
+    n = len(k)
+    plain = rigfit.Recording(arrival, *np.zeros((4, n)))
+    for stamps in ({"capture_s": driver}, {"frame_index": k.astype(float)}):
+        rec = dataclasses.replace(plain, tick_s=tick, sent_s=sent, **stamps)
+        t_frame, t_cmd = rigfit.frame_times(rec)
+        lag = t_frame - capture
+        assert np.std(lag) < 0.0015  # the arrival's 15 ms jitter is gone
+        assert np.mean(lag) == pytest.approx(0.080, abs=0.005)  # the latency is kept
+        # the loop's clock is 5 s off: the commands go out 2 ms after each tick, a frame
+        # period at most after the frame arrived
+        assert t_cmd is not None
+        assert np.all((t_cmd - arrival > 0.0015) & (t_cmd - arrival < 0.002 + 1.0 / 30.0))
+    t_frame, t_cmd = rigfit.frame_times(plain)  # a recording from before the stamps
+    assert t_cmd is None and np.array_equal(t_frame, arrival)
+
+
+def test_a_recording_without_the_stamp_columns_still_reads(tmp_path):
+    from stewart_gui.core.loop import TELEMETRY_FIELDS
+
+    old = [f for f in TELEMETRY_FIELDS if f not in rigfit.STAMP_COLUMNS]
+    path = tmp_path / "old.csv"
+    rows = [",".join(old)] + [",".join(f"{i / 30.0:.4f}" for _ in old) for i in range(80)]
+    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    rec = rigfit.read_recording(path)
+    assert len(rec.t_s) == 80
+    assert (rec.frame_index, rec.capture_s, rec.tick_s, rec.sent_s) == (None,) * 4
+
+
+def test_the_loop_records_each_frames_number_and_stamps_and_each_commands_send_time(tmp_path):
+    """A twin run at the webcam's timing: frame numbers rise (gaps where frames were dropped
+    or skipped), the driver's stamps sit on the 30 fps grid (1 ms of jitter, not the
+    arrival's 15 ms) and never after the frame arrived, the pulses go out in their tick."""
+    import csv
+
+    from stewart_gui.core import experiment as ex
+    from stewart_gui.core.control import make_controller
+    from stewart_gui.core.loop import Recorder
+    from stewart_gui.core.sim.rig import DRIVER_EPOCH_S
+
+    path = tmp_path / "run.csv"
+    recorder = Recorder(path)
+    config = ex.ExperimentConfig(duration_s=3.0, seed=2, rig="webcam")
+    ex.run_experiment(lambda: make_controller("tuned-pd"), (20.0, 0.0), config, recorder=recorder)
+    recorder.close()
+    with path.open(newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    col = {name: np.array([float(r[name]) for r in rows]) for name in rows[0]}
+    k = col["frame_index"]
+    assert np.all(np.diff(k) >= 1) and len(rows) > 60
+    driver = col["frame_capture_s"] - DRIVER_EPOCH_S
+    grid = driver - k / 30.0
+    assert np.std(grid) < 0.002 and np.mean(grid) == pytest.approx(1.0 / 30.0, abs=0.002)
+    assert np.all(driver <= col["t_s"] + 1e-6)  # stamped before it arrived
+    assert np.all(col["tick_s"] >= col["t_s"] - 1e-6)  # read after it arrived
+    assert np.all(col["sent_s"] >= col["tick_s"])
