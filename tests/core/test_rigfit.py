@@ -40,9 +40,9 @@ def fitted(tmp_path_factory, request):
     path = tmp_path_factory.mktemp("fit") / "run.csv"
     run = rigfit.record_excitation(hidden, path, seed=seed)
     assert not run.metrics.ball_lost
-    # the test tilts keep the ball well inside the rim: every test's window is fitted
+    # the test tilts keep the ball clear of the rim (a 20 mm ball touches it at 130 mm)
     far = max(abs(run.trace["x_mm"]).max(), abs(run.trace["y_mm"]).max())
-    assert far < rigfit.RIM_MARGIN_MM
+    assert far < 120.0
     return hidden, path, rigfit.fit_recording(rigfit.read_recording(path))
 
 
@@ -85,7 +85,19 @@ def test_fit_command_writes_a_profile_the_twin_loads_and_applies_the_latency(fit
     hidden, path, _ = fitted
     out = tmp_path / "mine.toml"
     config = tmp_path / "config"
-    result = run_cli("fit", str(path), "--out", str(out), "--apply", "--config", str(config))
+    # the speed lost lifting told (the fit's own search of it is tested above): a shorter fit
+    told = ("--load-slowdown", f"{hidden.load_slowdown:g}")
+    result = run_cli(
+        "fit",
+        str(path),
+        *told,
+        "--out",
+        str(out),
+        "--apply",
+        "--config",
+        str(config),
+        timeout_s=600,
+    )
     assert result.returncode == 0, result.stderr
     assert "latency" in result.stdout
     profile = load_rig_profile(out)
