@@ -43,7 +43,10 @@ def fitted(tmp_path_factory, request):
     # the test tilts keep the ball clear of the rim (a 20 mm ball touches it at 130 mm)
     far = max(abs(run.trace["x_mm"]).max(), abs(run.trace["y_mm"]).max())
     assert far < 120.0
-    return hidden, path, rigfit.fit_recording(rigfit.read_recording(path))
+    # The servos' play told, as their lag is (unmodelled, the realistic rig's 0.5° reads as
+    # 7-14 ms more latency at the reversals); the speed lost lifting is the fit's to find.
+    fit = rigfit.fit_recording(rigfit.read_recording(path), backlash_deg=hidden.backlash_deg)
+    return hidden, path, fit
 
 
 @pytest.mark.slow
@@ -86,7 +89,12 @@ def test_fit_command_writes_a_profile_the_twin_loads_and_applies_the_latency(fit
     out = tmp_path / "mine.toml"
     config = tmp_path / "config"
     # the speed lost lifting told (the fit's own search of it is tested above): a shorter fit
-    told = ("--load-slowdown", f"{hidden.load_slowdown:g}")
+    told = (
+        "--load-slowdown",
+        f"{hidden.load_slowdown:g}",
+        "--backlash-deg",
+        f"{hidden.backlash_deg:g}",
+    )
     result = run_cli(
         "fit",
         str(path),
