@@ -936,7 +936,7 @@ class CompensatedController:
     OBSERVER_GAP_S = 0.4
 
     def _approach(self, error: float, rate: float, inner: float, half: float) -> float:
-        """Axis ``i``'s command with the approach law blended in (:class:`Compensation`):
+        """One axis's command with the approach law blended in (:class:`Compensation`):
         ``error`` and ``rate`` the (predicted) ball relative to the set point, ``inner`` the
         inner controller's command, ``half`` half the time the servos need to swing the plate
         from full tilt one way to full tilt the other (both axes at once while both approach).

@@ -106,7 +106,7 @@ def share_the_loops_core() -> None:
 
 
 def use_cpus(cpus: set[int] | None) -> None:
-    """Let this process use ``cpus`` (a tuning worker started by a job on the loop's core)."""
+    """Let this process use ``cpus`` (None or empty: leave it as it is)."""
     if cpus and hasattr(os, "sched_setaffinity"):
         try:
             os.sched_setaffinity(0, cpus)

@@ -206,7 +206,7 @@ class HardwareRig:
                 print(f"stewart-gui: closing {type(device).__name__}: {exc}")
 
 
-# -- twin-control2 (issue 14): what a compensating controller is told of a rig ----------------
+# -- what a compensating controller is told of a rig -----------------------------------------
 def controller_facts(rig: Rig, *, camera: bool = True):
     """What a controller may know of ``rig`` (:class:`~stewart_gui.core.control.RigFacts`):
     the simulator's own where it is the camera and the board; else the camera's latency and

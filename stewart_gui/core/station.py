@@ -278,7 +278,7 @@ class Station:
         from stewart_gui.core.rig import controller_facts
 
         controller = with_compensation(controller, self.settings.controller)
-        if self.rig is not None:  # twin-control2: the one call the experiments make too
+        if self.rig is not None:  # the one call the experiments make too
             tell_rig(controller, controller_facts(self.rig))
         return controller
 

@@ -79,6 +79,7 @@ class VirtualCamera:
             [[-half, half, 0.0], [half, half, 0.0], [half, -half, 0.0], [-half, -half, 0.0]]
         )
         self._pts = np.empty((4, 2), np.int32)
+        self.version = 0  # counts the changes that make a frame drawn before look different
         self.set_orientation(config.rotation_deg, config.mirrored)
         self.set_gradient(config.gradient)
         self.set_noise(config.noise_sigma)
@@ -89,12 +90,12 @@ class VirtualCamera:
             raise ValueError(f"camera rotation must be one of {ROTATIONS_DEG}, not {rotation_deg}")
         self.config.rotation_deg, self.config.mirrored = int(rotation_deg), bool(mirrored)
         self._view = np.linalg.inv(orientation_matrix(rotation_deg, mirrored))
-        self.version = getattr(self, "version", 0) + 1  # an image drawn before looks different
+        self.version += 1
 
     def set_gradient(self, gradient: float) -> None:
         """Lighting: brightness falls by ``gradient`` from the top-left to the bottom-right."""
         self.config.gradient = gradient
-        self.version = getattr(self, "version", 0) + 1
+        self.version += 1
         h, w = self._frame.shape[:2]
         if gradient <= 0.0:
             self._gain = None

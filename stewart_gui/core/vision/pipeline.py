@@ -595,14 +595,16 @@ class VisionPipeline:
         plate_later=True)``) on that frame. The live loop calls this after its board write, in
         the tick's idle time, so the periodic re-detection (a few ms) never delays a command;
         the next frame uses the refreshed plate."""
-        if not self._refresh_pending:
-            return
+        if self._refresh_pending:
+            self._redetect_plate(self._frame)
+
+    def _redetect_plate(self, frame: np.ndarray) -> None:
         had_plate = self._plate is not None
-        self._redetect_plate(self._frame)
+        self._find_plate_again(frame)
         if had_plate and self._plate is None:
             self._last_ball = None  # the plate went: its scale and window with it
 
-    def _redetect_plate(self, frame: np.ndarray) -> None:
+    def _find_plate_again(self, frame: np.ndarray) -> None:
         cfg = self.config
         self._plate_age = 0
         self._refresh_pending = False
@@ -1055,11 +1057,8 @@ class VisionPipeline:
         if keep_stages:
             stages["raw"] = frame_bgr
         self._frame = frame_bgr
-        plate_before = self._plate
         self._update_plate(frame_bgr, timer, plate_later and not keep_stages)
         plate = self._plate
-        if plate is None and plate_before is not None:
-            self._last_ball = None  # the plate went: its scale and window with it
 
         h, w = frame_bgr.shape[:2]
         # Stage images cover the whole frame, for display; otherwise only the plate (or the
