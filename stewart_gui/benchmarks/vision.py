@@ -100,16 +100,16 @@ def _lens_cost(frames, ball, repeat: int) -> BenchRow:
     spent: dict[str, list[float]] = {"ball": [], "outline": [], "distort": []}
 
     def timed(method, kind):
-        def call(points):
+        def call(*points):
             start = time.perf_counter()
-            out = method(points)
-            name = kind or ("ball" if len(out) == 1 else "outline")
-            spent[name].append((time.perf_counter() - start) * 1e6)
+            out = method(*points)
+            spent[kind].append((time.perf_counter() - start) * 1e6)
             return out
 
         return call
 
-    lens.undistort_px = timed(lens.undistort_px, None)  # type: ignore[method-assign]
+    lens.undistort_point = timed(lens.undistort_point, "ball")  # type: ignore[method-assign]
+    lens.undistort_px = timed(lens.undistort_px, "outline")  # type: ignore[method-assign]
     lens.distort_px = timed(lens.distort_px, "distort")  # type: ignore[method-assign]
     for frame in itertools.islice(itertools.cycle(frames), repeat):
         corrected.process(frame)

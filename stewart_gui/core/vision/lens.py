@@ -5,12 +5,15 @@ lands millimetres off. :func:`calibrate_lens` finds the camera matrix and distor
 OpenCV's ``calibrateCamera`` (or the fisheye model, ``cv2.fisheye.calibrate``, for very wide
 lenses) from views of a printed checkerboard; a :class:`LensModel` then corrects *points* (the
 ball's centroid, the plate's outline and corners) with ``undistortPoints``, never the whole
-frame, so it costs microseconds per frame. Models are JSON files, one per camera
-(:func:`lens_path`).
+frame. Each OpenCV point call costs 20-60 µs between frames whatever the number of points, so a
+model tabulates both directions once on a pixel grid and reads points back by bilinear
+interpolation (:class:`_PointTable`): a few µs a frame, within 0.05 px of OpenCV. Models are JSON
+files, one per camera (:func:`lens_path`).
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import re
@@ -23,7 +26,104 @@ import numpy as np
 
 MODELS = ("standard", "fisheye")
 _SCHEMA = 1
-_ITERATE = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 1e-7)
+_ITERATE = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-9)
+#: How far a table's read may be from OpenCV's answer: a tenth of a good calibration's
+#: reprojection error, 0.04 mm on a 300 mm plate 400 px wide.
+TABLE_TOLERANCE_PX = 0.05
+_TABLE_STEP_PX = 4  # the grid's step, made coarser for frames beyond the nodes' budget
+_TABLE_MAX_NODES = 40_000  # the build costs about 2 µs a node, the table 64 bytes a cell
+
+
+class _PointTable:
+    """A smooth map of pixel points tabulated on a grid and read back by bilinear
+    interpolation.
+
+    Each grid cell keeps the coefficients of its bilinear patch of the map's shift (a + b fx +
+    c fy + d fx fy, for x and y), so a read is one gather and a few products. A cell whose
+    read at its centre (where bilinear interpolation is worst) is off the exact map by more
+    than TABLE_TOLERANCE_PX (a wide lens's steep corners) is not read (its coefficients are
+    NaN): its points, and points off the grid, go to the exact map.
+    """
+
+    def __init__(self, exact, lo_px, hi_px, *, many: bool = True) -> None:
+        self.exact = exact
+        self.many = many  # read many points from the table too (else only a few)
+        self.usable = False
+        lo, hi = np.floor(np.asarray(lo_px, np.float64)), np.ceil(np.asarray(hi_px, np.float64))
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
+            return
+        area = float(np.prod(hi - lo))
+        step = max(_TABLE_STEP_PX, math.ceil(math.sqrt(area / _TABLE_MAX_NODES)))
+        xs = np.arange(lo[0], hi[0] + step, step)
+        ys = np.arange(lo[1], hi[1] + step, step)
+        grid = np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2)
+        s = (exact(grid) - grid).reshape(len(ys), len(xs), 2)
+        a, b = s[:-1, :-1], s[:-1, 1:] - s[:-1, :-1]
+        c, d = s[1:, :-1] - s[:-1, :-1], s[1:, 1:] - s[1:, :-1] - s[:-1, 1:] + s[:-1, :-1]
+        self.origin, self.step = lo, float(step)
+        self.cols, self.rows = len(xs) - 1, len(ys) - 1
+        self.cells = np.array([self.cols, self.rows])
+        # Rows ax, ay, bx, by, cx, cy, dx, dy; a column per cell (a read gathers columns).
+        self.coef = np.concatenate([a, b, c, d], axis=2).reshape(-1, 8).T.copy()
+        mid = np.stack(np.meshgrid(xs[:-1], ys[:-1]), -1).reshape(-1, 2) + step / 2
+        every = np.arange(len(mid))
+        error = np.abs(self._read(mid, every, 0.5, 0.5) - exact(mid)).max(axis=1)
+        self.good = error <= TABLE_TOLERANCE_PX  # (a NaN of a lens folding back is not good)
+        self.coef[:, ~self.good] = np.nan
+        self.usable = bool(self.good.any())
+        self._x0, self._y0 = float(lo[0]), float(lo[1])  # plain floats: the one-point read
+
+    def __call__(self, points_px: np.ndarray) -> np.ndarray:
+        if not self.usable:
+            return self.exact(points_px)
+        if len(points_px) <= 8:  # a plate's corners: Python beats numpy's overheads
+            return np.array([self.read_one(float(x), float(y)) for x, y in points_px])
+        if not self.many:
+            return self.exact(points_px)
+        cell = (points_px - self.origin) / self.step
+        if cell.min() >= 0 and (cell < self.cells).all():
+            idx, fx, fy = self._locate(cell)
+            if self.good[idx].all():
+                return self._read(points_px, idx, fx, fy)
+        inside = np.flatnonzero(np.all((cell >= 0) & (cell < self.cells), axis=1))
+        idx, fx, fy = self._locate(cell[inside])
+        ok = self.good[idx]
+        read = inside[ok]
+        out = np.empty_like(points_px)
+        out[read] = self._read(points_px[read], idx[ok], fx[ok], fy[ok])
+        rest = np.ones(len(points_px), bool)
+        rest[read] = False
+        if rest.any():
+            out[rest] = self.exact(points_px[rest])
+        return out
+
+    def _locate(self, cell: np.ndarray):
+        """Each point's cell (a flat index) and where in it (0..1 across, 0..1 down)."""
+        u, v = cell[:, 0], cell[:, 1]
+        j = np.minimum(u.astype(np.intp), self.cols - 1)
+        i = np.minimum(v.astype(np.intp), self.rows - 1)
+        return i * self.cols + j, u - j, v - i
+
+    def _read(self, points_px: np.ndarray, idx, fx, fy) -> np.ndarray:
+        ax, ay, bx, by, cx, cy, dx, dy = self.coef[:, idx]
+        out = np.empty_like(points_px)
+        out[:, 0] = points_px[:, 0] + ax + bx * fx + (cx + dx * fx) * fy
+        out[:, 1] = points_px[:, 1] + ay + by * fx + (cy + dy * fx) * fy
+        return out
+
+    def read_one(self, x: float, y: float) -> tuple[float, float]:
+        """One point, in plain floats (the ball's centre each frame: no arrays at all)."""
+        u = (x - self._x0) / self.step if self.usable else -1.0
+        v = (y - self._y0) / self.step if self.usable else -1.0
+        ax = math.nan
+        if 0.0 <= u < self.cols and 0.0 <= v < self.rows:  # (also False for NaN)
+            j, i = int(u), int(v)
+            fx, fy = u - j, v - i
+            ax, ay, bx, by, cx, cy, dx, dy = self.coef[:, i * self.cols + j].tolist()
+        if ax != ax:  # off the grid, or a cell not read
+            out = self.exact(np.array([[x, y]]))
+            return float(out[0, 0]), float(out[0, 1])
+        return (x + ax + bx * fx + (cx + dx * fx) * fy, y + ay + by * fx + (cy + dy * fx) * fy)
 
 
 @dataclass
@@ -71,31 +171,61 @@ class LensModel:
         """The mean focal length in pixels (for the pipeline's parallax correction)."""
         return float((self.camera_matrix[0, 0] + self.camera_matrix[1, 1]) / 2)
 
+    # The tables: built at the first point a model corrects (a model only loaded, saved or shown
+    # costs nothing); the fields are taken as fixed from then on.
+
+    @functools.cached_property
+    def _undistort_table(self) -> _PointTable:
+        frame_px = np.array(self.image_size, np.float64)
+        return _PointTable(self._undistort_exact, np.zeros(2), frame_px)
+
+    @functools.cached_property
+    def _distort_table(self) -> _PointTable:
+        # Ideal pixels of what the frame shows: the undistorted frame's border and the frame.
+        w, h = self.image_size
+        t = np.linspace(0.0, 1.0, 33)[:, None]
+        border = np.vstack(
+            [t * [w, 0], [w, 0] + t * [0, h], [w, h] - t * [w, 0], [0, h] - t * [0, h]]
+        )
+        ideal = np.vstack([self._undistort_exact(border), border])
+        # Many points go to OpenCV: projecting is a direct formula, as quick as a table read.
+        return _PointTable(self._distort_exact, ideal.min(0), ideal.max(0), many=False)
+
     def undistort_px(self, points_px) -> np.ndarray:
         """Where N x 2 pixel points would be seen through an ideal (distortion-free) lens with
-        the same camera matrix."""
-        pts = np.asarray(points_px, np.float64).reshape(-1, 1, 2)
+        the same camera matrix (within TABLE_TOLERANCE_PX of OpenCV's answer)."""
+        return self._undistort_table(np.asarray(points_px, np.float64).reshape(-1, 2))
+
+    def undistort_point(self, x_px: float, y_px: float) -> tuple[float, float]:
+        """:meth:`undistort_px` of one point, in plain floats (the ball's centre each frame)."""
+        return self._undistort_table.read_one(float(x_px), float(y_px))
+
+    def distort_px(self, points_px) -> np.ndarray:
+        """The inverse of :meth:`undistort_px`: where ideal-lens pixels appear in the frame."""
+        return self._distort_table(np.asarray(points_px, np.float64).reshape(-1, 2))
+
+    def _undistort_exact(self, points_px: np.ndarray) -> np.ndarray:
+        pts = points_px.reshape(-1, 1, 2)
         k = self.camera_matrix
         if self.model == "fisheye":
             out = cv2.fisheye.undistortPoints(pts, k, self.distortion, P=k)
         else:
-            # More iterations than undistortPoints' five: exact to 0.01 px at the frame's edge.
+            # Far more iterations than undistortPoints' five: exact to 1e-6 px even in a wide
+            # frame's corners (20 left 0.15 px at 1920x1080); most points stop early.
             if hasattr(cv2, "undistortPointsIter"):  # OpenCV 4
                 out = cv2.undistortPointsIter(pts, k, self.distortion, None, k, _ITERATE)
             else:  # OpenCV 5 took the criteria into undistortPoints
                 out = cv2.undistortPoints(pts, k, self.distortion, None, None, k, _ITERATE)
         return out.reshape(-1, 2)
 
-    def distort_px(self, points_px) -> np.ndarray:
-        """The inverse of :meth:`undistort_px`: where ideal-lens pixels appear in the frame."""
-        pts = np.asarray(points_px, np.float64).reshape(-1, 2)
-        norm = np.column_stack([pts, np.ones(len(pts))]) @ self._k_inv.T
+    def _distort_exact(self, points_px: np.ndarray) -> np.ndarray:
+        norm = np.column_stack([points_px, np.ones(len(points_px))]) @ self._k_inv.T
         obj = norm.reshape(-1, 1, 3)
         zero = np.zeros(3)
         if self.model == "fisheye":
-            out = cv2.fisheye.distortPoints(
-                norm[:, :2].reshape(-1, 1, 2), self.camera_matrix, self.distortion
-            )
+            # Contiguous: OpenCV reads a strided view's memory as if it were packed.
+            flat = np.ascontiguousarray(norm[:, :2]).reshape(-1, 1, 2)
+            out = cv2.fisheye.distortPoints(flat, self.camera_matrix, self.distortion)
         else:
             out, _ = cv2.projectPoints(obj, zero, zero, self.camera_matrix, self.distortion)
         return out.reshape(-1, 2)

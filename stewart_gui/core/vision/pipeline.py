@@ -379,6 +379,10 @@ class VisionPipeline:
         lens = self.config.lens
         return np.asarray(points, np.float64) if lens is None else lens.undistort_px(points)
 
+    def _undistort_point(self, point: tuple[float, float]) -> tuple[float, float]:
+        lens = self.config.lens
+        return point if lens is None else lens.undistort_point(*point)
+
     def _distort(self, points: ArrayLike) -> np.ndarray:
         lens = self.config.lens
         return np.asarray(points, np.float64) if lens is None else lens.distort_px(points)
@@ -1111,8 +1115,8 @@ class VisionPipeline:
             det.confidence = float(ball.confidence)
             det.tracked = tracked
             if plate is not None:
-                ideal = self._undistort([ball.center])
-                x_mm, y_mm = apply_homography(h_mm, ideal)[0]
+                ideal = self._undistort_point(ball.center)
+                x_mm, y_mm = apply_homography(h_mm, [ideal])[0]
                 if camera_mm is not None:
                     x_mm, y_mm = ball_on_plate_mm(
                         (x_mm, y_mm), camera_mm, self.config.ball_diameter_mm / 2

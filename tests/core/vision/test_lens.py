@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -103,3 +104,100 @@ def test_points_round_trip_through_the_lens(calibration):
     lens = calibration.lens
     pts = np.array([[5.0, 7.0], [320.0, 240.0], [630.0, 470.0], [100.0, 400.0]])
     assert np.abs(lens.distort_px(lens.undistort_px(pts)) - pts).max() < 0.05
+
+
+def _opencv_undistort(lens: LensModel, pts: np.ndarray) -> np.ndarray:
+    """OpenCV's own answer, called here directly (many iterations: exact to 1e-6 px)."""
+    k, d = lens.camera_matrix, lens.distortion
+    src = np.ascontiguousarray(pts, np.float64).reshape(-1, 1, 2)
+    if lens.model == "fisheye":
+        crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+        return cv2.fisheye.undistortPoints(src, k, d, P=k, criteria=crit).reshape(-1, 2)
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+    if hasattr(cv2, "undistortPointsIter"):
+        return cv2.undistortPointsIter(src, k, d, None, k, crit).reshape(-1, 2)
+    return cv2.undistortPoints(src, k, d, None, None, k, crit).reshape(-1, 2)
+
+
+def _opencv_distort(lens: LensModel, pts: np.ndarray) -> np.ndarray:
+    k, d = lens.camera_matrix, lens.distortion
+    norm = np.column_stack([pts, np.ones(len(pts))]) @ np.linalg.inv(k).T
+    if lens.model == "fisheye":
+        out = [cv2.fisheye.distortPoints(p[:2].reshape(1, 1, 2).copy(), k, d) for p in norm]
+        return np.array(out).reshape(-1, 2)
+    out, _ = cv2.projectPoints(norm.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), k, d)
+    return out.reshape(-1, 2)
+
+
+_K = np.array([[500.0, 0, 319.5], [0, 500.0, 239.5], [0, 0, 1]])
+#: Lenses a webcam can have (each maps the whole frame one to one: no fold inside it).
+LENSES = {
+    "barrel k1=-0.3": CAMERA.lens(),
+    "wide webcam": LensModel(
+        [[450, 0, 322], [0, 450, 236], [0, 0, 1]], [-0.35, 0.12, 0.001, -0.001, -0.015], (640, 480)
+    ),
+    "five terms": LensModel(_K, [-0.35, 0.15, 0.001, -0.002, -0.03], (640, 480)),
+    "pincushion": LensModel(_K, [0.2, 0, 0, 0, 0], (640, 480)),
+    "fisheye": LensModel(
+        [[300, 0, 319.5], [0, 300, 239.5], [0, 0, 1]],
+        [0.05, -0.02, 0.01, -0.005],
+        (640, 480),
+        "fisheye",
+    ),
+    "1080p": LensModel(
+        [[900, 0, 960], [0, 900, 540], [0, 0, 1]], [-0.3, 0.1, 0, 0, 0], (1920, 1080)
+    ),
+}
+
+
+@pytest.mark.parametrize("name", LENSES)
+def test_the_lens_tables_read_what_opencv_computes(name):
+    # The model reads points from tables (a few µs a frame, where each OpenCV call between
+    # frames costs 20-60 µs): within 0.05 px of OpenCV's own answer (0.04 mm on the plate), for
+    # arrays and single points, anywhere in the frame.
+    lens = LENSES[name]
+    w, h = lens.image_size
+    pts = np.random.default_rng(1).uniform([0, 0], [w, h], (3000, 2))
+    ideal = _opencv_undistort(lens, pts)
+    assert np.abs(lens.undistort_px(pts) - ideal).max() <= 0.05
+    one = np.array([lens.undistort_point(x, y) for x, y in pts[:300]])
+    assert np.abs(one - ideal[:300]).max() <= 0.05
+    assert np.abs(lens.distort_px(ideal) - pts).max() <= 0.05
+    assert np.abs(lens.distort_px(ideal[:4]) - pts[:4]).max() <= 0.05
+    # Beyond the tables (outside the frame): OpenCV's answer itself.
+    out = np.array([[-40.0, -30.0], [w + 25.0, h / 2]])
+    assert np.abs(lens.undistort_px(out) - _opencv_undistort(lens, out)).max() < 1e-4
+    assert np.abs(lens.undistort_point(*out[0]) - _opencv_undistort(lens, out[:1])).max() < 1e-4
+    far = _opencv_undistort(lens, out) * 3 - np.array([w, h])
+    assert np.abs(lens.distort_px(far) - _opencv_distort(lens, far)).max() < 1e-4
+
+
+def test_the_tables_cover_the_middle_of_a_wide_webcam():
+    # The reads that tracking makes: where the plate is, the table's (not OpenCV's) answer.
+    lens = LENSES["wide webcam"]
+    lens.undistort_point(320.0, 240.0)
+    table = lens._undistort_table
+    x, y = np.meshgrid(np.arange(table.cols) * 4 + 2, np.arange(table.rows) * 4 + 2)
+    middle = (np.abs(x.ravel() - 320) < 200) & (np.abs(y.ravel() - 240) < 200)
+    assert table.good[middle].mean() >= 0.99
+
+
+def test_a_huge_frame_is_still_corrected_right():
+    # 8000 x 6000: the tables' budget makes the grid coarse; cells it cannot follow are
+    # computed by OpenCV, so every answer is still right.
+    k = [[3000, 0, 4000], [0, 3000, 3000], [0, 0, 1]]
+    lens = LensModel(k, [-0.25, 0.08, 0, 0, 0], (8000, 6000))
+    pts = np.random.default_rng(2).uniform([0, 0], [8000, 6000], (400, 2))
+    ideal = _opencv_undistort(lens, pts)
+    assert np.abs(lens.undistort_px(pts) - ideal).max() <= 0.05
+    assert np.abs(lens.undistort_point(*pts[0]) - ideal[0]).max() <= 0.05
+    assert np.abs(lens.distort_px(ideal) - _opencv_distort(lens, ideal)).max() <= 0.05
+    assert np.abs(lens.distort_px(ideal[:3]) - _opencv_distort(lens, ideal[:3])).max() <= 0.05
+
+
+def test_a_fisheye_distorts_many_points_as_it_does_one():
+    # OpenCV read a strided view of the points as if packed: the outline came out scrambled.
+    lens = LENSES["fisheye"]
+    pts = np.random.default_rng(3).uniform([50, 50], [590, 430], (40, 2))
+    assert np.abs(lens.distort_px(pts) - _opencv_distort(lens, pts)).max() <= 0.02
+    assert np.abs(lens.distort_px(lens.undistort_px(pts)) - pts).max() <= 0.04
