@@ -5,8 +5,8 @@ is not in this repository; it is read from ``shared/`` beside the checkout
 (``$STEWART_GUI_SHARED`` overrides). The balls' centres were labelled by hand, never from a
 detector's output: 20 frames, and 13 more by a second method (tests/data/giusenso_test2_labels.json),
 the three motion-blurred ones of those read again, 12 more (fast, blurred balls) labelled after the
-detector was last changed, and the three balls of the stills (tests/data/giusenso_stills_labels.json);
-how: in those files.
+detector was last changed, 8 more (6 fast) held back as a check nothing was tuned on, and the three
+balls of the stills (tests/data/giusenso_stills_labels.json); how: in those files.
 """
 
 from __future__ import annotations
@@ -32,7 +32,9 @@ WANT.update({f["index"]: tuple(f["ball_px"]) for f in LABELS["reread"]["frames"]
 #: the third set: frames labelled after the detector was last changed, most of them fast
 FRESH = {f["index"]: tuple(f["ball_px"]) for f in LABELS["third_set"]["frames"]}
 #: fresh frames outside the 3 px target (fast balls, blurred over 20-40 px), what they are held to
-KNOWN_MISS_PX = {2151: 4.5, 2408: 8.5, 2454: 4.5, 2618: 4.0, 3700: 4.0}
+KNOWN_MISS_PX = {2151: 4.5, 2408: 4.5, 2454: 4.5, 2618: 4.0, 3700: 4.0}
+#: the fourth set: labelled from the pixels and held back (never tuned on), 6 of 8 fast
+HELD = {f["index"]: tuple(f["ball_px"]) for f in LABELS["fourth_set"]["frames"]}
 
 
 def _shared() -> Path:
@@ -67,8 +69,8 @@ def _frames(indices=None):
 
 @pytest.fixture(scope="module")
 def labelled():
-    frames = dict(_frames(set(WANT) | set(FRESH)))
-    assert len(WANT) == 33 and len(FRESH) == 12 and len(frames) == 45
+    frames = dict(_frames(set(WANT) | set(FRESH) | set(HELD)))
+    assert len(WANT) == 33 and len(FRESH) == 12 and len(HELD) == 8 and len(frames) == 53
     return WANT, frames
 
 
@@ -109,13 +111,34 @@ def test_click_only_on_frames_labelled_after_the_last_change(labelled):
         det = VisionPipeline(config).process(frames[index])
         assert det.ball_px is not None, index
         errors[index] = math.dist(det.ball_px, want)
-    # Not met: measured (12 frames, 9 of them fast) max 7.75 px, mean 2.87 px, 7 within 3 px.
-    # The misses are balls moving 28-35 px per camera frame, smeared over 20-40 px: the looser
-    # colour range takes in the smear of the lit side (pale green over the plate) and the
-    # circle through its rim, then the luma outline, follow it (2408: 7.75 px, the smear
-    # reaching a plate marking). Their labels are good to 2-3 px.
+    # Not met: measured (12 frames, 9 of them fast) max 4.12 px, mean 2.56 px, 7 within 3 px
+    # (2408 read again: its first label lay outside both the grey and the colour readings; it
+    # was 7.75 px off that one). The misses are balls moving 28-35 px per camera frame, smeared
+    # over 20-40 px, all of them off towards the lamp (up and right): the looser colour range
+    # is a hue test, and hue does not mix linearly: where the bright lit side smears over the
+    # plate the mixture keeps the ball's hue down to about a quarter coverage, where the dark
+    # side does the plate's hue wins until most of the way in, so the rim circle (and the luma
+    # outline started from it) grows on the lit side. Linear cues (grey level, G - R) read at
+    # each ray's transition middle fit these frames (max 2.1 px) but lose 3 of the 33 older
+    # ones (up to 4.3 px: glossy balls whose pale lit rim and cast shadow move both cues), so
+    # they are not in. Their labels are good to 2-3 px.
     for index, error in errors.items():
         assert error <= KNOWN_MISS_PX.get(index, 3.0), (index, errors)
+
+
+@needs_video
+def test_click_only_on_the_held_back_frames(labelled):
+    _, frames = labelled
+    config = _clicked_config(frames[0])
+    errors = {}
+    for index, want in HELD.items():
+        det = VisionPipeline(config).process(frames[index])
+        assert det.ball_px is not None, index
+        errors[index] = math.dist(det.ball_px, want)
+    # Target: within 3 px. Measured (8 frames, 6 fast) max 3.00 px (2720, strong blur), mean
+    # 1.67 px: met with no margin on the fast frames.
+    for index, error in errors.items():
+        assert error <= 3.0, (index, errors)
 
 
 @needs_stills
