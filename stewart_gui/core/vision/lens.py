@@ -171,8 +171,9 @@ class LensModel:
         """The mean focal length in pixels (for the pipeline's parallax correction)."""
         return float((self.camera_matrix[0, 0] + self.camera_matrix[1, 1]) / 2)
 
-    # The tables: built at the first point a model corrects (a model only loaded, saved or shown
-    # costs nothing); the fields are taken as fixed from then on.
+    # The tables: built when a pipeline takes the model (prepare) or at the first point it
+    # corrects (a model only loaded, saved or shown costs nothing); the fields are taken as
+    # fixed from then on.
 
     @functools.cached_property
     def _undistort_table(self) -> _PointTable:
@@ -190,6 +191,10 @@ class LensModel:
         ideal = np.vstack([self._undistort_exact(border), border])
         # Many points go to OpenCV: projecting is a direct formula, as quick as a table read.
         return _PointTable(self._distort_exact, ideal.min(0), ideal.max(0), many=False)
+
+    def prepare(self) -> None:
+        """Build the tables now (tens of ms), not in the time of the first frame corrected."""
+        _ = self._undistort_table, self._distort_table
 
     def undistort_px(self, points_px) -> np.ndarray:
         """Where N x 2 pixel points would be seen through an ideal (distortion-free) lens with

@@ -355,6 +355,8 @@ class VisionPipeline:
     def set_config(self, config: VisionConfig) -> None:
         """Use new settings from the next frame on (the plate and ball are searched afresh)."""
         self.config = config
+        if config.lens is not None:
+            config.lens.prepare()
         self._smoother = PlateSmoother(config.plate_smoothing)
         self.reset()
 
