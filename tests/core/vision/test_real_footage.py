@@ -122,6 +122,15 @@ def test_click_only_on_frames_labelled_after_the_last_change(labelled):
     # each ray's transition middle fit these frames (max 2.1 px) but lose 3 of the 33 older
     # ones (up to 4.3 px: glossy balls whose pale lit rim and cast shadow move both cues), so
     # they are not in. Their labels are good to 2-3 px.
+    # Also tried, none kept: a streak-aware rim for fast balls only does not separate them by
+    # the tracked speed (the video repeats each camera frame 6-20 times; between distinct
+    # frames the older 3302 moves 1.08 radii, 2032 0.89, 2794 2.17, the fresh fast ones
+    # 1.18-1.56). Unmixing each rim pixel into plate, ball and white (a lit smear lies towards
+    # the plate, a specular rim towards white) and taking the half-ball ones: fresh 11/12 at
+    # best (max 3.07 px) with 2032 and 3048 over 3 px, or the older 33/33 (max 2.85 px) with
+    # fresh 10/12 (max 3.36 px): a glossy ball's pale rim mirrors the beige plate and reads as
+    # part plate. The centroid of that ball share (a blur keeps the centroid) sits 2.7 px
+    # towards the lamp on sharp and blurred frames alike.
     for index, error in errors.items():
         assert error <= KNOWN_MISS_PX.get(index, 3.0), (index, errors)
 
