@@ -360,7 +360,14 @@ class _Fitter:
         self.trend = trend
         self._curves: dict[tuple[float, float], list] = {}
         one = np.ones(len(self.rows))
-        self.weights = [one, one]
+        self._weigh([one, one])
+
+    def _weigh(self, weights: list[np.ndarray]) -> None:
+        """Per axis the rows' weights and an orthonormal basis of the weighted windows' starts
+        and speeds: :meth:`solve` takes them out of every column first (the same least
+        squares as with them as columns, far smaller)."""
+        self.weights = weights
+        self._trend_q = [np.linalg.qr(self.trend * w[:, None])[0] for w in weights]
 
     def ball_speeds(self) -> list[np.ndarray]:
         """The ball's speed at each fitted row per axis (mm/s, from the smoothed record)."""
@@ -373,9 +380,9 @@ class _Fitter:
     def weigh_timing(self, jitter_s: float, noise_mm: float) -> None:
         """Weights for timestamps ``jitter_s`` off (standard deviation): a row's position is
         then off by its speed times that, on top of ``noise_mm``."""
-        self.weights = [
-            1.0 / np.sqrt(noise_mm**2 + (v * jitter_s) ** 2) for v in self.ball_speeds()
-        ]
+        self._weigh(
+            [1.0 / np.sqrt(noise_mm**2 + (v * jitter_s) ** 2) for v in self.ball_speeds()]
+        )
 
     def _axis_curves(self, speed: float):
         """Per axis (x from pitch, y from roll): double integrals of sin(tilt) and cos(tilt)
@@ -410,12 +417,13 @@ class _Fitter:
             pos = np.interp(self.grid, self.t - delay, meas)
             twice = np.cumsum(np.cumsum(pos * rate2)) * _STEP_S**2
             cols.append(np.interp(at, self.grid, twice))
-            basis = np.column_stack(cols + [self.trend])
-            y = meas[self.rows]
-            w = self.weights[k]
-            coef, *_ = np.linalg.lstsq(basis * w[:, None], y * w, rcond=None)
-            r = y - basis @ coef
-            total += float(np.mean((r * w) ** 2))
+            w, q = self.weights[k], self._trend_q[k]
+            both = np.column_stack([*cols, meas[self.rows]]) * w[:, None]
+            both -= q @ (q.T @ both)  # each window's start and speed taken out
+            coef, *_ = np.linalg.lstsq(both[:, :-1], both[:, -1], rcond=None)
+            r_w = both[:, -1] - both[:, :-1] @ coef
+            total += float(np.mean(r_w**2))
+            r = r_w / w
 
             gain = float(coef[0])
             found.append((gain, float(coef[1] / gain) if gain else 0.0, float(coef[2])))
