@@ -28,6 +28,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -358,7 +359,7 @@ class _Fitter:
             trend[start : start + len(w), 2 * k + 1] = self.t[w] - self.t[w[0]]
             start += len(w)
         self.trend = trend
-        self._curves: dict[tuple[float, float], list] = {}
+        self._curves: dict[tuple[float, float, float], list] = {}
         one = np.ones(len(self.rows))
         self._weigh([one, one])
 
@@ -387,7 +388,7 @@ class _Fitter:
     def _axis_curves(self, speed: float):
         """Per axis (x from pitch, y from roll): double integrals of sin(tilt) and cos(tilt)
         and sin(tilt) itself, on the grid, for servos of ``speed`` s/60°."""
-        key = (speed, self.servos.load_slowdown)
+        key = (speed, self.servos.load_slowdown, self.servos.backlash_deg)
         if key not in self._curves:
             out = []
             tilts = self.servos.tilts_deg(speed)
@@ -431,47 +432,58 @@ class _Fitter:
         return total / 2.0, found, np.concatenate(resid)
 
 
+class _Best(NamedTuple):
+    cost: float
+    delay_s: float
+    speed: float  # s/60°
+    loss: float  # of the speed lost lifting
+    play_deg: float  # the servos' backlash
+
+
 class _Search:
-    """The best (cost, delay, servo speed, speed lost lifting) so far; the delay is searched
-    for each speed."""
+    """The best (cost, delay, servo speed, speed lost lifting, play) so far; the delay is
+    searched for each of the others."""
 
     def __init__(self, fitter: _Fitter) -> None:
         self.fitter = fitter
-        self.best: tuple[float, float, float, float] = (
-            math.inf,
-            0.0,
-            0.17,
-            fitter.servos.load_slowdown,
-        )
+        servos = fitter.servos
+        self.best = _Best(math.inf, 0.0, 0.17, servos.load_slowdown, servos.backlash_deg)
 
     def reset(self) -> None:
         """Forget the costs (the weights changed), keep the best speed as a start."""
-        self.best = (math.inf, *self.best[1:])
-        self.speeds([self.best[2]], self.best[3])
+        self.best = self.best._replace(cost=math.inf)
+        self.speeds([self.best.speed])
 
-    def speeds(self, speeds, loss: float | None = None) -> None:
-        """Try these speeds (s/60°), with ``loss`` of it lost lifting (None: the best's)."""
-        fitter = self.fitter
-        loss = self.best[3] if loss is None else loss
-        fitter.servos.load_slowdown = loss
+    def speeds(self, speeds, loss: float | None = None, play: float | None = None) -> None:
+        """Try these speeds (s/60°), with ``loss`` of it lost lifting and ``play`` degrees of
+        backlash (None: the best's)."""
+        fitter, servos = self.fitter, self.fitter.servos
+        servos.load_slowdown = self.best.loss if loss is None else loss
+        servos.backlash_deg = self.best.play_deg if play is None else play
         # once a delay is found, the next speeds' are near it (a tenth of the speed moves it
         # by a few ms)
         delays = _DELAYS_S
-        if math.isfinite(self.best[0]):
-            delays = delays[np.abs(delays - self.best[1]) <= 0.03]
+        if math.isfinite(self.best.cost):
+            delays = delays[np.abs(delays - self.best.delay_s) <= 0.03]
         for speed in (float(s) for s in speeds):
             coarse = min((fitter.solve(float(d), speed)[0], float(d)) for d in delays)
             fine = np.arange(max(0.0, coarse[1] - 0.005), coarse[1] + 0.0051, 0.001)
             cost, delay = min((fitter.solve(float(d), speed)[0], float(d)) for d in fine)
-            if cost < self.best[0]:
-                self.best = (cost, delay, speed, loss)
-        fitter.servos.load_slowdown = self.best[3]
+            if cost < self.best.cost:
+                self.best = _Best(cost, delay, speed, servos.load_slowdown, servos.backlash_deg)
+        servos.load_slowdown, servos.backlash_deg = self.best.loss, self.best.play_deg
+
+    def plays(self, plays, spread: float) -> None:
+        """Try these plays (degrees), each with speeds within ``spread`` of the best's (the
+        play takes a little from every reversal, as a slower servo does)."""
+        for play in plays:
+            if 0.0 <= play <= _PLAYS[-1]:
+                self.speeds(self.best.speed * np.geomspace(1 / spread, spread, 3), play=play)
 
     def timing_noise(self) -> tuple[float, float]:
         """(timestamp jitter s, position noise mm) from how the misfit grows with speed."""
         fitter = self.fitter
-        _, delay, speed, _ = self.best
-        _, _, resid = fitter.solve(delay, speed)
+        _, _, resid = fitter.solve(self.best.delay_s, self.best.speed)
         n = len(fitter.rows)
         a = np.column_stack([np.ones(2 * n), np.concatenate(fitter.ball_speeds()) ** 2])
         (var0, var_t), *_ = np.linalg.lstsq(a, resid**2, rcond=None)
@@ -480,6 +492,8 @@ class _Search:
 
 _DELAYS_S = np.arange(0.0, 0.3, 0.005)
 _LOSSES = (0.1, 0.2, 0.3, 0.4, 0.5)  # of the speed lost lifting, tried
+#: the servos' play, tried (degrees of servo horn): a worn hobby servo has about 0.5°
+_PLAYS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0)
 
 
 def fit_recording(
@@ -487,24 +501,27 @@ def fit_recording(
     *,
     servo_lag_ms: float = 20.0,
     dead_band_deg: float = 0.2,
-    backlash_deg: float = 0.0,
+    backlash_deg: float | None = None,
     load_slowdown: float | None = None,
     rolling_factor: float = 3.0 / 5.0,
     geometry=None,
 ) -> FitResult:
-    """Fit delay, servo speed, the speed lost lifting (unless ``load_slowdown`` is given),
-    rolling gain, level bias and noise to a recorded run; the servos' lag, dead band and play
-    are assumed.
+    """Fit delay, servo speed, the speed lost lifting and the servos' play (each unless
+    given), rolling gain, level bias and noise to a recorded run; the servos' lag and dead
+    band are assumed.
 
     The speed lost lifting shows apart from the speed: the servos lifting one side of the
     plate then lag those lowering the other, the plate heaves and turns about another line,
-    and the misfit of the realistic twin halves at its true loss."""
+    and the misfit of the realistic twin halves at its true loss. The play shows apart from
+    the delay: after each reversal the horn stops half the play short of where the motor
+    goes, the same tilt on every test, so it takes a large share of the small tests' swing
+    (1°, 3°) and little of the large ones', where a delay takes the same time from each."""
     t_frame, t_cmd = frame_times(rec)
     rec = dataclasses.replace(rec, t_s=t_frame)
     servo = {
         "servo_lag_ms": servo_lag_ms,
         "dead_band_deg": dead_band_deg,
-        "backlash_deg": backlash_deg,
+        "backlash_deg": backlash_deg or 0.0,
         "load_slowdown": load_slowdown or 0.0,
     }
     replay = _ServoReplay(rec, t_cmd, geometry, servo)
@@ -517,26 +534,33 @@ def fit_recording(
         period = float(dt.sum() / np.maximum(1.0, np.round(dt / period)).sum())
     search = _Search(fitter)
     search.speeds(np.geomspace(0.06, 0.6, 13))
-    search.speeds(search.best[2] * np.geomspace(0.85, 1.18, 9))
+    search.speeds(search.best.speed * np.geomspace(0.85, 1.18, 9))
     if load_slowdown is None:
         # A loss L slows the lifting half of the servos to (1 - L): the speed a fit without it
         # found is about the mean of the two, so each loss starts from its share of that.
-        found = search.best[2]
+        found = search.best.speed
         for loss in _LOSSES:
             rated = found / (0.5 * (1.0 + 1.0 / (1.0 - loss)))
             search.speeds(rated * np.geomspace(0.93, 1.07, 3), loss)
+    if backlash_deg is None:
+        search.plays(_PLAYS, 1.07)
     # How far the timestamps are off (a webcam stamped on arrival jitters): the misfit grows
     # with the ball's speed times that. Weigh the rows for it and search again.
     fitter.weigh_timing(*search.timing_noise())
     search.reset()
-    search.speeds(search.best[2] * np.geomspace(0.7, 1.4, 9))
+    search.speeds(search.best.speed * np.geomspace(0.7, 1.4, 9))
     if load_slowdown is None:
-        loss = search.best[3]
+        loss = search.best.loss
         for near in (loss - 0.05, loss + 0.05):
             if 0.0 <= near <= _LOSSES[-1]:
-                search.speeds(search.best[2] * np.geomspace(0.95, 1.05, 3), near)
-    search.speeds(search.best[2] * np.geomspace(0.93, 1.07, 5))
-    _, delay, speed, loss = search.best
+                search.speeds(search.best.speed * np.geomspace(0.95, 1.05, 3), near)
+    if backlash_deg is None:
+        play = search.best.play_deg
+        search.plays((play - 0.25, play + 0.25), 1.03)
+        play = search.best.play_deg
+        search.plays((play - 0.125, play + 0.125), 1.03)
+    search.speeds(search.best.speed * np.geomspace(0.93, 1.07, 5))
+    _, delay, speed, loss, play = search.best
     _, ((gain_x, bias_pitch, _), (gain_y, bias_roll, _)), resid = fitter.solve(delay, speed)
     gain = 0.5 * (gain_x + gain_y)
     rms = float(np.sqrt(np.mean(resid * resid)))
@@ -556,7 +580,7 @@ def fit_recording(
         level_pitch_deg=math.degrees(bias_pitch),
         noise_mm=noise,
         residual_mm=rms,
-        servo_backlash_deg=backlash_deg,
+        servo_backlash_deg=play,
         load_slowdown=loss,
     )
 
