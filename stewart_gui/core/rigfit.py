@@ -549,16 +549,17 @@ def fit_recording(
     fitter.weigh_timing(*search.timing_noise())
     search.reset()
     search.speeds(search.best.speed * np.geomspace(0.7, 1.4, 9))
-    if load_slowdown is None:
-        loss = search.best.loss
-        for near in (loss - 0.05, loss + 0.05):
-            if 0.0 <= near <= _LOSSES[-1]:
-                search.speeds(search.best.speed * np.geomspace(0.95, 1.05, 3), near)
-    if backlash_deg is None:
-        play = search.best.play_deg
-        search.plays((play - 0.25, play + 0.25), 1.03)
-        play = search.best.play_deg
-        search.plays((play - 0.125, play + 0.125), 1.03)
+    # The loss and the play each change what the other's best is: in turns, each near the
+    # best of the other.
+    for step in (0.25, 0.125):
+        if load_slowdown is None:
+            loss = search.best.loss
+            for near in (loss - 0.05, loss + 0.05):
+                if 0.0 <= near <= _LOSSES[-1]:
+                    search.speeds(search.best.speed * np.geomspace(0.95, 1.05, 3), near)
+        if backlash_deg is None:
+            play = search.best.play_deg
+            search.plays((play - step, play + step), 1.03)
     search.speeds(search.best.speed * np.geomspace(0.93, 1.07, 5))
     _, delay, speed, loss, play = search.best
     _, ((gain_x, bias_pitch, _), (gain_y, bias_roll, _)), resid = fitter.solve(delay, speed)
