@@ -20,11 +20,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = add_command(
         subparsers,
         "fit",
-        help="estimate latency, servo speed, rolling gain, level bias and noise from a run the "
-        "loop recorded with the test tilts, and write a rig profile",
+        help="estimate latency, servo speed and play, rolling gain, level bias and noise from a "
+        "run the loop recorded with the test tilts, and write a rig profile",
         description="Reads a run the loop's recorder wrote on hardware (best with the few "
         "seconds of small test tilts the app can run for it), fits the twin's latency, servo "
-        "speed, rolling gain, level bias and noise to it, and writes a rig profile that "
+        "speed and play, rolling gain, level bias and noise to it, and writes a rig profile that "
         "`experiment --rig` and `tune --rig` take.",
         examples=[
             "stewart-gui fit run.csv",
@@ -64,10 +64,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--backlash-deg",
         dest="backlash",
         type=number(0.0, 5.0, unit="°"),
-        default=0.0,
         metavar="DEG",
-        help="the servos' gear play, assumed (default 0°): at each reversal it reads as a "
-        "slower servo",
+        help="the servos' gear play, if known (default: fitted, 0 to 2°; unfitted, at each "
+        "reversal it reads as more latency)",
     )
     p.add_argument(
         "--load-slowdown",
@@ -120,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
         f"  servo speed      {fit.servo_speed_s_per_60deg:.3f} s/60° "
         f"({fit.load_slowdown:.0%} of it lost lifting)"
     )
+    print(f"  servo play       {fit.servo_backlash_deg:.2f}°")
     print(f"  rolling gain     {fit.rolling_gain_mm_s2:.0f} mm/s² per unit sin(tilt)")
     print(f"  level bias       roll {fit.level_roll_deg:+.2f}°, pitch {fit.level_pitch_deg:+.2f}°")
     print(f"  noise            {fit.noise_mm:.2f} mm (misfit {fit.residual_mm:.2f} mm RMS)")

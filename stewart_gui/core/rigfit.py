@@ -1,24 +1,26 @@
 """Fit the twin to a rig: test tilts to run, and a fit of a recorded run to a rig profile.
 
 The excitation (:func:`excitation_tilt_deg`, :class:`ExcitedController`): while a controller
-holds the ball near the centre, tilt doublets are added on one axis at a time, small and slow,
-then larger and faster (+A for T, then −A for T), so the record shows the delay (every
-doublet), the servos' rate limit (the 16° reversals: a slew of Δ lags by about Δ/(2·rate), so a
-doublet leaves the ball a net speed that grows with A²/rate, which a delay does not) and the
-rolling gain and level bias (the ball's accelerations). About 12 s.
+holds the ball near the centre, tests are added on one axis at a time, small and slow, then
+larger and faster (+A for a beat, −A for two, +A for one; 1° to 12°), so the record shows the
+delay (every test), the servos' rate limit (a slew of Δ lags by about Δ/(2·rate), so a test
+leaves the ball a net offset that grows with A²/rate, which a delay does not), their play (half
+of it lost at every reversal: a large share of the small tests, little of the large) and the
+rolling gain and level bias (the ball's accelerations). About 17 s.
 
 The fit (:func:`fit_recording`) reads what the loop's :class:`~stewart_gui.core.loop.Recorder`
 wrote: per row the frame's timestamp, the ball as measured (set point − error) and the tilt the
-loop sent. It replays the sent tilts through the twin's servo model (rate limit, first-order
-lag, dead band) and forward kinematics, and models the ball's acceleration per axis as
-K·sin(tilt + bias) plus the rotating plate's k·x·θ̇²; the measured position is that ball
-``delay`` earlier, plus a parallax (and the plate's h·θ̈) term in sin(tilt) and one in its rate
-(vision's plate outline following a tilting plate a little late). The record is cut in windows
-around each doublet (:func:`excitation_windows_s`); in each, the ball's own starting position
-and speed are removed by least squares, so errors do not pile up. For each servo speed the
-delay is searched and the linear terms solved; then the rows are weighed for the timestamps'
-jitter (the misfit's growth with the ball's speed) and the search is repeated. The servo lag is
-taken from its rating: at 30–60 frames/s a lag looks the same as that much more delay.
+loop sent. It replays the sent tilts through the twin's servo model (rate limit, speed lost
+lifting, first-order lag, dead band, play) and forward kinematics, and models the ball's
+acceleration per axis as K·sin(tilt + bias) plus the rotating plate's k·x·θ̇²; the measured
+position is that ball ``delay`` earlier, plus a parallax (and the plate's h·θ̈) term in
+sin(tilt) and one in its rate (vision's plate outline following a tilting plate a little late).
+The record is cut in windows around each test (:func:`excitation_windows_s`); in each, the
+ball's own starting position and speed are removed by least squares, so errors do not pile up.
+For each servo speed, speed lost lifting and play the delay is searched and the linear terms
+solved; then the rows are weighed for the timestamps' jitter (the misfit's growth with the
+ball's speed) and the search is refined. The servo lag is taken from its rating: at 30–60
+frames/s a lag looks the same as that much more delay.
 """
 
 from __future__ import annotations
@@ -248,7 +250,8 @@ def frame_times(rec: Recording) -> tuple[np.ndarray, np.ndarray | None]:
 
 @dataclass
 class FitResult:
-    """What the fit found (with what it assumed of the servos: lag, play, speed lost lifting)."""
+    """What the fit found (the servos' play and the speed they lose lifting found, or as told;
+    their lag assumed)."""
 
     fps: float
     latency_ms: float
@@ -381,9 +384,7 @@ class _Fitter:
     def weigh_timing(self, jitter_s: float, noise_mm: float) -> None:
         """Weights for timestamps ``jitter_s`` off (standard deviation): a row's position is
         then off by its speed times that, on top of ``noise_mm``."""
-        self._weigh(
-            [1.0 / np.sqrt(noise_mm**2 + (v * jitter_s) ** 2) for v in self.ball_speeds()]
-        )
+        self._weigh([1.0 / np.sqrt(noise_mm**2 + (v * jitter_s) ** 2) for v in self.ball_speeds()])
 
     def _axis_curves(self, speed: float):
         """Per axis (x from pitch, y from roll): double integrals of sin(tilt) and cos(tilt)
@@ -588,7 +589,8 @@ def fit_recording(
 
 def profile_from_fit(fit: FitResult, *, name: str = "fitted", base=None):
     """A rig profile with what the fit found (the rest from ``base``, default the default
-    twin's): frame rate, latency stamped on arrival, servo speed and lag, level bias, noise."""
+    twin's): frame rate, latency stamped on arrival, servo speed, lag, play and the speed lost
+    lifting, level bias, noise."""
     from stewart_gui.core.sim.profiles import RigProfile
 
     base = base or RigProfile()
@@ -599,8 +601,8 @@ def profile_from_fit(fit: FitResult, *, name: str = "fitted", base=None):
         description=(
             "Written by `stewart-gui fit`: "
             f"{fit.fps:.1f} fps, latency {fit.latency_ms:.0f} ms, servos "
-            f"{fit.servo_speed_s_per_60deg:.3f} s/60° (lag {fit.servo_lag_ms:g} ms, play "
-            f"{fit.servo_backlash_deg:g}°, {fit.load_slowdown:.0%} lost lifting assumed), "
+            f"{fit.servo_speed_s_per_60deg:.3f} s/60° ({fit.load_slowdown:.0%} lost lifting, "
+            f"play {fit.servo_backlash_deg:.2f}°; lag {fit.servo_lag_ms:g} ms assumed), "
             f"rolling gain {fit.rolling_gain_mm_s2:.0f} mm/s², level bias roll "
             f"{fit.level_roll_deg:+.2f}° pitch {fit.level_pitch_deg:+.2f}°, noise "
             f"{fit.noise_mm:.2f} mm."
@@ -610,7 +612,7 @@ def profile_from_fit(fit: FitResult, *, name: str = "fitted", base=None):
         timestamp="arrival",
         servo_speed_s_per_60deg=round(min(5.0, max(0.01, fit.servo_speed_s_per_60deg)), 4),
         servo_lag_ms=fit.servo_lag_ms,
-        backlash_deg=fit.servo_backlash_deg,
+        backlash_deg=round(min(5.0, fit.servo_backlash_deg), 3),
         load_slowdown=fit.load_slowdown,
         level_roll_deg=round(max(-5.0, min(5.0, fit.level_roll_deg)), 3),
         level_pitch_deg=round(max(-5.0, min(5.0, fit.level_pitch_deg)), 3),
