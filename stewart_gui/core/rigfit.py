@@ -474,6 +474,15 @@ class _Search:
                 self.best = _Best(cost, delay, speed, servos.load_slowdown, servos.backlash_deg)
         servos.load_slowdown, servos.backlash_deg = self.best.loss, self.best.play_deg
 
+    def losses(self, losses, spread: float) -> None:
+        """Try these losses, each with speeds within ``spread`` of the one that lifts as fast
+        as the best does (the lifting servos set the tilt's rate: the record shows their
+        speed far better than the rated one)."""
+        for loss in losses:
+            if 0.0 <= loss <= _LOSSES[-1]:
+                lifting = self.best.speed * (1.0 - loss) / (1.0 - self.best.loss)
+                self.speeds(lifting * np.geomspace(1 / spread, spread, 3), loss)
+
     def plays(self, plays, spread: float) -> None:
         """Try these plays (degrees), each with speeds within ``spread`` of the best's (the
         play takes a little from every reversal, as a slower servo does)."""
@@ -551,17 +560,15 @@ def fit_recording(
     search.reset()
     search.speeds(search.best.speed * np.geomspace(0.7, 1.4, 9))
     # The loss and the play each change what the other's best is: in turns, each near the
-    # best of the other.
-    for step in (0.25, 0.125):
+    # best of the other, in halving steps.
+    for n in range(3):
         if load_slowdown is None:
             loss = search.best.loss
-            for near in (loss - 0.05, loss + 0.05):
-                if 0.0 <= near <= _LOSSES[-1]:
-                    search.speeds(search.best.speed * np.geomspace(0.95, 1.05, 3), near)
+            search.losses((loss - 0.05 / 2**n, loss + 0.05 / 2**n), 1.02)
         if backlash_deg is None:
             play = search.best.play_deg
-            search.plays((play - step, play + step), 1.03)
-    search.speeds(search.best.speed * np.geomspace(0.93, 1.07, 5))
+            search.plays((play - 0.25 / 2**n, play + 0.25 / 2**n), 1.02)
+    search.speeds(search.best.speed * np.geomspace(0.97, 1.03, 7))
     _, delay, speed, loss, play = search.best
     _, ((gain_x, bias_pitch, _), (gain_y, bias_roll, _)), resid = fitter.solve(delay, speed)
     gain = 0.5 * (gain_x + gain_y)
