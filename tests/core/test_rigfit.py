@@ -19,33 +19,47 @@ import pytest
 from stewart_gui.core import rigfit
 from stewart_gui.core.sim.profiles import load_rig_profile
 
-#: (base profile, latency ms, servo s/60°, level roll °, level pitch °, seed)
+#: (base profile, latency ms, servo s/60°, servo play °, level roll °, level pitch °, seed); the
+#: realistic rig's play is 0.5°. The last four sets were first fitted after the fit was done.
 HIDDEN = (
-    ("webcam", 65.0, 0.21, 0.25, -0.15, 3),
-    ("webcam", 40.0, 0.12, -0.4, 0.3, 1),
-    ("real-webcam", 100.0, 0.23, 0.35, 0.35, 7),
+    ("webcam", 65.0, 0.21, 0.0, 0.25, -0.15, 3),
+    ("webcam", 40.0, 0.12, 0.0, -0.4, 0.3, 1),
+    ("real-webcam", 100.0, 0.23, 0.5, 0.35, 0.35, 7),
+    ("real-webcam", 85.0, 0.19, 1.0, -0.2, -0.3, 21),
+    ("real-webcam", 60.0, 0.16, 0.0, 0.3, 0.0, 22),
+    ("webcam", 110.0, 0.14, 0.8, -0.1, 0.35, 23),
+    ("real-webcam", 70.0, 0.25, 0.3, 0.15, -0.25, 24),
 )
 
 
-@pytest.fixture(scope="module", params=HIDDEN, ids=lambda h: f"{h[0]}-{h[1]:g}ms-{h[2]:g}")
+@pytest.fixture(
+    scope="module", params=HIDDEN, ids=lambda h: f"{h[0]}-{h[1]:g}ms-{h[2]:g}-play{h[3]:g}"
+)
 def fitted(tmp_path_factory, request):
-    base, latency, speed, roll, pitch, seed = request.param
+    base, latency, speed, play, roll, pitch, seed = request.param
     hidden = load_rig_profile(base).replace(
         name="hidden",
         latency_ms=latency,
         servo_speed_s_per_60deg=speed,
+        backlash_deg=play,
         level_roll_deg=roll,
         level_pitch_deg=pitch,
     )
     path = tmp_path_factory.mktemp("fit") / "run.csv"
     run = rigfit.record_excitation(hidden, path, seed=seed)
     assert not run.metrics.ball_lost
-    # the test tilts keep the ball clear of the rim (a 20 mm ball touches it at 130 mm)
-    far = max(abs(run.trace["x_mm"]).max(), abs(run.trace["y_mm"]).max())
-    assert far < 120.0
-    # The servos' play told, as their lag is (unmodelled, the realistic rig's 0.5° reads as
-    # 7-14 ms more latency at the reversals); the speed lost lifting is the fit's to find.
-    fit = rigfit.fit_recording(rigfit.read_recording(path), backlash_deg=hidden.backlash_deg)
+    # the test tilts keep the ball clear of the rim in all but a test or two (the fit leaves
+    # out a window that came within RIM_MARGIN_MM of it)
+    t = run.trace["t_s"] - run.trace["t_s"][0]
+    far = np.maximum(abs(run.trace["x_mm"]), abs(run.trace["y_mm"]))
+    clear = [
+        far[(t >= a) & (t < b)].max() <= rigfit.RIM_MARGIN_MM
+        for a, b in rigfit.excitation_windows_s()
+    ]
+    assert sum(clear) >= len(clear) - 2
+    # nothing told of the servos but their lag: the play and the speed lost lifting are the
+    # fit's to find
+    fit = rigfit.fit_recording(rigfit.read_recording(path))
     return hidden, path, fit
 
 
@@ -71,12 +85,24 @@ def test_the_fit_finds_the_hidden_servo_speed_within_10_percent(fitted):
 
 
 @pytest.mark.slow
+def test_the_fit_finds_the_hidden_servo_play(fitted):
+    """Not one of the targets: the play is found to find the latency (unmodelled, it reads as
+    latency at every reversal). A rig without play gets little; where there is some it is
+    found to half a degree (the realistic rig's drag and vision's error pull it high)."""
+    hidden, _, fit = fitted
+    if hidden.backlash_deg == 0.0:
+        assert fit.servo_backlash_deg <= 0.25
+    else:
+        assert fit.servo_backlash_deg == pytest.approx(hidden.backlash_deg, abs=0.5)
+
+
+@pytest.mark.slow
 def test_the_fit_finds_the_rolling_gain(fitted):
     hidden, _, fit = fitted
     # 3/5·g for a ping-pong ball, as a camera off scale sees it (not one of the targets: on
-    # the realistic rig the servos' unmodelled play and load loss take it 7 % high)
+    # the realistic rig the unmodelled drag and plate motion take it a few % off)
     expected = 0.6 * 9810.0 * hidden.camera_scale
-    realistic = hidden.backlash_deg > 0.0
+    realistic = hidden.drag_coefficient > 0.0 or hidden.plate_motion
     assert fit.rolling_gain_mm_s2 == pytest.approx(expected, rel=0.10 if realistic else 0.05)
 
 
@@ -88,7 +114,8 @@ def test_fit_command_writes_a_profile_the_twin_loads_and_applies_the_latency(fit
     hidden, path, _ = fitted
     out = tmp_path / "mine.toml"
     config = tmp_path / "config"
-    # the speed lost lifting told (the fit's own search of it is tested above): a shorter fit
+    # the speed lost lifting and the play told (the fit's own search of them is tested
+    # above): a shorter fit
     told = (
         "--load-slowdown",
         f"{hidden.load_slowdown:g}",
@@ -111,6 +138,7 @@ def test_fit_command_writes_a_profile_the_twin_loads_and_applies_the_latency(fit
     profile = load_rig_profile(out)
     assert profile.latency_ms == pytest.approx(hidden.latency_ms, abs=10.0)
     assert profile.timestamp == "arrival"
+    assert profile.backlash_deg == hidden.backlash_deg  # as told
     profile.sim_config()
     # --apply: the app's settings now hold the same latency, for the hardware rig
     settings, message = load_settings(config)
