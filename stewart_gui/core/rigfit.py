@@ -1,24 +1,26 @@
 """Fit the twin to a rig: test tilts to run, and a fit of a recorded run to a rig profile.
 
 The excitation (:func:`excitation_tilt_deg`, :class:`ExcitedController`): while a controller
-holds the ball near the centre, tilt doublets are added on one axis at a time, small and slow,
-then larger and faster (+A for T, then −A for T), so the record shows the delay (every
-doublet), the servos' rate limit (the 16° reversals: a slew of Δ lags by about Δ/(2·rate), so a
-doublet leaves the ball a net speed that grows with A²/rate, which a delay does not) and the
-rolling gain and level bias (the ball's accelerations). About 12 s.
+holds the ball near the centre, tests are added on one axis at a time, small and slow, then
+larger and faster (+A for a beat, −A for two, +A for one; 1° to 12°), so the record shows the
+delay (every test), the servos' rate limit (a slew of Δ lags by about Δ/(2·rate), so a test
+leaves the ball a net offset that grows with A²/rate, which a delay does not), their play (half
+of it lost at every reversal: a large share of the small tests, little of the large) and the
+rolling gain and level bias (the ball's accelerations). About 17 s.
 
 The fit (:func:`fit_recording`) reads what the loop's :class:`~stewart_gui.core.loop.Recorder`
 wrote: per row the frame's timestamp, the ball as measured (set point − error) and the tilt the
-loop sent. It replays the sent tilts through the twin's servo model (rate limit, first-order
-lag, dead band) and forward kinematics, and models the ball's acceleration per axis as
-K·sin(tilt + bias) plus the rotating plate's k·x·θ̇²; the measured position is that ball
-``delay`` earlier, plus a parallax (and the plate's h·θ̈) term in sin(tilt) and one in its rate
-(vision's plate outline following a tilting plate a little late). The record is cut in windows
-around each doublet (:func:`excitation_windows_s`); in each, the ball's own starting position
-and speed are removed by least squares, so errors do not pile up. For each servo speed the
-delay is searched and the linear terms solved; then the rows are weighed for the timestamps'
-jitter (the misfit's growth with the ball's speed) and the search is repeated. The servo lag is
-taken from its rating: at 30–60 frames/s a lag looks the same as that much more delay.
+loop sent. It replays the sent tilts through the twin's servo model (rate limit, speed lost
+lifting, first-order lag, dead band, play) and forward kinematics, and models the ball's
+acceleration per axis as K·sin(tilt + bias) plus the rotating plate's k·x·θ̇²; the measured
+position is that ball ``delay`` earlier, plus a parallax (and the plate's h·θ̈) term in
+sin(tilt) and one in its rate (vision's plate outline following a tilting plate a little late).
+The record is cut in windows around each test (:func:`excitation_windows_s`); in each, the
+ball's own starting position and speed are removed by least squares, so errors do not pile up.
+For each servo speed, speed lost lifting and play the delay is searched and the linear terms
+solved; then the rows are weighed for the timestamps' jitter (the misfit's growth with the
+ball's speed) and the search is refined. The servo lag is taken from its rating: at 30–60
+frames/s a lag looks the same as that much more delay.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -247,7 +250,8 @@ def frame_times(rec: Recording) -> tuple[np.ndarray, np.ndarray | None]:
 
 @dataclass
 class FitResult:
-    """What the fit found (with what it assumed of the servos: lag, play, speed lost lifting)."""
+    """What the fit found (the servos' play and the speed they lose lifting found, or as told;
+    their lag assumed)."""
 
     fps: float
     latency_ms: float
@@ -358,9 +362,16 @@ class _Fitter:
             trend[start : start + len(w), 2 * k + 1] = self.t[w] - self.t[w[0]]
             start += len(w)
         self.trend = trend
-        self._curves: dict[tuple[float, float], list] = {}
+        self._curves: dict[tuple[float, float, float], list] = {}
         one = np.ones(len(self.rows))
-        self.weights = [one, one]
+        self._weigh([one, one])
+
+    def _weigh(self, weights: list[np.ndarray]) -> None:
+        """Per axis the rows' weights and an orthonormal basis of the weighted windows' starts
+        and speeds: :meth:`solve` takes them out of every column first (the same least
+        squares as with them as columns, far smaller)."""
+        self.weights = weights
+        self._trend_q = [np.linalg.qr(self.trend * w[:, None])[0] for w in weights]
 
     def ball_speeds(self) -> list[np.ndarray]:
         """The ball's speed at each fitted row per axis (mm/s, from the smoothed record)."""
@@ -373,14 +384,12 @@ class _Fitter:
     def weigh_timing(self, jitter_s: float, noise_mm: float) -> None:
         """Weights for timestamps ``jitter_s`` off (standard deviation): a row's position is
         then off by its speed times that, on top of ``noise_mm``."""
-        self.weights = [
-            1.0 / np.sqrt(noise_mm**2 + (v * jitter_s) ** 2) for v in self.ball_speeds()
-        ]
+        self._weigh([1.0 / np.sqrt(noise_mm**2 + (v * jitter_s) ** 2) for v in self.ball_speeds()])
 
     def _axis_curves(self, speed: float):
         """Per axis (x from pitch, y from roll): double integrals of sin(tilt) and cos(tilt)
         and sin(tilt) itself, on the grid, for servos of ``speed`` s/60°."""
-        key = (speed, self.servos.load_slowdown)
+        key = (speed, self.servos.load_slowdown, self.servos.backlash_deg)
         if key not in self._curves:
             out = []
             tilts = self.servos.tilts_deg(speed)
@@ -410,12 +419,13 @@ class _Fitter:
             pos = np.interp(self.grid, self.t - delay, meas)
             twice = np.cumsum(np.cumsum(pos * rate2)) * _STEP_S**2
             cols.append(np.interp(at, self.grid, twice))
-            basis = np.column_stack(cols + [self.trend])
-            y = meas[self.rows]
-            w = self.weights[k]
-            coef, *_ = np.linalg.lstsq(basis * w[:, None], y * w, rcond=None)
-            r = y - basis @ coef
-            total += float(np.mean((r * w) ** 2))
+            w, q = self.weights[k], self._trend_q[k]
+            both = np.column_stack([*cols, meas[self.rows]]) * w[:, None]
+            both -= q @ (q.T @ both)  # each window's start and speed taken out
+            coef, *_ = np.linalg.lstsq(both[:, :-1], both[:, -1], rcond=None)
+            r_w = both[:, -1] - both[:, :-1] @ coef
+            total += float(np.mean(r_w**2))
+            r = r_w / w
 
             gain = float(coef[0])
             found.append((gain, float(coef[1] / gain) if gain else 0.0, float(coef[2])))
@@ -423,47 +433,67 @@ class _Fitter:
         return total / 2.0, found, np.concatenate(resid)
 
 
+class _Best(NamedTuple):
+    cost: float
+    delay_s: float
+    speed: float  # s/60°
+    loss: float  # of the speed lost lifting
+    play_deg: float  # the servos' backlash
+
+
 class _Search:
-    """The best (cost, delay, servo speed, speed lost lifting) so far; the delay is searched
-    for each speed."""
+    """The best (cost, delay, servo speed, speed lost lifting, play) so far; the delay is
+    searched for each of the others."""
 
     def __init__(self, fitter: _Fitter) -> None:
         self.fitter = fitter
-        self.best: tuple[float, float, float, float] = (
-            math.inf,
-            0.0,
-            0.17,
-            fitter.servos.load_slowdown,
-        )
+        servos = fitter.servos
+        self.best = _Best(math.inf, 0.0, 0.17, servos.load_slowdown, servos.backlash_deg)
 
     def reset(self) -> None:
         """Forget the costs (the weights changed), keep the best speed as a start."""
-        self.best = (math.inf, *self.best[1:])
-        self.speeds([self.best[2]], self.best[3])
+        self.best = self.best._replace(cost=math.inf)
+        self.speeds([self.best.speed])
 
-    def speeds(self, speeds, loss: float | None = None) -> None:
-        """Try these speeds (s/60°), with ``loss`` of it lost lifting (None: the best's)."""
-        fitter = self.fitter
-        loss = self.best[3] if loss is None else loss
-        fitter.servos.load_slowdown = loss
+    def speeds(self, speeds, loss: float | None = None, play: float | None = None) -> None:
+        """Try these speeds (s/60°), with ``loss`` of it lost lifting and ``play`` degrees of
+        backlash (None: the best's)."""
+        fitter, servos = self.fitter, self.fitter.servos
+        servos.load_slowdown = self.best.loss if loss is None else loss
+        servos.backlash_deg = self.best.play_deg if play is None else play
         # once a delay is found, the next speeds' are near it (a tenth of the speed moves it
         # by a few ms)
         delays = _DELAYS_S
-        if math.isfinite(self.best[0]):
-            delays = delays[np.abs(delays - self.best[1]) <= 0.03]
+        if math.isfinite(self.best.cost):
+            delays = delays[np.abs(delays - self.best.delay_s) <= 0.03]
         for speed in (float(s) for s in speeds):
             coarse = min((fitter.solve(float(d), speed)[0], float(d)) for d in delays)
             fine = np.arange(max(0.0, coarse[1] - 0.005), coarse[1] + 0.0051, 0.001)
             cost, delay = min((fitter.solve(float(d), speed)[0], float(d)) for d in fine)
-            if cost < self.best[0]:
-                self.best = (cost, delay, speed, loss)
-        fitter.servos.load_slowdown = self.best[3]
+            if cost < self.best.cost:
+                self.best = _Best(cost, delay, speed, servos.load_slowdown, servos.backlash_deg)
+        servos.load_slowdown, servos.backlash_deg = self.best.loss, self.best.play_deg
+
+    def losses(self, losses, spread: float) -> None:
+        """Try these losses, each with speeds within ``spread`` of the one that lifts as fast
+        as the best does (the lifting servos set the tilt's rate: the record shows their
+        speed far better than the rated one)."""
+        for loss in losses:
+            if 0.0 <= loss <= _LOSSES[-1]:
+                lifting = self.best.speed * (1.0 - loss) / (1.0 - self.best.loss)
+                self.speeds(lifting * np.geomspace(1 / spread, spread, 3), loss)
+
+    def plays(self, plays, spread: float) -> None:
+        """Try these plays (degrees), each with speeds within ``spread`` of the best's (the
+        play takes a little from every reversal, as a slower servo does)."""
+        for play in plays:
+            if 0.0 <= play <= _PLAYS[-1]:
+                self.speeds(self.best.speed * np.geomspace(1 / spread, spread, 3), play=play)
 
     def timing_noise(self) -> tuple[float, float]:
         """(timestamp jitter s, position noise mm) from how the misfit grows with speed."""
         fitter = self.fitter
-        _, delay, speed, _ = self.best
-        _, _, resid = fitter.solve(delay, speed)
+        _, _, resid = fitter.solve(self.best.delay_s, self.best.speed)
         n = len(fitter.rows)
         a = np.column_stack([np.ones(2 * n), np.concatenate(fitter.ball_speeds()) ** 2])
         (var0, var_t), *_ = np.linalg.lstsq(a, resid**2, rcond=None)
@@ -472,6 +502,8 @@ class _Search:
 
 _DELAYS_S = np.arange(0.0, 0.3, 0.005)
 _LOSSES = (0.1, 0.2, 0.3, 0.4, 0.5)  # of the speed lost lifting, tried
+#: the servos' play, tried (degrees of servo horn): a worn hobby servo has about 0.5°
+_PLAYS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0)
 
 
 def fit_recording(
@@ -479,24 +511,27 @@ def fit_recording(
     *,
     servo_lag_ms: float = 20.0,
     dead_band_deg: float = 0.2,
-    backlash_deg: float = 0.0,
+    backlash_deg: float | None = None,
     load_slowdown: float | None = None,
     rolling_factor: float = 3.0 / 5.0,
     geometry=None,
 ) -> FitResult:
-    """Fit delay, servo speed, the speed lost lifting (unless ``load_slowdown`` is given),
-    rolling gain, level bias and noise to a recorded run; the servos' lag, dead band and play
-    are assumed.
+    """Fit delay, servo speed, the speed lost lifting and the servos' play (each unless
+    given), rolling gain, level bias and noise to a recorded run; the servos' lag and dead
+    band are assumed.
 
     The speed lost lifting shows apart from the speed: the servos lifting one side of the
     plate then lag those lowering the other, the plate heaves and turns about another line,
-    and the misfit of the realistic twin halves at its true loss."""
+    and the misfit of the realistic twin halves at its true loss. The play shows apart from
+    the delay: after each reversal the horn stops half the play short of where the motor
+    goes, the same tilt on every test, so it takes a large share of the small tests' swing
+    (1°, 3°) and little of the large ones', where a delay takes the same time from each."""
     t_frame, t_cmd = frame_times(rec)
     rec = dataclasses.replace(rec, t_s=t_frame)
     servo = {
         "servo_lag_ms": servo_lag_ms,
         "dead_band_deg": dead_band_deg,
-        "backlash_deg": backlash_deg,
+        "backlash_deg": backlash_deg or 0.0,
         "load_slowdown": load_slowdown or 0.0,
     }
     replay = _ServoReplay(rec, t_cmd, geometry, servo)
@@ -509,26 +544,32 @@ def fit_recording(
         period = float(dt.sum() / np.maximum(1.0, np.round(dt / period)).sum())
     search = _Search(fitter)
     search.speeds(np.geomspace(0.06, 0.6, 13))
-    search.speeds(search.best[2] * np.geomspace(0.85, 1.18, 9))
+    search.speeds(search.best.speed * np.geomspace(0.85, 1.18, 9))
     if load_slowdown is None:
         # A loss L slows the lifting half of the servos to (1 - L): the speed a fit without it
         # found is about the mean of the two, so each loss starts from its share of that.
-        found = search.best[2]
+        found = search.best.speed
         for loss in _LOSSES:
             rated = found / (0.5 * (1.0 + 1.0 / (1.0 - loss)))
             search.speeds(rated * np.geomspace(0.93, 1.07, 3), loss)
+    if backlash_deg is None:
+        search.plays(_PLAYS, 1.07)
     # How far the timestamps are off (a webcam stamped on arrival jitters): the misfit grows
     # with the ball's speed times that. Weigh the rows for it and search again.
     fitter.weigh_timing(*search.timing_noise())
     search.reset()
-    search.speeds(search.best[2] * np.geomspace(0.7, 1.4, 9))
-    if load_slowdown is None:
-        loss = search.best[3]
-        for near in (loss - 0.05, loss + 0.05):
-            if 0.0 <= near <= _LOSSES[-1]:
-                search.speeds(search.best[2] * np.geomspace(0.95, 1.05, 3), near)
-    search.speeds(search.best[2] * np.geomspace(0.93, 1.07, 5))
-    _, delay, speed, loss = search.best
+    search.speeds(search.best.speed * np.geomspace(0.7, 1.4, 9))
+    # The loss and the play each change what the other's best is: in turns, each near the
+    # best of the other, in halving steps.
+    for n in range(3):
+        if load_slowdown is None:
+            loss = search.best.loss
+            search.losses((loss - 0.05 / 2**n, loss + 0.05 / 2**n), 1.02)
+        if backlash_deg is None:
+            play = search.best.play_deg
+            search.plays((play - 0.25 / 2**n, play + 0.25 / 2**n), 1.02)
+    search.speeds(search.best.speed * np.geomspace(0.97, 1.03, 7))
+    _, delay, speed, loss, play = search.best
     _, ((gain_x, bias_pitch, _), (gain_y, bias_roll, _)), resid = fitter.solve(delay, speed)
     gain = 0.5 * (gain_x + gain_y)
     rms = float(np.sqrt(np.mean(resid * resid)))
@@ -548,14 +589,15 @@ def fit_recording(
         level_pitch_deg=math.degrees(bias_pitch),
         noise_mm=noise,
         residual_mm=rms,
-        servo_backlash_deg=backlash_deg,
+        servo_backlash_deg=play,
         load_slowdown=loss,
     )
 
 
 def profile_from_fit(fit: FitResult, *, name: str = "fitted", base=None):
     """A rig profile with what the fit found (the rest from ``base``, default the default
-    twin's): frame rate, latency stamped on arrival, servo speed and lag, level bias, noise."""
+    twin's): frame rate, latency stamped on arrival, servo speed, lag, play and the speed lost
+    lifting, level bias, noise."""
     from stewart_gui.core.sim.profiles import RigProfile
 
     base = base or RigProfile()
@@ -566,8 +608,8 @@ def profile_from_fit(fit: FitResult, *, name: str = "fitted", base=None):
         description=(
             "Written by `stewart-gui fit`: "
             f"{fit.fps:.1f} fps, latency {fit.latency_ms:.0f} ms, servos "
-            f"{fit.servo_speed_s_per_60deg:.3f} s/60° (lag {fit.servo_lag_ms:g} ms, play "
-            f"{fit.servo_backlash_deg:g}°, {fit.load_slowdown:.0%} lost lifting assumed), "
+            f"{fit.servo_speed_s_per_60deg:.3f} s/60° ({fit.load_slowdown:.0%} lost lifting, "
+            f"play {fit.servo_backlash_deg:.2f}°; lag {fit.servo_lag_ms:g} ms assumed), "
             f"rolling gain {fit.rolling_gain_mm_s2:.0f} mm/s², level bias roll "
             f"{fit.level_roll_deg:+.2f}° pitch {fit.level_pitch_deg:+.2f}°, noise "
             f"{fit.noise_mm:.2f} mm."
@@ -577,7 +619,7 @@ def profile_from_fit(fit: FitResult, *, name: str = "fitted", base=None):
         timestamp="arrival",
         servo_speed_s_per_60deg=round(min(5.0, max(0.01, fit.servo_speed_s_per_60deg)), 4),
         servo_lag_ms=fit.servo_lag_ms,
-        backlash_deg=fit.servo_backlash_deg,
+        backlash_deg=round(min(5.0, fit.servo_backlash_deg), 3),
         load_slowdown=fit.load_slowdown,
         level_roll_deg=round(max(-5.0, min(5.0, fit.level_roll_deg)), 3),
         level_pitch_deg=round(max(-5.0, min(5.0, fit.level_pitch_deg)), 3),
