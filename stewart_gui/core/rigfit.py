@@ -57,6 +57,11 @@ BEATS = 4  # a test lasts four beats
 HOLD_LIMIT_DEG = 6.0
 REST_S = 0.7
 HOLD_OFF_S = 0.2  # the controller held off this long after each test
+#: A test that would carry the ball this far out (where it is seen, plus its speed for this
+#: long: the camera's latency and the servos' turn) ends there, and the controller takes the
+#: ball back: on a real rig the test tilts must never throw the ball off.
+GUARD_MM = 70.0
+GUARD_LOOKAHEAD_S = 0.25
 LEAD_S = 0.5  # the controller alone first
 
 
@@ -107,7 +112,8 @@ class ExcitedController:
     state stays current): it would answer the ball's swing late, by the camera's latency, and
     swing it further (to the rim, with a webcam's 80 ms). A test brings the ball back by
     itself; the controller takes that axis again HOLD_OFF_S after the test, once the camera
-    has shown its end. The other axis it holds throughout."""
+    has shown its end, or at once if the ball heads past GUARD_MM. The other axis it holds
+    throughout."""
 
     MEAN_S = 1.0  # the time constant of the output's recent mean
 
@@ -127,6 +133,7 @@ class ExcitedController:
         self.inner.reset()
         self._t0: float | None = None
         self._mean = {"roll": 0.0, "pitch": 0.0}
+        self._stopped: str | None = None  # the axis whose test the guard ended
 
     def update(self, state, setpoint_mm, dt_s):
         from stewart_gui.core.control import TiltCommand
@@ -135,7 +142,19 @@ class ExcitedController:
             self._t0 = state.t_s
         cmd = self.inner.update(state, setpoint_mm, dt_s)
         held_off, tilt = _test_at(state.t_s - self._t0)
-        limit = HOLD_LIMIT_DEG
+        # Between tests the controller has all the tilt there is; during one, what leaves room
+        # for the test's tilt inside the workspace.
+        limit = self.output_limit_deg if held_off is None else HOLD_LIMIT_DEG
+        reach_mm = max(
+            abs(state.x_mm) + abs(state.vx_mm_s) * GUARD_LOOKAHEAD_S,
+            abs(state.y_mm) + abs(state.vy_mm_s) * GUARD_LOOKAHEAD_S,
+        )
+        if held_off is not None and reach_mm > GUARD_MM:
+            self._stopped = held_off
+        if held_off is None:
+            self._stopped = None  # a rest: the next test may run
+        elif held_off == self._stopped:
+            held_off, tilt, limit = None, 0.0, self.output_limit_deg
         out = {}
         for axis, value in (("roll", cmd.roll_deg), ("pitch", cmd.pitch_deg)):
             if axis == held_off:

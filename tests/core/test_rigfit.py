@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from stewart_gui.core import rigfit
+from stewart_gui.core.rigfit import ExcitedController
 from stewart_gui.core.sim.profiles import load_rig_profile
 
 #: (base profile, latency ms, servo s/60°, servo play °, level roll °, level pitch °, seed); the
@@ -29,6 +30,9 @@ HIDDEN = (
     ("real-webcam", 60.0, 0.16, 0.0, 0.3, 0.0, 22),
     ("webcam", 110.0, 0.14, 0.8, -0.1, 0.35, 23),
     ("real-webcam", 70.0, 0.25, 0.3, 0.15, -0.25, 24),
+    # The two whose speed was 10-15 % off while the test tilts threw the ball to the rim.
+    ("real-webcam", 80.0, 0.12, 0.3, 0.1, 0.1, 14),
+    ("real-webcam", 120.0, 0.15, 1.0, 0.2, -0.2, 11),
 )
 
 
@@ -48,15 +52,11 @@ def fitted(tmp_path_factory, request):
     path = tmp_path_factory.mktemp("fit") / "run.csv"
     run = rigfit.record_excitation(hidden, path, seed=seed)
     assert not run.metrics.ball_lost
-    # the test tilts keep the ball clear of the rim in all but a test or two (the fit leaves
-    # out a window that came within RIM_MARGIN_MM of it)
-    t = run.trace["t_s"] - run.trace["t_s"][0]
+    # The test tilts keep the ball clear of the rim (a 20 mm ball touches it at 130 mm): every
+    # window within RIM_MARGIN_MM, so the fit has every test (the guard ends a test that would
+    # carry the ball too far; before it one set reached 129.9 mm).
     far = np.maximum(abs(run.trace["x_mm"]), abs(run.trace["y_mm"]))
-    clear = [
-        far[(t >= a) & (t < b)].max() <= rigfit.RIM_MARGIN_MM
-        for a, b in rigfit.excitation_windows_s()
-    ]
-    assert sum(clear) >= len(clear) - 2
+    assert far.max() <= rigfit.RIM_MARGIN_MM
     # nothing told of the servos but their lag: the play and the speed lost lifting are the
     # fit's to find
     fit = rigfit.fit_recording(rigfit.read_recording(path))
@@ -167,12 +167,39 @@ def test_a_file_that_is_no_recording_is_refused(tmp_path):
 def test_the_excited_controller_passes_the_rig_on_to_the_one_it_wraps():
     """A fit run's controller is told its rig like any other (core.control.tell_rig)."""
     from stewart_gui.core.control import RigFacts, make_controller, tell_rig
-    from stewart_gui.core.rigfit import ExcitedController
 
     excited = ExcitedController(make_controller("tuned-pd"))
     tell_rig(excited, RigFacts(delay_s=0.123, stamp_lag_s=0.05, servo_backlash_deg=0.4))
     comp = excited.inner.compensation
     assert (comp.delay_s, comp.stamp_lag_s, comp.servo_backlash_deg) == (0.123, 0.05, 0.4)
+
+
+def test_a_test_that_would_carry_the_ball_too_far_ends_and_the_controller_takes_it_back():
+    from stewart_gui.core.control import BallState, TiltCommand
+
+    class Pushing:  # the controller being excited: it always asks for 2 degrees
+        def reset(self):
+            pass
+
+        def update(self, state, setpoint_mm, dt_s):
+            return TiltCommand(2.0, 2.0)
+
+    excited = ExcitedController(Pushing())
+    dt = 1 / 30
+    t_test = rigfit.LEAD_S + 0.5 * rigfit.TESTS[0][2]  # inside the first test's first beat
+    at_rest = BallState(0.0, 0.0, 0.0, 0.0, 0.0)
+    excited.update(at_rest, (0.0, 0.0), dt)
+    axis, amp, _ = rigfit.TESTS[0]
+    # Slow and near the middle: the test's tilt, on the controller's recent mean.
+    near = excited.update(BallState(t_test, 5.0, 5.0, 10.0, 10.0), (0.0, 0.0), dt)
+    assert getattr(near, f"{axis}_deg") == pytest.approx(amp, abs=0.2)
+    # Seen 50 mm out and rolling out at 150 mm/s (100 mm within the lookahead): the test ends
+    # for the rest of its beats and the controller has its axis back.
+    far = BallState(t_test + dt, 50.0, 50.0, 150.0, 150.0)
+    out = excited.update(far, (0.0, 0.0), dt)
+    assert getattr(out, f"{axis}_deg") == 2.0
+    later = BallState(t_test + 2.5 * rigfit.TESTS[0][2], 10.0, 10.0, 0.0, 0.0)
+    assert getattr(excited.update(later, (0.0, 0.0), dt), f"{axis}_deg") == 2.0
 
 
 def _stamped_run(seed: int = 0, n: int = 400, fps: float = 30.0):
