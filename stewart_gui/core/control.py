@@ -567,7 +567,10 @@ class RigFacts:
     stamp_lag_s: the part of it before the measurement's timestamp (a webcam stamped on
     arrival: its latency). servo_backlash_deg, servo_dead_band_deg: the servos' play (degrees
     of servo angle); servo_rate_deg_s: their speed under load (0: not known). level_roll_deg,
-    level_pitch_deg: how far the plate is off level at home.
+    level_pitch_deg: how far the plate is off level at home. plate_motion: the plate's own
+    turning acts on the ball (a real plate's always does; the default twin leaves it out),
+    plate_lever_mm the height of the ball's centre above the plate's rotation centre (the
+    ball's radius plus how far the pivot is below the surface).
 
     Build it with :meth:`from_profile`, :meth:`from_sim_config` or
     :func:`stewart_gui.core.rig.controller_facts` (any rig); give it with :func:`tell_rig`.
@@ -580,6 +583,8 @@ class RigFacts:
     servo_rate_deg_s: float = 0.0
     level_roll_deg: float = 0.0
     level_pitch_deg: float = 0.0
+    plate_motion: bool = False
+    plate_lever_mm: float = 0.0
 
     #: The servos' lag assumed when nothing measured it (s), as the default twin's.
     DEFAULT_SERVO_LAG_S = 0.02
@@ -600,7 +605,7 @@ class RigFacts:
         *,
         on_arrival: bool,
         servo_lag_s: float = DEFAULT_SERVO_LAG_S,
-        **servos: float,
+        **servos: Any,
     ) -> RigFacts:
         """From a camera's latency and frame rate (``on_arrival``: frames stamped when they
         arrive) and the servos' lag; ``servos``: the other fields."""
@@ -627,6 +632,8 @@ class RigFacts:
             "servo_rate_deg_s": 0.0 if ideal else rate,
             "level_roll_deg": config.plant.level_roll_deg,
             "level_pitch_deg": config.plant.level_pitch_deg,
+            "plate_motion": config.plant.plate_motion,
+            "plate_lever_mm": config.plant.ball.radius_mm + config.plant.pivot_below_mm,
         }
         if not camera:
             return cls.timing(0.0, math.inf, on_arrival=False, **servos)
@@ -880,16 +887,17 @@ class CompensatedController:
         """Carry (p, v) from the true time ``t_from`` to ``t_to`` (in place) under the tilts
         commanded, each in effect from its measurement's stamp + the action delay (delay −
         stamp lag) and approached at most at the servos' tilt rate (level before the first),
-        plus a constant ``bias`` acceleration (mm/s²) per axis."""
+        plus a constant ``bias`` acceleration (mm/s²) per axis; on a rig whose facts say the
+        plate's own motion acts on the ball, with it (:meth:`_turning`)."""
         comp = self.compensation
         act = comp.delay_s - comp.stamp_lag_s
         kg = comp.rolling_factor * G_MM_S2
+        turning = self._facts.plate_motion
         for i in (0, 1):
             rate = self._play.tilt_rate_deg_s[i]
             events = [(tm + act, cmd[i]) for tm, *cmd in self._history]
             u = target = 0.0
             tau = -math.inf
-            pi, vi = p[i], v[i]
             for edge, command in (*events, (math.inf, 0.0)):
                 # From tau to edge the tilt moves from u toward target, then holds.
                 while tau < edge and tau < t_to:
@@ -907,15 +915,36 @@ class CompensatedController:
                         a0 = bias[i] - kg * math.sin(math.radians(base))
                         a1 = bias[i] - kg * math.sin(math.radians(base + slope * (hi - lo)))
                         span = hi - lo
-                        pi += vi * span + span * span * (2.0 * a0 + a1) / 6.0
-                        vi += 0.5 * (a0 + a1) * span
+                        if turning and slope:
+                            a0, a1 = self._turning(p, v, i, slope, span, a0, a1)
+                        p[i] += v[i] * span + span * span * (2.0 * a0 + a1) / 6.0
+                        v[i] += 0.5 * (a0 + a1) * span
                     tau, u = end, u_end
                 if edge >= t_to:
                     break
                 target = command
                 if rate <= 0.0:
                     u = command
-            p[i], v[i] = pi, vi
+
+    def _turning(
+        self,
+        p: list[float],
+        v: list[float],
+        i: int,
+        slope: float,
+        span: float,
+        a0: float,
+        a1: float,
+    ) -> tuple[float, float]:
+        """The plate turning at ``slope`` (deg/s) on axis ``i`` for ``span`` (s): it throws the
+        ball out, k·x·θ̇² (added to the accelerations a0, a1 returned), and the turn's start
+        and stop (k·h·θ̈, h the ball's centre above the plate's rotation centre) shift it by
+        k·h·Δθ (added to ``p[i]``; the speed kept is the ball's without the turn's share)."""
+        k = self.compensation.rolling_factor
+        turn = math.radians(slope)
+        spin = k * turn * turn * (p[i] + 0.5 * v[i] * span)
+        p[i] += k * self._facts.plate_lever_mm * turn * span
+        return a0 + spin, a1 + spin
 
     def _observe(self, t_true: float, z: tuple[float, float], v0: list[float]) -> None:
         """The observer's step: carry its state to ``t_true`` under the commanded tilts and

@@ -3,6 +3,7 @@ expectations."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -343,3 +344,56 @@ def test_the_approach_is_near_the_bang_bang_time_on_a_rolling_ball():
 def test_the_approach_needs_a_blend_zone():
     with pytest.raises(ValueError, match="approach_far_mm"):
         Compensation(approach_near_mm=10.0, approach_far_mm=10.0)
+
+
+def _plant_after_a_turn(plate_motion, rate_deg_s, x0_mm, pitch_deg, start_s, end_s):
+    """The twin's plant (pymunk) with the plate turning from level to ``pitch_deg`` at
+    ``rate_deg_s`` from ``start_s``: the ball's (x, vx) at ``end_s``, from rest at x0."""
+    from stewart_gui.core.sim.plant import BallPlant, PlantConfig
+
+    plant = BallPlant(
+        PlantConfig(plate_motion=plate_motion, pivot_below_mm=10.0, rolling_resistance=0.0)
+    )
+    plant.place(x0_mm, 0.0)
+    h = 1e-4
+    last = (0.0, 0.0)  # pitch and its rate a step ago, differenced as the twin does
+    for n in range(round(end_s / h)):
+        pitch = math.copysign(
+            min(abs(pitch_deg), max(0.0, (n + 1) * h - start_s) * rate_deg_s), pitch_deg
+        )
+        rate = (pitch - last[0]) / h
+        plant.set_tilt(0.0, pitch, (0.0, rate), (0.0, (rate - last[1]) / h))
+        last = (pitch, rate)
+        plant.step(h)
+    return plant.position_mm[0], plant.velocity_mm_s[0]
+
+
+def test_prediction_knows_the_plates_own_motion_on_a_rig_that_has_it():
+    # A ball at rest 80 mm out, the plate turning 10° to send it back toward the centre at the
+    # servos' rate: the turning plate throws it out (k·x·θ̇²) and shifts it out by k·h·Δθ
+    # (h = 20 mm radius + 10 mm pivot: 3.1 mm). The prediction, told the rig has the plate's motion, lands where the
+    # twin's plant does; told nothing, it misses by millimetres.
+    import numpy as np
+
+    from stewart_gui.core.geometry import PlatformGeometry, Pose
+    from stewart_gui.core.kinematics import servo_jacobian
+
+    jac = servo_jacobian(PlatformGeometry.default(), Pose())
+    rate = 150.0  # deg/s of pitch
+    servo_rate = rate * float(np.abs(jac[:, 4]).max())
+    expected = _plant_after_a_turn(True, rate, 80.0, -10.0, 0.2, 0.3)
+    plain = _plant_after_a_turn(False, rate, 80.0, -10.0, 0.2, 0.3)
+    assert expected[0] - plain[0] > 2.0  # the plate's motion matters here
+    seen = {}
+    for motion in (True, False):
+        inner = _Echo(pitch=-10.0)
+        c = CompensatedController(inner, Compensation(feedforward=False))
+        facts = RigFacts(delay_s=0.2, servo_rate_deg_s=servo_rate, plate_lever_mm=30.0)
+        c.set_rig(dataclasses.replace(facts, plate_motion=motion))
+        # commanded at 0 (acting from 0.2 s); the ball still at rest at 0.1 s, seen 0.2 s ahead
+        c.update(BallState(0.0, 80.0, 0.0, 0.0, 0.0), (0.0, 0.0), 0.01)
+        c.update(BallState(0.1, 80.0, 0.0, 0.0, 0.0), (0.0, 0.0), 0.1)
+        seen[motion] = inner.seen[-1][0]
+    assert seen[True].x_mm == pytest.approx(expected[0], abs=0.3)
+    assert seen[True].vx_mm_s == pytest.approx(expected[1], abs=3.0)
+    assert seen[False].x_mm == pytest.approx(plain[0], abs=0.3)
