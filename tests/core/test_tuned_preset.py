@@ -78,11 +78,12 @@ def test_default_twin_tracks_the_circle_within_1_mm_rms(tuned):
 
 
 @pytest.mark.xfail(
-    reason="not met: seeds 0-19 x corners (under load, with the approach law) settle in "
-    "1.13-2.40 s told the truth, 1.23-2.50 s ('+'), 1.10-2.23 s ('-') (7, 13, 9 of 80 over "
-    "1.8 s; seed 0 within 2 s); the velocity loop "
-    "the webcam's 117 ms (80 +- 15 ms, stamped on arrival) allows is soft: on some seeds the "
-    "ball brakes early and stalls 15-50 mm out before the tail",
+    reason="not met: seeds 0-19 x corners (under load, the prediction with the plate's own "
+    "turning) settle in 0.93-2.33 s told the truth, 1.00-2.33 s ('+'), 0.87-2.67 s ('-') (6, 7, "
+    "13 of 80 over 1.8 s; seed 0 within 2 s). The approach law's slack (limit/K, 95-113 mm/s at "
+    "the webcam's 107-127 ms) puts the tangent point ~80 mm out: the last 80 mm follow an "
+    "exponential of ~0.45 s (1.33-1.43 s even on the true state); the worst runs ring about the "
+    "5 mm band in the tail",
     strict=False,
 )
 @pytest.mark.parametrize("error", FIT_ERRORS)
@@ -95,8 +96,8 @@ def test_webcam_rig_settles_in_2_s_from_every_corner(tuned, error):
 @pytest.mark.parametrize("seed", [0, 3])
 def test_webcam_rig_steady_band_within_2_mm(tuned, seed):
     # The backlash and dead band's limit cycle (about +-2 mm before issue 14's play inverse and
-    # observer) and the webcam's noise: at most 2.07 mm over seeds 0-19 with the '+' facts (1.67
-    # over seeds 0-2; seeds 0 and 3 here)
+    # observer) and the webcam's noise: at most 2.11 mm over seeds 0-19 with the '+' facts (2.03
+    # over seeds 0-9; seeds 0 and 3 here), 1.85 told the truth, 1.65 with the '-' facts
     config = _config("real-webcam", "+", seed=seed)
     band = [run_experiment(tuned, start, config).metrics.band_peak_mm for start in corner_starts()]
     assert max(band) <= 2.0
