@@ -82,28 +82,36 @@ def _interleaved_us(funcs: dict, frames, repeat: int) -> dict[str, tuple[float, 
 
 
 def _lens_cost(frames, ball, repeat: int) -> BenchRow:
-    """What the lens correction adds to a tracking frame: the lens model's calls timed inside
-    the pipeline while it tracks the frames (the ball's centre every frame; at each plate
-    re-detection the outline's pixels the fit reads, then the drawn outline and corners), per
-    frame: each kind of call's median time (so that a preemption does not count) times its
-    calls per frame. Beside it the same frames tracked with and without a lens model
-    (k1 = -0.1, so the plate is still found alike), taking turns."""
+    """What the lens correction adds to a tracking frame: the same frames tracked by two
+    pipelines, one with a lens model (k1 = -0.1, so the plate is still found alike) and one
+    without, both told the same focal length (so both correct the parallax), taking turns and
+    swapping which goes first each frame (the second finds the frame in the cache): the median
+    of the per-frame differences. Beside it the lens model's calls timed inside the pipeline
+    (the ball's centre every frame; at each plate re-detection the outline's pixels the fit
+    reads, then the drawn outline and corners): each kind's median times its calls per frame."""
     from stewart_gui.core.vision import VisionConfig, VisionPipeline
     from stewart_gui.core.vision.synth import SynthCamera
 
     lens = SynthCamera(lens_k1=-0.1).lens()
-    plain = VisionPipeline(VisionConfig(ball=ball))
+    plain = VisionPipeline(VisionConfig(ball=ball, camera_focal_px=lens.focal_px))
     corrected = VisionPipeline(VisionConfig(ball=ball, lens=lens))
     plain.process(frames[-1])
     corrected.process(frames[-1])
-    times = _interleaved_us({"plain": plain.process, "lens": corrected.process}, frames, repeat)
-    spent: dict[str, list[float]] = {"ball": [], "outline": [], "distort": []}
+    added = []
+    for n, frame in enumerate(itertools.islice(itertools.cycle(frames), repeat)):
+        spent_us = {}
+        for pipeline in (plain, corrected) if n % 2 else (corrected, plain):
+            start = time.perf_counter()
+            pipeline.process(frame)
+            spent_us[pipeline] = (time.perf_counter() - start) * 1e6
+        added.append(spent_us[corrected] - spent_us[plain])
+    calls: dict[str, list[float]] = {"ball": [], "outline": [], "distort": []}
 
     def timed(method, kind):
         def call(*points):
             start = time.perf_counter()
             out = method(*points)
-            spent[kind].append((time.perf_counter() - start) * 1e6)
+            calls[kind].append((time.perf_counter() - start) * 1e6)
             return out
 
         return call
@@ -113,17 +121,17 @@ def _lens_cost(frames, ball, repeat: int) -> BenchRow:
     lens.distort_px = timed(lens.distort_px, "distort")  # type: ignore[method-assign]
     for frame in itertools.islice(itertools.cycle(frames), repeat):
         corrected.process(frame)
-    per_kind = {k: statistics.median(v) * len(v) / repeat for k, v in spent.items() if v}
+    per_kind = {k: statistics.median(v) * len(v) / repeat for k, v in calls.items() if v}
     return BenchRow(
         "vision",
-        "lens correction (points only), per tracking frame",
-        sum(per_kind.values()),
+        "lens correction (points only), added per tracking frame",
+        statistics.median(added),
         target="<= 50 us per frame",
         extra={
+            "added_mean_us": round(statistics.fmean(added), 1),
+            "its_calls_us_per_frame": round(sum(per_kind.values()), 1),
             **{f"{k}_us_per_frame": round(v, 2) for k, v in per_kind.items()},
-            "outline_calls_per_frame": round(len(spent["outline"]) / repeat, 3),
-            "tracking_with_lens_us": round(times["lens"][0], 1),
-            "tracking_without_us": round(times["plain"][0], 1),
+            "outline_calls_per_frame": round(len(calls["outline"]) / repeat, 3),
         },
     )
 
