@@ -80,18 +80,24 @@ def _clicked_config(first_frame, **kw) -> VisionConfig:
     return VisionConfig(ball=ball, **kw)
 
 
+def _click_only_errors_px(frames, labels) -> dict[int, float]:
+    """Each labelled frame searched afresh with a click only: how far the ball found is from
+    its label. The plate runs off the frame: it is not found, and the user is told so."""
+    config = _clicked_config(frames[0])
+    errors = {}
+    for index, want in labels.items():
+        det = VisionPipeline(config).process(frames[index])
+        assert det.ball_px is not None, index
+        assert det.status == "no plate" and det.ball_mm is None
+        assert det.message == "plate not found: draw its outline or use markers"
+        errors[index] = math.dist(det.ball_px, want)
+    return errors
+
+
 @needs_video
 def test_click_only_finds_the_ball_within_3_px_of_the_hand_labels(labelled):
     want, frames = labelled
-    config = _clicked_config(frames[0])
-    errors = {}
-    for index in want:
-        det = VisionPipeline(config).process(frames[index])  # each frame searched afresh
-        assert det.ball_px is not None, index
-        # The plate runs off the frame: it is not found, and the user is told what to do.
-        assert det.status == "no plate" and det.ball_mm is None
-        assert det.message == "plate not found: draw its outline or use markers"
-        errors[index] = math.dist(det.ball_px, want[index])
+    errors = _click_only_errors_px(frames, want)
     # Target: within 3 px of every label. Measured (33 frames, the three blurred ones read
     # again): max 2.67 px (3048), mean 1.20 px, 28 within 2 px. With their first labels 762,
     # 2032 and 3175 were 3.08-3.14 px off; read again (grey and colour edges) 1.04-2.13 px:
@@ -105,12 +111,7 @@ def test_click_only_finds_the_ball_within_3_px_of_the_hand_labels(labelled):
 @needs_video
 def test_click_only_on_frames_labelled_after_the_last_change(labelled):
     _, frames = labelled
-    config = _clicked_config(frames[0])
-    errors = {}
-    for index, want in FRESH.items():
-        det = VisionPipeline(config).process(frames[index])
-        assert det.ball_px is not None, index
-        errors[index] = math.dist(det.ball_px, want)
+    errors = _click_only_errors_px(frames, FRESH)
     # Not met: measured (12 frames, 9 of them fast) max 4.12 px, mean 2.56 px, 7 within 3 px
     # (2408 read again: its first label lay outside both the grey and the colour readings; it
     # was 7.75 px off that one). The misses are balls moving 28-35 px per camera frame, smeared
@@ -138,12 +139,7 @@ def test_click_only_on_frames_labelled_after_the_last_change(labelled):
 @needs_video
 def test_click_only_on_the_held_back_frames(labelled):
     _, frames = labelled
-    config = _clicked_config(frames[0])
-    errors = {}
-    for index, want in HELD.items():
-        det = VisionPipeline(config).process(frames[index])
-        assert det.ball_px is not None, index
-        errors[index] = math.dist(det.ball_px, want)
+    errors = _click_only_errors_px(frames, HELD)
     # Target: within 3 px. Measured (8 frames, 6 fast) max 3.00 px (2720, strong blur), mean
     # 1.67 px: met with no margin on the fast frames.
     for index, error in errors.items():
