@@ -6,6 +6,7 @@ servos, the loop's thread or its controller object are marked ``loop_in_process`
 from __future__ import annotations
 
 import csv
+import time
 
 import numpy as np
 import pytest
@@ -105,6 +106,16 @@ def test_export_the_run_as_csv_and_png(running, qtbot, tmp_path):
     session = running.session
     qtbot.waitUntil(lambda: len(session.telemetry().get("t_s", [])) > 30, timeout=5000)
     session.stop()
+    # The loop's process may still be sending its last rows: export once none came for 0.3 s.
+    last = {"rows": -1, "since_s": 0.0}
+
+    def settled() -> bool:
+        rows = len(session.telemetry()["t_s"])
+        if rows != last["rows"]:
+            last.update(rows=rows, since_s=time.monotonic())
+        return time.monotonic() - last["since_s"] >= 0.3
+
+    qtbot.waitUntil(settled, timeout=5000)
     plots = running.panes["dock_plots"]
     rows = plots.export_csv(tmp_path / "run.csv")
     with open(tmp_path / "run.csv", newline="") as fh:
