@@ -113,17 +113,19 @@ class _PointTable:
 
     def read_one(self, x: float, y: float) -> tuple[float, float]:
         """One point, in plain floats (the ball's centre each frame: no arrays at all)."""
-        u = (x - self._x0) / self.step if self.usable else -1.0
-        v = (y - self._y0) / self.step if self.usable else -1.0
-        ax = math.nan
-        if 0.0 <= u < self.cols and 0.0 <= v < self.rows:  # (also False for NaN)
-            j, i = int(u), int(v)
-            fx, fy = u - j, v - i
-            ax, ay, bx, by, cx, cy, dx, dy = self.coef[:, i * self.cols + j].tolist()
-        if ax != ax:  # off the grid, or a cell not read
-            out = self.exact(np.array([[x, y]]))
-            return float(out[0, 0]), float(out[0, 1])
-        return (x + ax + bx * fx + (cx + dx * fx) * fy, y + ay + by * fx + (cy + dy * fx) * fy)
+        if self.usable:
+            u, v = (x - self._x0) / self.step, (y - self._y0) / self.step
+            if 0.0 <= u < self.cols and 0.0 <= v < self.rows:  # (also False for NaN)
+                j, i = int(u), int(v)
+                fx, fy = u - j, v - i
+                ax, ay, bx, by, cx, cy, dx, dy = self.coef[:, i * self.cols + j].tolist()
+                if ax == ax:  # a cell that is read (not NaN)
+                    return (
+                        x + ax + bx * fx + (cx + dx * fx) * fy,
+                        y + ay + by * fx + (cy + dy * fx) * fy,
+                    )
+        out = self.exact(np.array([[x, y]]))  # off the grid, or a cell not read
+        return float(out[0, 0]), float(out[0, 1])
 
 
 @dataclass
