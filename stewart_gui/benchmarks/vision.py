@@ -17,15 +17,23 @@ import numpy as np
 from stewart_gui.benchmarks import BenchRow, median_time_us
 
 
-def _frames(n: int) -> list[np.ndarray]:
-    from stewart_gui.core.vision.synth import SynthBall, SynthScene, render
+def _frames(n: int, lens_k1: float = 0.0) -> list[np.ndarray]:
+    """A ball rolling on a tilted plate, seen through a lens with radial term ``lens_k1``."""
+    from stewart_gui.core.vision.synth import SynthBall, SynthCamera, SynthScene, render
 
     frames = []
     for i in range(n):
         # There and back, so that cycling the list is a continuous motion.
         s = 1 - abs(2 * i / n - 1)
         ball = SynthBall(-110 + 220 * s, -60 + 120 * s * s)
-        scene = SynthScene(balls=[ball], roll_deg=3, pitch_deg=-2, noise_sigma=4, seed=i)
+        scene = SynthScene(
+            balls=[ball],
+            roll_deg=3,
+            pitch_deg=-2,
+            noise_sigma=4,
+            seed=i,
+            camera=SynthCamera(lens_k1=lens_k1),
+        )
         frames.append(render(scene).image_bgr)
     return frames
 
@@ -82,27 +90,32 @@ def _interleaved_us(funcs: dict, frames, repeat: int) -> dict[str, tuple[float, 
 
 
 def _lens_cost(frames, ball, repeat: int) -> BenchRow:
-    """What the lens correction adds to a tracking frame: the same frames tracked by two
-    pipelines, one with a lens model (k1 = -0.1, so the plate is still found alike) and one
-    without, both told the same focal length (so both correct the parallax), taking turns and
-    swapping which goes first each frame (the second finds the frame in the cache): the median
-    of the per-frame differences. Beside it the lens model's calls timed inside the pipeline
-    (the ball's centre every frame; at each plate re-detection the outline's pixels the fit
-    reads, then the drawn outline and corners): each kind's median times its calls per frame."""
+    """What the lens correction adds to a tracking frame. Two pipelines take turns on the same
+    scenes, swapping which goes first each frame (the second finds the scene in the cache): one
+    corrects a barrel lens (k1 = -0.1) on frames seen through it, the other has an ideal lens
+    (told the same focal length, so both correct the parallax) on the ideal frames. Each sees
+    the plate and ball alike in corrected pixels, so both track with the same windows and the
+    difference is the lens's work: the median of the per-frame differences (a plate
+    re-detection every fifth frame included). Beside it the lens model's calls timed inside the
+    pipeline (the ball's centre every frame; at each plate re-detection the outline's pixels the
+    fit reads, then the drawn outline and corners): each kind's median times its calls per
+    frame."""
     from stewart_gui.core.vision import VisionConfig, VisionPipeline
     from stewart_gui.core.vision.synth import SynthCamera
 
     lens = SynthCamera(lens_k1=-0.1).lens()
+    seen = _frames(len(frames), lens_k1=-0.1)
     plain = VisionPipeline(VisionConfig(ball=ball, camera_focal_px=lens.focal_px))
     corrected = VisionPipeline(VisionConfig(ball=ball, lens=lens))
     plain.process(frames[-1])
-    corrected.process(frames[-1])
+    corrected.process(seen[-1])
     added = []
-    for n, frame in enumerate(itertools.islice(itertools.cycle(frames), repeat)):
+    for n in range(repeat):
         spent_us = {}
-        for pipeline in (plain, corrected) if n % 2 else (corrected, plain):
+        turns = ((plain, frames), (corrected, seen))
+        for pipeline, shown in turns if n % 2 else turns[::-1]:
             start = time.perf_counter()
-            pipeline.process(frame)
+            pipeline.process(shown[n % len(frames)])
             spent_us[pipeline] = (time.perf_counter() - start) * 1e6
         added.append(spent_us[corrected] - spent_us[plain])
     calls: dict[str, list[float]] = {"ball": [], "outline": [], "distort": []}
@@ -119,7 +132,7 @@ def _lens_cost(frames, ball, repeat: int) -> BenchRow:
     lens.undistort_point = timed(lens.undistort_point, "ball")  # type: ignore[method-assign]
     lens.undistort_px = timed(lens.undistort_px, "outline")  # type: ignore[method-assign]
     lens.distort_px = timed(lens.distort_px, "distort")  # type: ignore[method-assign]
-    for frame in itertools.islice(itertools.cycle(frames), repeat):
+    for frame in itertools.islice(itertools.cycle(seen), repeat):
         corrected.process(frame)
     per_kind = {k: statistics.median(v) * len(v) / repeat for k, v in calls.items() if v}
     return BenchRow(
