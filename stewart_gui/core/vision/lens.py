@@ -98,10 +98,10 @@ class _PointTable:
         return out
 
     def _locate(self, cell: np.ndarray):
-        """Each point's cell (a flat index) and where in it (0..1 across, 0..1 down)."""
+        """Each point's cell (a flat index) and where in it (0..1 across, 0..1 down), for
+        points on the grid (0 <= cell < cells)."""
         u, v = cell[:, 0], cell[:, 1]
-        j = np.minimum(u.astype(np.intp), self.cols - 1)
-        i = np.minimum(v.astype(np.intp), self.rows - 1)
+        j, i = u.astype(np.intp), v.astype(np.intp)
         return i * self.cols + j, u - j, v - i
 
     def _read(self, points_px: np.ndarray, idx, fx, fy) -> np.ndarray:
