@@ -114,29 +114,31 @@ def test_click_only_on_frames_labelled_after_the_last_change(labelled):
     errors = _click_only_errors_px(frames, FRESH)
     # Not met: measured (12 frames, 9 of them fast) max 4.12 px, mean 2.56 px, 7 within 3 px
     # (2408 read again: its first label lay outside both the grey and the colour readings). The
-    # misses are balls moving 28-35 px per camera frame, smeared over 20-40 px, all off in +x
-    # (towards the lamp) whichever way they move (2454 and 2618 blurred sideways, 2408 up-left):
-    # the looser colour range is a hue test, and where the bright lit side smears over the plate
-    # the mixture keeps the ball's hue down to about a quarter coverage, so the rim circle (and
-    # the luma outline started from it) grows on the lit side. A streak (capsule) model's centre
-    # is symmetric along the motion, so it does not remove a lamp-side offset; not built.
+    # misses are balls moving 28-35 px per camera frame, smeared over 20-40 px, off in +x (the
+    # slow 3700 up; both towards the lamp) whichever way they move (2454, 2618 sideways, 2408
+    # up-left): the looser colour range is a hue test, and where the bright lit side smears over
+    # the plate the mixture keeps the ball's hue down to about a quarter coverage, so the rim
+    # circle (and the luma outline started from it) grows on the lit side. A streak (capsule)
+    # model's centre is symmetric along the motion, so it does not remove a lamp-side offset;
+    # not built.
     # Why no change has met this set and the older 33 together: their labels read a soft lit
-    # edge differently. This set's definition read automatically (grey and G - R transition
-    # middles on the row and column through the centre) lands within 0.67 px of the held-back
-    # labels and 1.97 px of these, but 3.0-4.3 px from the older 889, 1651, 2032 and 3302 (2540:
-    # the stick beside it spoils the automatic grey reading): the older labels put the lit
-    # (right) edge 4.8-6.2 px further out (889, 1651, 2032), where the grey level is within about
-    # 10 % of the plate's (11 of the 14 second-set frames; 1 of the 20 later ones, whose median
-    # is 37 %). A detector reading the later way loses older frames; one in between has no
-    # margin on either. Tried, none kept (each left misses here or put older frames over 3 px):
-    # linear cues at each ray's transition middle (these max 1.8 px, older max 4.2 px), also
-    # with the lit sector left out of the fit, at 20-40 % coverage, or only on wide ramps;
-    # full-ramp middles in luma; the luma outline re-centred 2-3 times; a sharp outer edge
-    # preferred per ray; a 50/50 blend of today's centre and the linear-cue one (older max
-    # 3.18 px, these 2.79 px); speed gates (the video repeats frames; the older 3302 and 2794
-    # move as fast as these); blur-width gates (the older 2794 and 3302 are as blurred as
-    # these); unmixing rim pixels into plate, ball and white (fresh 11/12 at best, 2032 and 3048
-    # then over 3 px); the centroid of that ball share (2.7 px towards the lamp, sharp or not).
+    # edge differently. The later definition read automatically (the mean of the grey and G - R
+    # transition middles on the row and column through the centre) lands within 0.67 px of the
+    # held-back labels and 1.97 px of these, but 3.0-4.3 px from the older 889, 1651, 2032 and
+    # 3302 (2540: the stick beside it spoils the automatic grey reading): the older labels put
+    # the lit (right) edge 4.8-6.2 px further out (889, 1651, 2032), where the grey level is
+    # within about 10% of the plate's (11 of the 14 second-set frames; 1 of the 20 later ones,
+    # whose median is 37%). A detector reading the later way loses older frames; one in between
+    # has no margin on either.
+    # Tried, none kept (each left misses here or put older frames over 3 px): linear cues at
+    # each ray's transition middle (these max 1.8 px, older max 4.2 px), also with the lit
+    # sector left out of the fit, at 20-40% coverage, or only on wide ramps; full-ramp middles
+    # in luma; the luma outline re-centred 2-3 times; a sharp outer edge preferred per ray; a
+    # 50/50 blend of today's centre and the linear-cue one (older max 3.18 px, these 2.79 px);
+    # speed gates (the video repeats frames; the older 3302 and 2794 move as fast as these);
+    # blur-width gates (the older 2794 and 3302 are as blurred as these); unmixing rim pixels
+    # into plate, ball and white (fresh 11/12 at best, 2032 and 3048 then over 3 px); the
+    # centroid of that ball share (2.7 px towards the lamp, sharp or not).
     for index, error in errors.items():
         assert error <= KNOWN_MISS_PX.get(index, 3.0), (index, errors)
 
