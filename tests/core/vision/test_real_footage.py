@@ -24,17 +24,15 @@ from tests.support import REPO_ROOT
 
 LABELS = json.loads((REPO_ROOT / "tests" / "data" / "giusenso_test2_labels.json").read_text())
 STILLS = json.loads((REPO_ROOT / "tests" / "data" / "giusenso_stills_labels.json").read_text())
-#: the first two sets of hand labels: frame index -> centre (px); frame 0 is in both (the first
-#: set's); the three blurred frames read again replace their first labels
-WANT = {f["index"]: tuple(f["ball_px"]) for f in LABELS["second_set"]["frames"]}
-WANT.update({f["index"]: tuple(f["ball_px"]) for f in LABELS["frames"]})
-WANT.update({f["index"]: tuple(f["ball_px"]) for f in LABELS["reread"]["frames"]})
-#: the third set: frames labelled after the detector was last changed, most of them fast
-FRESH = {f["index"]: tuple(f["ball_px"]) for f in LABELS["third_set"]["frames"]}
-#: fresh frames outside the 3 px target (fast balls, blurred over 20-40 px), what they are held to
-KNOWN_MISS_PX = {2151: 4.5, 2408: 4.5, 2454: 4.5, 2618: 4.0, 3700: 4.0}
-#: the fourth set: labelled from the pixels and held back (never tuned on), 6 of 8 fast
-HELD = {f["index"]: tuple(f["ball_px"]) for f in LABELS["fourth_set"]["frames"]}
+#: every labelled frame read again by one definition (the later sets'), in three groups: the
+#: older 33, the fresh 12 (labelled after the detector was last changed) and the held-back 8
+UNIFORM = LABELS["uniform_reading"]["frames"]
+WANT, FRESH, HELD = (
+    {f["index"]: tuple(f["ball_px"]) for f in UNIFORM if f["group"] == group}
+    for group in ("older", "fresh", "held_back")
+)
+#: fresh frames outside the 3 px target, what they are held to
+KNOWN_MISS_PX: dict[int, float] = {}
 
 
 def _shared() -> Path:
