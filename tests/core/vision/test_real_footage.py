@@ -128,7 +128,8 @@ def test_click_only_on_frames_labelled_after_the_last_change(labelled):
 def test_click_only_on_the_held_back_frames(labelled):
     _, frames = labelled
     errors = _click_only_errors_px(frames, HELD)
-    # Target: within 3 px. Measured (8 frames, 6 fast) HELD_RESULT
+    # Target: within 3 px. Measured once, after the labels were re-read and with no detector
+    # change (8 frames, 6 fast): max 2.73 px (2640), mean 1.87 px: met, margin 0.27 px.
     for index, error in errors.items():
         assert error <= 3.0, (index, errors)
 
