@@ -119,8 +119,8 @@ def test_click_only_on_frames_labelled_after_the_last_change(labelled):
     # linear cues at each ray's transition middle (emulated over today's outline: against these
     # labels fresh max 1.68 px, older max 3.43 px, 3302 and 3429 over 3 px; not built into the
     # pipeline), a lit sector left out, re-centring, speed and blur-width gates, unmixing rim
-    # pixels into plate, ball and white; after it, each ray's 50 % point of the colour projected
-    # on its plate-to-ball line (prototype): older max 5.05 px (2794) mean 1.14, fresh 3.36 px.
+    # pixels into plate, ball and white; after it (prototype, 48 rays, robust fit): mean of luma and
+    # chroma-projection transition middles, older max 3.16 px (3302) mean 1.04, fresh 2.82 px.
     for index, error in errors.items():
         assert error <= KNOWN_MISS_PX.get(index, 3.0), (index, errors)
 
