@@ -44,7 +44,14 @@ from stewart_gui.core.vision.plate import (
     order_corners,
     plate_corners_mm,
 )
-from stewart_gui.core.vision.rim import edge_circle, kasa, rim_circle
+from stewart_gui.core.vision.rim import (
+    BLURRED,
+    COLOUR_TO_RIM,
+    edge_circle,
+    kasa,
+    rim_circle,
+    transition_circle,
+)
 
 STAGES = ("raw", "blurred", "hsv", "mask", "roi", "gray", "contours")
 PLATE_SHAPES = ("rectangle", "round")
@@ -1086,6 +1093,11 @@ class VisionPipeline:
                 ball = self._refine(frame_bgr, ball)
             # The outline in full-resolution luma, where it is clear (see core.vision.rim).
             outline = edge_circle(frame_bgr, *ball.center, radius_px, self._loose_range)
+            # A blurred ball (the colour blob shrinks inside the blend: see BLURRED), or no
+            # outline: read at the middle of the blur (core.vision.rim.transition_circle).
+            if outline is None or outline[2] > BLURRED * radius_px:
+                seed = outline or (*ball.center, COLOUR_TO_RIM * radius_px)
+                outline = transition_circle(frame_bgr, *seed) or outline
             if outline is not None:
                 ball = _Ball(outline[:2], outline[2], ball.confidence, ball.contour)
             timer.lap("rim")

@@ -12,6 +12,10 @@ or a caustic's own edge lies inside), at the middle of its grey-level ramp (a mo
 is a ramp, not a step). A circle fitted to those points, robustly (a shadow, a stick or a hand
 beside the ball give a few stray points), is the ball's outline; too few points, or points on
 one side only, and there is no answer (the colour circle stands).
+
+A blurred ball (motion, focus) is a ramp whose outermost strong grey edge lies outside its
+edge at mid-exposure: :func:`transition_circle` reads each ray at the middle of its luma and
+chroma transitions instead (the pipeline calls it for blurred balls only).
 """
 
 from __future__ import annotations
@@ -200,5 +204,137 @@ def edge_circle(
         return None  # points on one side only: the fit is not to be trusted
     fit = (cx + fx, cy + fy, fr)
     if not (0.8 * r <= fr <= 1.4 * r) or math.hypot(fx, fy) > 0.35 * r:
+        return None
+    return fit
+
+
+#: transition_circle: rays, their span (fractions of the radius), where the ball's and the
+#: plate's colours are sampled along each, and the sample step (px)
+_T_RAYS = 48
+_T_ANGLES = np.arange(_T_RAYS) * (2 * np.pi / _T_RAYS)
+_T_COS, _T_SIN = np.cos(_T_ANGLES), np.sin(_T_ANGLES)
+_T_BALL, _T_PLATE, _T_BAND = (0.55, 0.8), (1.3, 1.5), (0.75, 1.3)
+#: luma weights (B, G, R), as cv2's grey level
+_LUMA = np.array([0.114, 0.587, 0.299], np.float32)
+#: profiles smoothed over this many px: luma, chroma (stored at half resolution)
+_T_SMOOTH_LUMA, _T_SMOOTH_CHROMA = 3, 5
+#: a transition's ends: where its slope falls under this fraction of its steepest
+_T_END = 0.15
+#: weakest ball-to-plate contrast (grey levels) a ray is read with: chroma, luma
+_T_MIN_CHROMA, _T_MIN_LUMA = 12.0, 8.0
+#: the luma transition is sought this far (px) inside / outside the chroma middle
+_T_NEAR = (12, 8)
+#: the fraction of the rays, nearest the circle, each refit keeps; re-readings
+_T_KEEP, _T_ROUNDS = 0.75, 2
+#: the colour blob's radius to the rim's (the blob loses 4:2:0's blend)
+COLOUR_TO_RIM = 1.1
+#: a luma outline more than this times the colour blob's radius: a blurred ball, its colour
+#: blob shrunk inside a blend wider than 4:2:0's (balls at rest in the real footage: 1.09-1.13)
+BLURRED = 1.14
+
+
+def _middles(p: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per row of profiles p falling (ball to plate, outwards) steepest from sample k to k+1:
+    the position (in samples) of the middle of that transition, halfway between the levels at
+    its ends (where the fall is under _T_END of its steepest), and whether there is one."""
+    d = p[:, 1:] - p[:, :-1]
+    rows = np.arange(len(p))
+    peak = d[rows, k]
+    flat = d >= _T_END * peak[:, None]  # not (much) falling: outside the transition
+    j = np.arange(d.shape[1])[None]
+    a = np.where(flat & (j < k[:, None]), j, -1).max(axis=1) + 1
+    b = np.where(flat & (j > k[:, None]), j, d.shape[1]).min(axis=1) - 1
+    mid = 0.5 * (p[rows, a] + p[rows, b + 1])
+    at = np.arange(p.shape[1])[None]
+    inside = (p >= mid[:, None]) & (at >= a[:, None]) & (at <= b[:, None])
+    i = np.where(inside, at, 0).max(axis=1)
+    y0, y1 = p[rows, i] - mid, p[rows, i + 1] - mid
+    return i + y0 / np.maximum(y0 - y1, 1e-6), peak < 0
+
+
+def _transition_read(
+    frame_bgr: np.ndarray, cx: float, cy: float, r: float
+) -> tuple[float, float, float] | None:
+    """One reading of :func:`transition_circle` about the circle (cx, cy, r)."""
+    s = np.arange(_T_BALL[0] * r, _T_PLATE[1] * r + 1.0, 1.0, dtype=np.float32)
+    h, w_px = frame_bgr.shape[:2]
+    reach = float(s[-1])
+    if cx - reach < 0 or cy - reach < 0 or cx + reach > w_px - 1 or cy + reach > h - 1:
+        return None
+    xs = (cx + _T_COS[:, None] * s).astype(np.float32)
+    ys = (cy + _T_SIN[:, None] * s).astype(np.float32)
+    samples = cv2.remap(frame_bgr, xs, ys, cv2.INTER_LINEAR).astype(np.float32)
+    n = len(s)
+    b0, b1 = 0, int(np.searchsorted(s, _T_BALL[1] * r, side="right"))
+    p0 = int(np.searchsorted(s, _T_PLATE[0] * r))
+    luma = samples @ _LUMA
+    chroma = samples - samples.mean(axis=2, keepdims=True)  # less its achromatic part
+    ball_c = np.median(chroma[:, b0:b1], axis=1)
+    plate_c = np.median(chroma[:, p0:], axis=1)
+    line = ball_c - plate_c
+    contrast = np.sqrt((line * line).sum(axis=1))
+    cue = ((chroma - plate_c[:, None]) * line[:, None]).sum(axis=2)
+    cue /= np.maximum(contrast, 1e-6)[:, None]
+    ball_l = np.median(luma[:, b0:b1], axis=1)
+    plate_l = np.median(luma[:, p0:], axis=1)
+    luma *= np.where(ball_l >= plate_l, 1.0, -1.0)[:, None]  # falling outwards, as the cue
+    cue = np.asarray(cv2.blur(cue, (_T_SMOOTH_CHROMA, 1), borderType=cv2.BORDER_REPLICATE))
+    luma = np.asarray(cv2.blur(luma, (_T_SMOOTH_LUMA, 1), borderType=cv2.BORDER_REPLICATE))
+    lo = int(np.searchsorted(s, _T_BAND[0] * r))
+    hi = min(n - 2, int(np.searchsorted(s, _T_BAND[1] * r)))
+    if hi - lo < 3:
+        return None
+    j = np.arange(n - 1)[None]
+    fall = cue[:, 1:] - cue[:, :-1]
+    k = np.where((j >= lo) & (j < hi), fall, np.inf).argmin(axis=1)
+    at_c, ok = _middles(cue, k)
+    near0 = np.maximum(1, (at_c - _T_NEAR[0]).astype(int))[:, None]
+    near1 = np.minimum(n - 2, (at_c + _T_NEAR[1]).astype(int))[:, None]
+    fall = luma[:, 1:] - luma[:, :-1]
+    k = np.where((j >= near0) & (j < near1), fall, np.inf).argmin(axis=1)
+    at_l, ok_l = _middles(luma, k)
+    ok &= ok_l & (contrast >= _T_MIN_CHROMA) & (np.abs(ball_l - plate_l) >= _T_MIN_LUMA)
+    if ok.sum() < _MIN_POINTS + 2:
+        return None
+    rho = s[0] + 0.5 * (at_c[ok] + at_l[ok])
+    cos, sin = _T_COS[ok], _T_SIN[ok]
+    pts = np.column_stack([cx + rho * cos, cy + rho * sin])
+    keep = np.ones(len(pts), bool)
+    for _ in range(4):  # refit to the rays nearest the circle (a hand, a stick, a shadow)
+        fit = kasa(pts[keep])
+        if fit is None:
+            return None
+        res = np.abs(np.hypot(pts[:, 0] - fit[0], pts[:, 1] - fit[1]) - fit[2])
+        new = res <= max(float(np.quantile(res, _T_KEEP)), 0.75)
+        if (new == keep).all():
+            break
+        keep = new
+    if math.hypot(float(cos[keep].mean()), float(sin[keep].mean())) > 0.4:
+        return None  # rays on one side only
+    return fit
+
+
+def transition_circle(
+    frame_bgr: np.ndarray, cx: float, cy: float, radius_px: float
+) -> tuple[float, float, float] | None:
+    """The ball's outline where a blur (motion, focus) mixes ball and plate linearly: along
+    rays from the centre of the circle (cx, cy, radius_px), each edge is the middle of the ray's
+    transition from ball to plate in luma and in chroma (the colour less its achromatic part,
+    projected on the line from the plate's chroma, sampled outside the rim, to the ball's,
+    sampled inside: a linear cue for any ball and plate colours), each halfway between its
+    levels at the transition's ends, and the two averaged; where a blurred edge was at
+    mid-exposure. A circle fitted to the rays nearest it (a hand, a stick, a shadow spoil a
+    few), read again about that circle. None when too few rays have contrast, they lie on
+    one side only, or the answer strays from the circle given."""
+    fit: tuple[float, float, float] | None = (cx, cy, radius_px)
+    for _ in range(_T_ROUNDS):
+        assert fit is not None
+        fit = _transition_read(frame_bgr, *fit)
+        if fit is None:
+            return None
+    assert fit is not None
+    if math.hypot(fit[0] - cx, fit[1] - cy) > 0.35 * radius_px:
+        return None
+    if not 0.8 * radius_px < fit[2] < 1.2 * radius_px:
         return None
     return fit

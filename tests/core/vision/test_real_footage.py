@@ -31,8 +31,6 @@ WANT, FRESH, HELD = (
     {f["index"]: tuple(f["ball_px"]) for f in UNIFORM if f["group"] == group}
     for group in ("older", "fresh", "held_back")
 )
-#: frames outside the 3 px target (older and fresh; blurred balls), what they are held to
-KNOWN_MISS_PX = {2794: 3.5, 3302: 6.5, 3429: 3.5, 2408: 5.0, 2618: 3.5, 3700: 4.5}
 
 
 def _shared() -> Path:
@@ -96,10 +94,11 @@ def _click_only_errors_px(frames, labels) -> dict[int, float]:
 def test_click_only_finds_the_ball_within_3_px_of_the_hand_labels(labelled):
     want, frames = labelled
     errors = _click_only_errors_px(frames, want)
-    # Target: within 3 px of every label. Not met: measured (the 33 older frames) max 6.03 px
-    # (3302), mean 1.40 px, 30 within 3 px; each miss is held to what it measured.
+    # Target: within 3 px of every label. Measured (the 33 older frames): max 2.74 px (2540),
+    # mean 0.98 px, all 33 within 3 px; before blurred balls were read at the middle of their
+    # transition (rim.transition_circle): max 6.03 px (3302), mean 1.40 px, 30 within 3 px.
     for index, error in errors.items():
-        assert error <= KNOWN_MISS_PX.get(index, 3.0), (index, errors)
+        assert error <= 3.0, (index, errors)
     assert sum(errors.values()) / len(errors) <= 1.5, errors
 
 
@@ -107,22 +106,22 @@ def test_click_only_finds_the_ball_within_3_px_of_the_hand_labels(labelled):
 def test_click_only_on_frames_labelled_after_the_last_change(labelled):
     _, frames = labelled
     errors = _click_only_errors_px(frames, FRESH)
-    # Not met: measured (12 frames, 9 of them fast) max 4.50 px (2408), mean 2.27 px, 9 within
-    # 3 px. The misses here and in the older frames are blurred balls placed towards the lamp
-    # (+x; 3700, 3429 and 2794 in y): on a lit side the ball's grey level climbs towards the
-    # plate's, and the luma outline takes the outermost strong grey edge, outside the middle of the grey and
-    # colour transitions where the labels put the edge (the ball's edge at mid-exposure).
-    # Record: the older labels read that edge at the far end of the transition, 4-6 px further
-    # out; re-read by one definition (uniform_reading in the labels file) they moved max 6.24
-    # px (older), 2.30 px (fresh), 1.80 px (held back). Against the old labels this detector
-    # measured older max 2.67 px, fresh max 4.12 px. Tried before the re-read, none kept:
-    # linear cues at each ray's transition middle (emulated over today's outline: against these
-    # labels fresh max 1.68 px, older max 3.43 px, 3302 and 3429 over 3 px; not built into the
-    # pipeline), a lit sector left out, re-centring, speed and blur-width gates, unmixing rim
-    # pixels into plate, ball and white; after it (prototype, 48 rays, robust fit): mean of luma and
-    # chroma-projection transition middles, older max 3.16 px (3302) mean 1.04, fresh 2.82 px.
+    # Target: within 3 px. Measured (12 frames, 9 of them fast): max 2.03 px, mean 1.09 px, all
+    # within 3 px. Before (max 4.50 px at 2408, mean 2.27 px, 9 within 3 px) the misses here and
+    # in the older frames were blurred balls placed towards the lamp: on a lit side the ball's
+    # grey level climbs towards the plate's and the luma outline took the outermost strong grey
+    # edge, outside the middle of the grey and colour transitions where the labels put the edge
+    # (the ball's edge at mid-exposure). A blurred ball (its luma outline over 1.14 times its
+    # colour blob) is now read at the middle of its luma and chroma transitions. Record: the
+    # older labels read that edge at the far end of the transition, 4-6 px further out; re-read
+    # by one definition (uniform_reading in the labels file) they moved max 6.24 px (older),
+    # 2.30 px (fresh), 1.80 px (held back). Tried, none kept: G-R at each ray's transition middle
+    # (green only; older max 3.43 px), the colour projected on the plate-to-ball line at 50 %
+    # (older max 5.05 px), the luma and chroma middles with a mean-residual refit (older max
+    # 3.16 px) or one reading only (3.17 px), a lit sector left out, re-centring, speed and
+    # blur-width gates, unmixing rim pixels into plate, ball and white.
     for index, error in errors.items():
-        assert error <= KNOWN_MISS_PX.get(index, 3.0), (index, errors)
+        assert error <= 3.0, (index, errors)
 
 
 @needs_video
@@ -130,7 +129,9 @@ def test_click_only_on_the_held_back_frames(labelled):
     _, frames = labelled
     errors = _click_only_errors_px(frames, HELD)
     # Target: within 3 px. Measured once, after the labels were re-read and with no detector
-    # change (8 frames, 6 fast): max 2.73 px (2640), mean 1.87 px: met, margin 0.27 px.
+    # change (8 frames, 6 fast): max 2.73 px (2640), mean 1.87 px; measured once more after
+    # rim.transition_circle was built on the older and fresh frames: max 2.41 px (2640), mean
+    # 1.55 px: met, margin 0.59 px.
     for index, error in errors.items():
         assert error <= 3.0, (index, errors)
 
@@ -169,7 +170,7 @@ def test_with_the_outline_typed_in_the_ball_is_measured_in_mm(labelled):
     for index in want:
         det = VisionPipeline(config).process(frames[index])
         assert det.status == "ok" and det.plate_source == "given"
-        assert math.dist(det.ball_px, want[index]) <= KNOWN_MISS_PX.get(index, 3.0), index
+        assert math.dist(det.ball_px, want[index]) <= 3.0, index
         # And the mm come from that outline: its centre is the plate's origin.
         x_mm, y_mm = det.ball_mm
         u, v = det.ball_px

@@ -12,7 +12,7 @@ import pytest
 
 from stewart_gui.core.vision import VisionConfig, VisionPipeline, hsv_range_from_click
 from stewart_gui.core.vision.hsv import HsvRange
-from stewart_gui.core.vision.rim import edge_circle, kasa
+from stewart_gui.core.vision.rim import edge_circle, kasa, transition_circle
 from stewart_gui.core.vision.synth import GREEN_BGR, RED_BGR, SynthBall, SynthScene, render
 
 PLATES = {
@@ -66,3 +66,47 @@ def test_no_outline_without_a_ball_or_on_one_side_only():
     half = flat.copy()
     cv2.circle(half, (0, 60), 20, GREEN_BGR, -1)
     assert edge_circle(half, 0.0, 60.0, 20.0, green) is None
+
+
+def _blurred_ball(ball_bgr, plate_bgr, centre, travel_px, radius_px=28.0, shape=(200, 240)):
+    """A ball of radius_px moving travel_px along x during the exposure, centred at centre at
+    mid-exposure: each pixel is the plate and the ball mixed by the fraction of the exposure
+    the (anti-aliased) disc covered it, as a camera integrates a moving edge."""
+    yy, xx = np.mgrid[: shape[0], : shape[1]].astype(np.float64)
+    cover = np.zeros(shape)
+    steps = np.linspace(-0.5, 0.5, 41) * travel_px
+    for dx in steps:
+        dist = np.hypot(xx - centre[0] - dx, yy - centre[1])
+        cover += np.clip(radius_px - dist + 0.5, 0.0, 1.0)
+    cover /= len(steps)
+    ball, plate = np.asarray(ball_bgr, float), np.asarray(plate_bgr, float)
+    image = plate + cover[..., None] * (ball - plate)
+    return yuv420(np.clip(np.round(image), 0, 255).astype(np.uint8))
+
+
+@pytest.mark.parametrize(
+    "ball, plate",
+    [
+        ((40, 40, 200), (200, 120, 60)),
+        ((30, 200, 230), (225, 225, 225)),
+        (GREEN_BGR, (150, 175, 200)),
+    ],
+)
+@pytest.mark.parametrize("travel_px", [0.0, 6.0, 12.0])
+def test_a_blurred_ball_of_any_colour_is_read_at_mid_exposure(ball, plate, travel_px):
+    # A linear blur mixes ball and plate linearly: the middle of each ray's transition is the
+    # edge at mid-exposure for any colours, so the centre is the path's midpoint, from a start
+    # circle a few px off, with a hand (dark, over a quarter of the rim) beside the ball.
+    # Measured: at most 0.34 px over these 9 cases (0.36 px without the hand).
+    centre = (120.3, 99.6)
+    image = _blurred_ball(ball, plate, centre, travel_px)
+    cv2.rectangle(image, (140, 110), (200, 199), (40, 45, 60), -1)
+    fit = transition_circle(image, centre[0] + 3.0, centre[1] - 2.0, 30.0)
+    assert fit is not None
+    assert math.dist(fit[:2], centre) <= 0.5, fit
+
+
+def test_no_transition_circle_on_a_flat_plate_or_near_the_frame_edge():
+    flat = np.full((120, 120, 3), (150, 175, 200), np.uint8)
+    assert transition_circle(flat, 60.0, 60.0, 20.0) is None
+    assert transition_circle(flat, 10.0, 60.0, 20.0) is None
