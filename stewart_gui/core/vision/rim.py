@@ -233,6 +233,13 @@ COLOUR_TO_RIM = 1.1
 BLURRED = 1.14
 
 
+def _median_rows(x: np.ndarray) -> np.ndarray:
+    """np.median along axis 1, by one sort (its wrapper costs more than the work here)."""
+    xs = np.sort(x, axis=1)
+    n = x.shape[1]
+    return 0.5 * (xs[:, (n - 1) // 2] + xs[:, n // 2])
+
+
 def _middles(p: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per row of profiles p falling (ball to plate, outwards) steepest from sample k to k+1:
     the position (in samples) of the middle of that transition, halfway between the levels at
@@ -269,14 +276,14 @@ def _transition_read(
     p0 = int(np.searchsorted(s, _T_PLATE[0] * r))
     luma = samples @ _LUMA
     chroma = samples - samples.mean(axis=2, keepdims=True)  # less its achromatic part
-    ball_c = np.median(chroma[:, b0:b1], axis=1)
-    plate_c = np.median(chroma[:, p0:], axis=1)
+    ball_c = _median_rows(chroma[:, b0:b1])
+    plate_c = _median_rows(chroma[:, p0:])
     line = ball_c - plate_c
     contrast = np.sqrt((line * line).sum(axis=1))
     cue = ((chroma - plate_c[:, None]) * line[:, None]).sum(axis=2)
     cue /= np.maximum(contrast, 1e-6)[:, None]
-    ball_l = np.median(luma[:, b0:b1], axis=1)
-    plate_l = np.median(luma[:, p0:], axis=1)
+    ball_l = _median_rows(luma[:, b0:b1])
+    plate_l = _median_rows(luma[:, p0:])
     luma *= np.where(ball_l >= plate_l, 1.0, -1.0)[:, None]  # falling outwards, as the cue
     cue = np.asarray(cv2.blur(cue, (_T_SMOOTH_CHROMA, 1), borderType=cv2.BORDER_REPLICATE))
     luma = np.asarray(cv2.blur(luma, (_T_SMOOTH_LUMA, 1), borderType=cv2.BORDER_REPLICATE))
@@ -305,7 +312,11 @@ def _transition_read(
         if fit is None:
             return None
         res = np.abs(np.hypot(pts[:, 0] - fit[0], pts[:, 1] - fit[1]) - fit[2])
-        new = res <= max(float(np.quantile(res, _T_KEEP)), 0.75)
+        ranked = np.sort(res)  # np.quantile's (linear) _T_KEEP quantile, without its wrapper
+        at = _T_KEEP * (len(res) - 1)
+        i = int(at)
+        cut = ranked[i] + (at - i) * (ranked[min(i + 1, len(res) - 1)] - ranked[i])
+        new = res <= max(float(cut), 0.75)
         if (new == keep).all():
             break
         keep = new
