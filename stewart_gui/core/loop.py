@@ -43,6 +43,7 @@ import math
 import threading
 import time
 import traceback
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -201,21 +202,56 @@ class Sensor(Protocol):
     def read(self) -> Measurement | None: ...
 
 
+class SteadyStamps:
+    """Each frame's stamp without the jitter of its arrival, where the driver stamps buffers.
+
+    A webcam read by OpenCV is stamped when the software gets the frame, and the time from
+    glass to software jitters (the driver's queue, the reading thread: ±15 ms on a typical
+    webcam); a controller predicting over the latency takes that jitter as the ball's motion.
+    The driver's own stamp of each buffer (``Frame.capture_s``: V4L2, MSMF, AVFoundation) is
+    steady but on its own clock. So the stamp is the driver's plus the mean of (arrival −
+    driver) over the last WINDOW frames: the clocks' offset and the mean latency, which is what
+    an arrival stamp means to the controller (its latency is the mean), without the jitter.
+    Frames without a driver stamp keep their own; a driver clock that jumps starts it afresh.
+    """
+
+    WINDOW = 60  # frames: 2 s at 30 fps
+    JUMP_S = 0.25  # an offset this far from the mean: the driver's clock restarted
+
+    def __init__(self) -> None:
+        self._offsets: deque[float] = deque(maxlen=self.WINDOW)
+
+    def stamp_s(self, frame) -> float:
+        driver = getattr(frame, "capture_s", math.nan)
+        if not math.isfinite(driver):
+            return frame.timestamp_s
+        offset = frame.timestamp_s - driver
+        if self._offsets and abs(offset - self._mean()) > self.JUMP_S:
+            self._offsets.clear()
+        self._offsets.append(offset)
+        return driver + self._mean()
+
+    def _mean(self) -> float:
+        return sum(self._offsets) / len(self._offsets)
+
+
 class VisionSensor:
     """A :class:`~stewart_gui.core.sources.FrameSource` seen through a
-    :class:`~stewart_gui.core.vision.VisionPipeline`."""
+    :class:`~stewart_gui.core.vision.VisionPipeline`; each measurement stamped without its
+    arrival's jitter where the driver stamps its buffers (:class:`SteadyStamps`)."""
 
     def __init__(self, source, pipeline) -> None:
         self.source = source
         self.pipeline = pipeline
         self.tilt_deg: tuple[float, float] | None = None  # the plate's pose, set by the loop
+        self._stamps = SteadyStamps()
 
     def read(self) -> Measurement | None:
         frame = self.source.read()
         if frame is None:
             return None
         det = self.pipeline.process(frame.image_bgr, tilt_deg=self.tilt_deg, plate_later=True)
-        return Measurement(frame.timestamp_s, det.ball_mm, frame, det)
+        return Measurement(self._stamps.stamp_s(frame), det.ball_mm, frame, det)
 
     def after_tick(self) -> None:
         """The work that can wait until the command is out, so that every tick's path from
