@@ -432,7 +432,9 @@ class Compensation:
     The servos (degrees of servo angle; a rig profile or a fit gives them, see
     :meth:`CompensatedController.set_rig`): servo_backlash_deg and
     servo_dead_band_deg, whose play the output stage undoes (:class:`_PlayInverse`; a servo
-    counts as reversed once its desired angle came back ``reversal_deg``); servo_rate_deg_s,
+    counts as reversed once its desired angle came back ``reversal_deg``), ``play_fraction`` of
+    it (a servo stops anywhere within its dead band, and the play told is a fit's, ±50 %: the
+    whole of it over-corrects and rings); servo_rate_deg_s,
     the speed at which the prediction lets the tilt reach a command (0: at once).
 
     observer: estimate position, speed and a bias acceleration with a Kalman filter whose known
@@ -472,6 +474,7 @@ class Compensation:
     servo_rate_deg_s: float = 0.0
     servo_backlash_deg: float = 0.0
     servo_dead_band_deg: float = 0.0
+    play_fraction: float = 1.0
     reversal_deg: float = 0.05
     level_trim: bool = False
     approach: bool = False
@@ -490,6 +493,7 @@ class Compensation:
             "servo_backlash_deg",
             "servo_dead_band_deg",
             "reversal_deg",
+            "play_fraction",
             "observer_band_mm",
             "observer_dwell_s",
             "servo_rate_deg_s",
@@ -727,7 +731,8 @@ class _PlayInverse:
     """
 
     def __init__(self, geometry, comp) -> None:
-        self.width_deg = comp.servo_dead_band_deg + 0.5 * comp.servo_backlash_deg
+        play = comp.servo_dead_band_deg + 0.5 * comp.servo_backlash_deg
+        self.width_deg = comp.play_fraction * play
         self.reversal_deg = comp.reversal_deg
         self.tilt_rate_deg_s = (0.0, 0.0)
         self._rate_deg_s = comp.servo_rate_deg_s

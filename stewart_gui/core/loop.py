@@ -188,12 +188,16 @@ class PoseSolver:
 
 @dataclass(slots=True)
 class Measurement:
-    """What a sensor saw: when, and the ball (None if not seen)."""
+    """What a sensor saw: when, and the ball (None if not seen). control_t_s: the time the
+    estimator and controller take it for, where it differs from the sensor's own stamp ``t_s``
+    (which the telemetry and a recording keep): the steady stamp (:class:`SteadyStamps`); NaN:
+    ``t_s``."""
 
     t_s: float
     ball_mm: tuple[float, float] | None
     frame: Any = None
     detection: Any = None
+    control_t_s: float = math.nan
 
 
 class Sensor(Protocol):
@@ -251,7 +255,7 @@ class VisionSensor:
         if frame is None:
             return None
         det = self.pipeline.process(frame.image_bgr, tilt_deg=self.tilt_deg, plate_later=True)
-        return Measurement(self._stamps.stamp_s(frame), det.ball_mm, frame, det)
+        return Measurement(frame.timestamp_s, det.ball_mm, frame, det, self._stamps.stamp_s(frame))
 
     def after_tick(self) -> None:
         """The work that can wait until the command is out, so that every tick's path from
@@ -791,6 +795,9 @@ class ControlLoop:
             return
         self._stage = "sensor failed"
         t_s = _finite_float(m.t_s, "sensor failed: the measurement's time")
+        stamp_s = t_s  # the row keeps the sensor's stamp (a fit aligns the clocks on it)
+        if math.isfinite(m.control_t_s):
+            t_s = m.control_t_s
         self._last_seen_t = now
         self.last_frame = m.frame
         self.last_detection = m.detection
@@ -875,7 +882,7 @@ class ControlLoop:
         self._stage = "telemetry failed"
         # One slice assignment per block, in TELEMETRY_FIELDS order (checked at import).
         row[:_SERVOS] = (
-            t_s,
+            stamp_s,
             dt,
             1.0,
             state.x_mm,

@@ -176,6 +176,23 @@ def test_the_play_inverse_puts_the_plate_where_it_was_told_after_a_reversal():
     assert abs(pitch_undone) < 0.03
 
 
+def test_the_play_inverse_undoes_its_fraction_of_the_play():
+    # Told to undo half the play, the plate ends half as far short as with the plain command
+    # (the horns' errors are linear in the play: the same path, half the width added)
+    path = [0.5, 1.0, 1.5, 2.0, 1.5, 1.0]
+    plain = Compensation(predict=False, feedforward=False)
+    half = Compensation(
+        predict=False,
+        feedforward=False,
+        servo_backlash_deg=0.5,
+        servo_dead_band_deg=0.25,
+        play_fraction=0.5,
+    )
+    short_plain = _plate_tilt_after(path, plain)[0] - 1.0
+    short_half = _plate_tilt_after(path, half)[0] - 1.0
+    assert short_half == pytest.approx(0.5 * short_plain, abs=0.1 * abs(short_plain))
+
+
 def test_the_play_inverse_stays_inside_the_output_limit():
     comp = Compensation(
         predict=False, feedforward=False, servo_backlash_deg=2.0, servo_dead_band_deg=1.0

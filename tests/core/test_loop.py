@@ -21,10 +21,12 @@ from stewart_gui.core.loop import (
     PoseSolver,
     Recorder,
     SimClock,
+    SteadyStamps,
     Telemetry,
     WallClock,
 )
 from stewart_gui.core.sim.rig import SimConfig, SimRig
+from stewart_gui.core.sources import Frame
 
 
 def _pid(**gains) -> PIDController:
@@ -351,3 +353,33 @@ def test_frame_synced_ticks_take_each_frame_as_it_arrives(sync):
         np.testing.assert_allclose(np.diff(handled)[5:], period, atol=1e-6)
     else:
         assert np.median(wait_ms) == pytest.approx(1e3 * (2 * period - late_s), abs=0.1)
+
+
+def _frame(arrival_s: float, driver_s: float) -> Frame:
+    return Frame(np.zeros((2, 2, 3), np.uint8), arrival_s, 0, driver_s)
+
+
+def test_steady_stamps_take_the_arrival_jitter_out_and_keep_its_mean():
+    # 30 fps, stamped on arrival 80 ms ± 15 ms after the capture; the driver stamps each buffer
+    # one frame after the capture on its own clock (zero 3600 s earlier), ±1 ms
+    rng = np.random.default_rng(1)
+    stamps = SteadyStamps()
+    capture = np.arange(300) / 30.0
+    latency = 0.080 + rng.normal(0.0, 0.015, capture.size)
+    driver = 3600.0 + capture + 1.0 / 30.0 + rng.normal(0.0, 0.001, capture.size)
+    out = np.array([stamps.stamp_s(_frame(a, d)) for a, d in zip(capture + latency, driver)])
+    late = (out - capture)[SteadyStamps.WINDOW :]  # once the window is full
+    # the stamp is as late as an arrival on average (the controller's latency is the mean) ...
+    assert abs(late.mean() - 0.080) < 3.0 * 0.015 / np.sqrt(SteadyStamps.WINDOW)
+    # ... but jitters as the driver's stamp and the window's mean do, not as the arrival
+    assert latency.std() > 0.013
+    assert late.std() < 0.004
+
+
+def test_steady_stamps_without_a_driver_stamp_or_after_its_clock_restarts():
+    stamps = SteadyStamps()
+    assert stamps.stamp_s(_frame(1.25, float("nan"))) == 1.25  # no driver stamp: the arrival
+    for k in range(10):
+        stamps.stamp_s(_frame(1.0 + k / 30.0 + 0.05, 100.0 + k / 30.0))
+    # the driver's clock restarts at 0: the offset is learnt afresh from this frame alone
+    assert stamps.stamp_s(_frame(2.0, 0.5)) == pytest.approx(2.0)

@@ -78,12 +78,12 @@ def test_default_twin_tracks_the_circle_within_1_mm_rms(tuned):
 
 
 @pytest.mark.xfail(
-    reason="not met: seeds 0-19 x corners (under load, the prediction with the plate's own "
-    "turning) settle in 0.93-2.33 s told the truth, 1.00-2.33 s ('+'), 0.87-2.67 s ('-') (6, 7, "
-    "13 of 80 over 1.8 s; seed 0 within 2 s). The approach law's slack (limit/K, 95-113 mm/s at "
-    "the webcam's 107-127 ms) puts the tangent point ~80 mm out: the last 80 mm follow an "
-    "exponential of ~0.45 s (1.33-1.43 s even on the true state); the worst runs ring about the "
-    "5 mm band in the tail",
+    reason="not met: with the driver's stamps (SteadyStamps), seeds 0-19 x corners (under load) "
+    "settle in 0.90-2.17 s told the truth, 1.03-1.93 s ('+'), 0.93-2.13 s ('-'); held-back seeds "
+    "20-39: 1.00-1.87, 1.10-2.03, 1.07-1.90 s (1-3 of 80 over 2 s per telling; on main, "
+    "jittered stamps: 2.33, 2.33, 2.67 s over seeds 0-19). The approach law's slack (limit/K, "
+    "95-113 mm/s at the webcam's 107-127 ms) leaves an exponential tail of ~0.45 s over the "
+    "last 80 mm (1.33-1.43 s even on the true state); the worst runs ring about the 5 mm band",
     strict=False,
 )
 @pytest.mark.parametrize("error", FIT_ERRORS)
@@ -96,8 +96,9 @@ def test_webcam_rig_settles_in_2_s_from_every_corner(tuned, error):
 @pytest.mark.parametrize("seed", [0, 3])
 def test_webcam_rig_steady_band_within_2_mm(tuned, seed):
     # The backlash and dead band's limit cycle (about +-2 mm before issue 14's play inverse and
-    # observer) and the webcam's noise: at most 2.11 mm over seeds 0-19 with the '+' facts (2.03
-    # over seeds 0-9; seeds 0 and 3 here), 1.85 told the truth, 1.65 with the '-' facts
+    # observer) and the webcam's noise: with the play inverse undoing 0.67 of the told play, at
+    # most 1.80 mm over seeds 0-19 with the '+' facts (seeds 0 and 3 here: 1.31, 1.80), 2.06
+    # told the truth, 1.65 with the '-' facts; held-back seeds 20-39: 1.98, 1.85, 2.21
     config = _config("real-webcam", "+", seed=seed)
     band = [run_experiment(tuned, start, config).metrics.band_peak_mm for start in corner_starts()]
     assert max(band) <= 2.0
