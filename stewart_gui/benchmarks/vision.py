@@ -103,16 +103,17 @@ def _lens_cost(frames, ball, repeat: int) -> BenchRow:
     from stewart_gui.core.vision import VisionConfig, VisionPipeline
     from stewart_gui.core.vision.synth import SynthCamera
 
-    lens = SynthCamera(lens_k1=-0.1).lens()
-    seen = _frames(len(frames), lens_k1=-0.1)
+    k1 = -0.1
+    lens = SynthCamera(lens_k1=k1).lens()
+    seen = _frames(len(frames), lens_k1=k1)
     plain = VisionPipeline(VisionConfig(ball=ball, camera_focal_px=lens.focal_px))
     corrected = VisionPipeline(VisionConfig(ball=ball, lens=lens))
     plain.process(frames[-1])
     corrected.process(seen[-1])
     added = []
+    turns = ((plain, frames), (corrected, seen))
     for n in range(repeat):
         spent_us = {}
-        turns = ((plain, frames), (corrected, seen))
         for pipeline, shown in turns if n % 2 else turns[::-1]:
             start = time.perf_counter()
             pipeline.process(shown[n % len(frames)])
